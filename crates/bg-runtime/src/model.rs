@@ -54,6 +54,21 @@ pub trait Model {
     fn jacobian(&self, _t: f64, _y: &[f64], _jac: &mut [f64]) -> Result<bool, RhsError> {
         Ok(false)
     }
+    /// Structural nonzeros of `∂f/∂y` as `(row, column)` pairs, each once,
+    /// or `None` when the model does not know them (the integrator then
+    /// treats the Jacobian as dense). Called once per simulation; stiff
+    /// integrators use it to pick a banded or sparse factorisation and to
+    /// group columns for finite differences.
+    fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
+        None
+    }
+    /// Analytic Jacobian entries in the order of [`Model::jacobian_pattern`]
+    /// (`vals.len()` equals the pattern's length); returns `Ok(false)` when
+    /// the model has none (the integrator then uses finite differences,
+    /// grouping columns by the pattern).
+    fn jacobian_values(&self, _t: f64, _y: &[f64], _vals: &mut [f64]) -> Result<bool, RhsError> {
+        Ok(false)
+    }
     /// Names of the declared outputs.
     fn output_names(&self) -> Vec<String> {
         Vec::new()
