@@ -103,7 +103,7 @@ pub fn run(
     std::fs::create_dir_all(proj.join("src")).map_err(io)?;
     let manifest = format!(
         "[package]\nname = \"bgc-native\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\n\
-         [dependencies]\nbg-runtime = {{ path = {RUNTIME_DIR:?} }}\nserde_json = \"1\"\n\n\
+         [dependencies]\nbg-runtime = {{ path = {RUNTIME_DIR:?}, default-features = false }}\nserde_json = \"1\"\n\n\
          [profile.release]\ncodegen-units = 1\n\n[workspace]\n"
     );
     write_if_changed(&proj.join("Cargo.toml"), &manifest).map_err(io)?;

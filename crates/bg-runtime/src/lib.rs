@@ -12,17 +12,20 @@
 //!
 //! [`output`] writes trajectories as CSV or JSON (atomically: temporary file,
 //! fsync, rename); [`plot`] draws chosen variables against time into PNG or
-//! SVG with an embedded font (no system font libraries).
+//! SVG with an embedded font (no system font libraries); it is the default
+//! feature `plot`, which generated models need not carry.
 //!
 //! Architecture invariant: this crate does not depend on the compiler.
 
 pub mod model;
 pub mod output;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod solver;
 
 pub use model::*;
 pub use output::{write_csv, write_json, RunInfo};
+#[cfg(feature = "plot")]
 pub use plot::{plot, PlotError, PlotFormat, PlotLayout, PlotSpec, Series};
 pub use solver::{
     simulate, simulate_from, CancelFlag, Method, OutputTimes, Progress, SimError, SimErrorKind,
