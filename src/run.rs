@@ -295,7 +295,11 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
         }
     }
     if args.energy {
-        print_energy(&compiled, &result.traj);
+        print_energy(
+            &compiled,
+            &result.traj,
+            sys.energy.as_ref().is_none_or(|e| e.complete),
+        );
     }
     if !args.quiet {
         let s = &result.stats;
@@ -350,7 +354,7 @@ fn interrupt_flag() -> bg_runtime::CancelFlag {
 }
 
 /// Energy balance: E(t) − E(0) = ∫ supplied − ∫ dissipated (trapezoidal over the samples).
-fn print_energy(model: &dyn Model, traj: &Trajectory) {
+fn print_energy(model: &dyn Model, traj: &Trajectory, complete: bool) {
     let mut supplied = 0.0;
     let mut dissipated = 0.0;
     let mut prev: Option<(f64, bg_runtime::Energy)> = None;
@@ -382,6 +386,12 @@ fn print_energy(model: &dyn Model, traj: &Trajectory) {
         println!(
             "  residual          {residual:>14.6e}  (trapezoidal rule over the output samples)"
         );
+        if !complete {
+            println!(
+                "  incomplete: storage elements with nonlinear laws are not counted in `stored`, \
+                 so the residual includes their energy"
+            );
+        }
     }
 }
 

@@ -327,3 +327,52 @@ fn run_creates_the_output_folder() {
     assert!((rows[500][1] - 3f64.to_radians()).abs() < 1e-6);
     assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
 }
+
+/// `--energy` on the damped oscillator: the stored change equals the closed
+/// form's ½ k x² + ½ m v² at 5 s minus ½ k x0², no power is supplied, and the
+/// balance closes; a nonlinear spring makes the sum say it is incomplete.
+#[test]
+fn energy_balance_of_the_oscillator() {
+    let f = write("osc_energy.bg", OSC);
+    let out = bgc().args(["run", "--energy"]).arg(&f).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let value = |label: &str| -> f64 {
+        let line = text
+            .lines()
+            .find(|l| l.trim_start().starts_with(label))
+            .unwrap();
+        line.split_whitespace()
+            .find_map(|w| w.parse().ok())
+            .unwrap()
+    };
+    let (x, h) = (osc_exact(5.0), 1e-6);
+    let v = (osc_exact(5.0 + h) - osc_exact(5.0 - h)) / (2.0 * h);
+    let expected = 0.5 * 4.0 * x * x + 0.5 * v * v - 0.5 * 4.0 * 0.1 * 0.1;
+    let stored = value("stored (change)");
+    assert!(
+        (stored - expected).abs() < 1e-6 * 0.02,
+        "{stored} vs {expected}"
+    );
+    assert_eq!(value("supplied"), 0.0);
+    // dissipated = −stored up to the trapezoidal rule over 0.01 s samples
+    assert!((value("dissipated") + expected).abs() < 1e-4 * 0.02);
+    assert!(!text.contains("incomplete"), "{text}");
+
+    let nonlinear = OSC.replace(
+        "C spring = 1 / k { init q = x0 }",
+        "C spring { e = k * q + k * q^3; init q = x0 }",
+    );
+    let f = write("osc_energy_nl.bg", &nonlinear);
+    let out = bgc().args(["run", "--energy"]).arg(&f).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("incomplete"));
+}
