@@ -7,6 +7,7 @@
 
 mod native;
 mod pipeline;
+mod plotcmd;
 mod run;
 mod sweep;
 
@@ -98,6 +99,8 @@ enum Cmd {
     Run(run::RunArgs),
     /// Run a model over a grid or random sample of parameters, in parallel.
     Sweep(sweep::SweepArgs),
+    /// Plot the CSV results of several runs on shared axes.
+    Plot(plotcmd::PlotArgs),
 }
 
 fn main() -> ExitCode {
@@ -130,5 +133,6 @@ fn dispatch(cmd: Cmd) -> u8 {
         Cmd::Compile { file, output } => pipeline::cmd_compile(&file, output.as_deref()),
         Cmd::Run(args) => run::cmd_run(&args),
         Cmd::Sweep(args) => sweep::cmd_sweep(&args),
+        Cmd::Plot(args) => plotcmd::cmd_plot(&args),
     }
 }

@@ -376,3 +376,66 @@ fn energy_balance_of_the_oscillator() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("incomplete"));
 }
+
+/// `bgc plot` overlays the CSV results of two runs; bad input is a clear
+/// error with the file and line, or the column and the columns there are.
+#[test]
+fn plot_overlays_runs_and_reports_bad_input() {
+    let f = write("osc_plot.bg", OSC);
+    let (a, b) = (tmp("plot_a.csv"), tmp("plot_b.csv"));
+    for (out, k) in [(&a, "4"), (&b, "9")] {
+        let st = bgc()
+            .args(["run", "-q", "--set", &format!("k={k}"), "-o"])
+            .arg(out)
+            .arg(&f)
+            .status()
+            .unwrap();
+        assert!(st.success());
+    }
+    let png = tmp("plots/overlay.png");
+    let out = bgc()
+        .arg("plot")
+        .args([&a, &b])
+        .args(["--labels", "k=4,k=9", "--vars", "x", "--model"])
+        .arg(&f)
+        .arg("-o")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+
+    let out = bgc()
+        .arg("plot")
+        .arg(&a)
+        .args(["--vars", "nope", "-o"])
+        .arg(tmp("never.png"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("`nope` is not a column") && err.contains("t, x"),
+        "{err}"
+    );
+
+    let bad = write("bad.csv", "t,x\n0,1\n0.1,oops\n");
+    let out = bgc()
+        .arg("plot")
+        .arg(&bad)
+        .arg("-o")
+        .arg(tmp("never.png"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.csv:3: column `x`: `oops` is not a number"),
+        "{err}"
+    );
+}

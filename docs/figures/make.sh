@@ -18,6 +18,12 @@ for s in p1 p2 p3 p4 p5 s1; do
   $bgc run models/scenarios/$s.bg -q -o "$data/$s.csv" --plot $out/${s}_angle.png --vars phi_ref,phi,dp
 done
 
+# The five joints on shared axes (as the paper compares them)
+$bgc plot "$data"/p1.csv "$data"/p2.csv "$data"/p3.csv "$data"/p4.csv "$data"/p5.csv \
+  --labels "P1 ideal,P2 dead zone,P3 saturation,P4 reduced damping,P5 hard stop" \
+  --vars phi,dp --model models/scenarios/p1.bg --title "Pendulum load simulator: 3° step, five joints" \
+  -o $out/p_compare.png
+
 # Figs. 2, 12: the joint characteristics; sheet section 1: the valve characteristic
 $bgc run models/characteristics/joints.bg -q -o "$data/joints.csv" --plot $out/joint_characteristics.png \
   --x phi --vars tau_ideal,tau_dead_zone,tau_saturation,tau_hard_stop

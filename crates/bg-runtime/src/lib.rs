@@ -24,9 +24,9 @@ pub mod plot;
 pub mod solver;
 
 pub use model::*;
-pub use output::{write_csv, write_json, RunInfo};
+pub use output::{read_csv, write_csv, write_json, RunInfo};
 #[cfg(feature = "plot")]
-pub use plot::{plot, PlotError, PlotFormat, PlotLayout, PlotSpec, Series};
+pub use plot::{plot, plot_runs, PlotError, PlotFormat, PlotLayout, PlotSpec, Series};
 pub use solver::{
     simulate, simulate_from, CancelFlag, Method, OutputTimes, Progress, SimError, SimErrorKind,
     SimResult, SolverOptions, Stats, Trajectory,

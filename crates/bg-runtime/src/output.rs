@@ -130,6 +130,54 @@ pub fn csv_string(traj: &Trajectory, columns: &[String]) -> io::Result<String> {
     String::from_utf8(bytes).map_err(|e| io::Error::other(e.to_string()))
 }
 
+/// Read a CSV results file as written by [`write_csv`] (header `t,...`;
+/// any first column name is taken as the time axis): every other column
+/// becomes a state column of the returned [`Trajectory`]. Errors name the
+/// file, the line and the column.
+pub fn read_csv(path: &Path) -> Result<Trajectory, String> {
+    let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    csv_from_str(&text).map_err(|m| format!("{}:{m}", path.display()))
+}
+
+/// [`read_csv`] of text in memory; errors start with `LINE: `.
+pub fn csv_from_str(text: &str) -> Result<Trajectory, String> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(text.as_bytes());
+    let header = r.headers().map_err(|e| format!("1: {e}"))?.clone();
+    if header.is_empty() || header.iter().all(str::is_empty) {
+        return Err("1: no header line".into());
+    }
+    let names: Vec<String> = header.iter().map(|h| h.trim().to_string()).collect();
+    let mut traj = Trajectory {
+        state_names: names[1..].to_vec(),
+        ..Default::default()
+    };
+    for (k, rec) in r.records().enumerate() {
+        let line = k + 2;
+        let rec = rec.map_err(|e| format!("{line}: {e}"))?;
+        if rec.len() != names.len() {
+            return Err(format!(
+                "{line}: {} fields, the header has {}",
+                rec.len(),
+                names.len()
+            ));
+        }
+        let mut row = Vec::with_capacity(names.len());
+        for (j, f) in rec.iter().enumerate() {
+            let v: f64 = f
+                .trim()
+                .parse()
+                .map_err(|_| format!("{line}: column `{}`: `{f}` is not a number", names[j]))?;
+            row.push(v);
+        }
+        traj.times.push(row[0]);
+        traj.states.push(row[1..].to_vec());
+        traj.outputs.push(Vec::new());
+    }
+    Ok(traj)
+}
+
 /// Write the selected columns of `traj` as CSV to `path` (atomically).
 pub fn write_csv(path: &Path, traj: &Trajectory, columns: &[String]) -> io::Result<()> {
     write_atomic(path, csv_string(traj, columns)?.as_bytes())
@@ -200,4 +248,29 @@ pub fn write_json(
     columns: &[String],
 ) -> io::Result<()> {
     write_atomic(path, json_string(result, info, columns)?.as_bytes())
+}
+
+#[cfg(test)]
+mod read_tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trips_and_errors_name_the_line() {
+        let traj = Trajectory {
+            times: vec![0.0, 0.5],
+            states: vec![vec![1.0, -2.5e-7], vec![f64::NAN, 3.0]],
+            outputs: vec![vec![], vec![]],
+            state_names: vec!["x".into(), "v".into()],
+            output_names: vec![],
+        };
+        let text = csv_string(&traj, &[]).unwrap();
+        let back = csv_from_str(&text).unwrap();
+        assert_eq!(back.state_names, traj.state_names);
+        assert_eq!(back.times, traj.times);
+        assert_eq!(back.states[0], traj.states[0]);
+        assert!(back.states[1][0].is_nan());
+        let e = csv_from_str("t,x\n0,1\n0.1,oops\n").unwrap_err();
+        assert_eq!(e, "3: column `x`: `oops` is not a number");
+        assert!(csv_from_str("t,x\n0,1,2\n").unwrap_err().starts_with("2: "));
+    }
 }

@@ -134,6 +134,19 @@ fn perr<E: fmt::Display>(e: E) -> PlotError {
 /// the extension (`.png` or `.svg`). The file is written to a temporary
 /// name in the same folder and renamed into place.
 pub fn plot(path: &Path, traj: &Trajectory, spec: &PlotSpec) -> Result<(), PlotError> {
+    plot_runs(path, &[("", traj)], spec)
+}
+
+/// Draw the series of `spec` for several runs on shared axes (the paper's
+/// figures compare scenarios so): every run must have every series; a run's
+/// curves keep one colour across panels, and the legend names the run
+/// (`label`, or the series name when the label is empty and there is one
+/// run). Otherwise as [`plot`].
+pub fn plot_runs(
+    path: &Path,
+    runs: &[(&str, &Trajectory)],
+    spec: &PlotSpec,
+) -> Result<(), PlotError> {
     let format = PlotFormat::from_path(path).ok_or_else(|| {
         PlotError(format!(
             "`{}`: extension must be .png or .svg",
@@ -144,19 +157,29 @@ pub fn plot(path: &Path, traj: &Trajectory, spec: &PlotSpec) -> Result<(), PlotE
     if spec.series.is_empty() {
         return Err(PlotError("no series to plot".into()));
     }
-    if traj.is_empty() {
+    if runs.is_empty() || runs.iter().all(|(_, t)| t.is_empty()) {
         return Err(PlotError("empty trajectory".into()));
     }
-    let mut data = Vec::with_capacity(spec.series.len());
-    for s in &spec.series {
-        let v = traj.column(&s.name).ok_or_else(|| {
-            PlotError(format!(
-                "unknown column `{}` (known: {})",
-                s.name,
-                traj.column_names().join(", ")
-            ))
-        })?;
-        data.push(v);
+    // data[run][series]
+    let mut data = Vec::with_capacity(runs.len());
+    for (label, traj) in runs {
+        let mut cols = Vec::with_capacity(spec.series.len());
+        for s in &spec.series {
+            let v = traj.column(&s.name).ok_or_else(|| {
+                let which = if label.is_empty() {
+                    String::new()
+                } else {
+                    format!(" in `{label}`")
+                };
+                PlotError(format!(
+                    "unknown column `{}`{which} (known: {})",
+                    s.name,
+                    traj.column_names().join(", ")
+                ))
+            })?;
+            cols.push(v);
+        }
+        data.push(cols);
     }
     let mut units: Vec<&str> = spec.series.iter().map(|s| s.unit.as_str()).collect();
     units.sort_unstable();
@@ -164,7 +187,7 @@ pub fn plot(path: &Path, traj: &Trajectory, spec: &PlotSpec) -> Result<(), PlotE
     let stacked = match spec.layout {
         PlotLayout::Stacked => spec.series.len() > 1,
         PlotLayout::Overlay => false,
-        PlotLayout::Auto => units.len() > 1,
+        PlotLayout::Auto => units.len() > 1 || (runs.len() > 1 && spec.series.len() > 1),
     };
     let (w, h) = (spec.width.max(200), spec.height.max(150));
     let h = if stacked {
@@ -180,11 +203,11 @@ pub fn plot(path: &Path, traj: &Trajectory, spec: &PlotSpec) -> Result<(), PlotE
     let res = match format {
         PlotFormat::Png => {
             let root = BitMapBackend::new(&tmp, (w, h)).into_drawing_area();
-            draw(root, traj, spec, &data, stacked)
+            draw(root, runs, spec, &data, stacked)
         }
         PlotFormat::Svg => {
             let root = SVGBackend::new(&tmp, (w, h)).into_drawing_area();
-            draw(root, traj, spec, &data, stacked)
+            draw(root, runs, spec, &data, stacked)
         }
     };
     let res = res.and_then(|()| {
@@ -235,19 +258,19 @@ fn axis_label(name: Option<&str>, unit: &str) -> String {
 
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
-    traj: &Trajectory,
+    runs: &[(&str, &Trajectory)],
     spec: &PlotSpec,
-    data: &[Vec<f64>],
+    data: &[Vec<Vec<f64>>],
     stacked: bool,
 ) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(perr)?;
-    let t = &traj.times;
     // the horizontal range from the data (times, or another column with --x)
-    let (t0, t1) = t
+    let (t0, t1) = runs
         .iter()
+        .flat_map(|(_, tr)| tr.times.iter())
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
             (lo.min(v), hi.max(v))
@@ -260,9 +283,13 @@ where
     } else {
         vec![(0..spec.series.len()).collect()]
     };
+    let many = runs.len() > 1;
     let areas = root.split_evenly((panels.len(), 1));
     for (p, (area, members)) in areas.iter().zip(panels.iter()).enumerate() {
-        let cols: Vec<&[f64]> = members.iter().map(|&i| data[i].as_slice()).collect();
+        let cols: Vec<&[f64]> = data
+            .iter()
+            .flat_map(|run| members.iter().map(move |&i| run[i].as_slice()))
+            .collect();
         let (y0, y1) = range(&cols);
         let mut builder = ChartBuilder::on(area);
         builder
@@ -296,21 +323,30 @@ where
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(perr)?;
-        for &i in members {
-            let color = Palette99::pick(i).to_rgba();
-            let pts: Vec<(f64, f64)> = t
-                .iter()
-                .zip(data[i].iter())
-                .filter(|(a, b)| a.is_finite() && b.is_finite())
-                .map(|(a, b)| (*a, *b))
-                .collect();
-            chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                .map_err(perr)?
-                .label(spec.series[i].name.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
-                });
+        for (r, (label, traj)) in runs.iter().enumerate() {
+            for &i in members {
+                let color = pick_color(if many { r } else { i });
+                let pts: Vec<(f64, f64)> = traj
+                    .times
+                    .iter()
+                    .zip(data[r][i].iter())
+                    .filter(|(a, b)| a.is_finite() && b.is_finite())
+                    .map(|(a, b)| (*a, *b))
+                    .collect();
+                let name = &spec.series[i].name;
+                let legend = match (label.is_empty(), members.len() > 1) {
+                    (true, _) => name.clone(),
+                    (false, true) => format!("{name} ({label})"),
+                    (false, false) => (*label).to_string(),
+                };
+                chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(perr)?
+                    .label(legend)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                    });
+            }
         }
         chart
             .configure_series_labels()
@@ -323,6 +359,24 @@ where
     }
     root.present().map_err(perr)?;
     Ok(())
+}
+
+/// Ten colours that stay apart on white (the Tableau 10 palette), cycled.
+fn pick_color(i: usize) -> RGBAColor {
+    const C: [(u8, u8, u8); 10] = [
+        (31, 119, 180),
+        (255, 127, 14),
+        (44, 160, 44),
+        (214, 39, 40),
+        (148, 103, 189),
+        (140, 86, 75),
+        (227, 119, 194),
+        (127, 127, 127),
+        (188, 189, 34),
+        (23, 190, 207),
+    ];
+    let (r, g, b) = C[i % C.len()];
+    RGBColor(r, g, b).to_rgba()
 }
 
 /// Round tick values that are zero up to rounding (1.4e-17 on a ±0.1 axis).
