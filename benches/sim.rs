@@ -8,7 +8,8 @@
 //! Both tools restart at the input step (P1: t = 20 ms, H1: 10 ms).
 //!
 //! ```text
-//! cargo bench --bench sim                     # tables, and RESULT lines
+//! cargo bench --bench sim --features bench-diffsol   # tables, and RESULT lines
+//! cargo bench --bench sim                     # bgc's solvers only
 //! cargo bench --bench sim -- --write-ref      # bench/data/ref_{p1,h1}.csv
 //! ```
 //! The RESULT lines (`RESULT model tool method rtol seconds error steps
@@ -32,11 +33,7 @@ mod gen_h1 {
 
 use bg_runtime::{simulate, Method, Model, OutputTimes, SolverOptions};
 use common::{fmt_time, table};
-use diffsol::matrix::MatrixCommon;
-use diffsol::vector::VectorView;
-use diffsol::{DenseMatrix, NalgebraLU, NalgebraMat, OdeBuilder, OdeSolverMethod, Vector};
 use reference::{Case, Scenario};
-use std::cell::RefCell;
 use std::fmt::Write as _;
 
 const DT_OUT: f64 = 1e-3;
@@ -45,10 +42,6 @@ const DT_OUT: f64 = 1e-3;
 struct Ref {
     times: Vec<f64>,
     states: Vec<Vec<f64>>,
-}
-
-fn next_below(x: f64) -> f64 {
-    f64::from_bits(x.to_bits() - 1)
 }
 
 /// One run's outcome.
@@ -114,144 +107,161 @@ fn bgc_run<M: Model>(m: &M, method: Method, rtol: f64, scale: &[f64], r: &Ref, r
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-enum Ds {
-    Bdf,
-    Esdirk34,
-    Tsit45,
-}
+/// The diffsol contenders: only with `--features bench-diffsol` (diffsol
+/// brings faer and its kernels, a third of the workspace's compile time, so
+/// the default build and CI leave it out).
+#[cfg(feature = "bench-diffsol")]
+mod ds {
+    use super::{common, outputs_of, Ref, Run};
+    use bg_runtime::Model;
+    use diffsol::matrix::MatrixCommon;
+    use diffsol::vector::VectorView;
+    use diffsol::{DenseMatrix, NalgebraLU, NalgebraMat, OdeBuilder, OdeSolverMethod, Vector};
+    use std::cell::RefCell;
 
-/// Solve with diffsol on `m`'s right-hand side and analytic Jacobian (J·v
-/// from the full Jacobian, recomputed only when (t, y) changes), restarting
-/// at `t_disc`. Returns the states at `times`, steps and rhs evaluations.
-fn diffsol_solve<M: Model>(
-    m: &M,
-    which: Ds,
-    rtol: f64,
-    atol: &[f64],
-    times: &[f64],
-    t_disc: f64,
-) -> Result<(Vec<Vec<f64>>, usize, usize), String> {
-    let n = m.n_states();
-    let mut y0 = vec![0.0; n];
-    m.initial_state(&mut y0);
-    let t_end = *times.last().unwrap();
-    let mut rows = vec![y0.clone()];
-    let (mut steps, mut nrhs) = (0usize, 0usize);
-    let counter = RefCell::new(0usize);
-    let segments = [(0.0, t_disc, true), (t_disc, t_end, false)];
-    for (a, b, first) in segments {
-        let mut teval: Vec<f64> = times
-            .iter()
-            .copied()
-            .filter(|&t| t > a + 1e-12 && t < b - 1e-12)
-            .collect();
-        teval.push(b);
-        let clamp = move |t: f64| {
-            if first {
-                t.min(next_below(b))
-            } else {
-                t.max(a)
-            }
-        };
-        let cache = RefCell::new((f64::NAN, vec![f64::NAN; n], vec![0.0; n * n]));
-        let y_start = rows.last().unwrap().clone();
-        let problem = OdeBuilder::<NalgebraMat<f64>>::new()
-            .t0(a)
-            .rtol(rtol)
-            .atol(atol.to_vec())
-            .rhs_implicit(
-                |x: &[f64], _p: &[f64], t: f64, y: &mut [f64]| {
-                    *counter.borrow_mut() += 1;
-                    let _ = m.rhs(clamp(t), x, y);
-                },
-                |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
-                    let mut c = cache.borrow_mut();
-                    let (tc, xc, jac) = &mut *c;
-                    if *tc != t || xc.as_slice() != x {
-                        let _ = m.jacobian(clamp(t), x, jac);
-                        *tc = t;
-                        xc.copy_from_slice(x);
-                    }
-                    for i in 0..n {
-                        let mut s = 0.0;
-                        for j in 0..n {
-                            s += jac[i * n + j] * v[j];
+    fn next_below(x: f64) -> f64 {
+        f64::from_bits(x.to_bits() - 1)
+    }
+
+    #[derive(Clone, Copy, Debug)]
+    pub enum Ds {
+        Bdf,
+        Esdirk34,
+        Tsit45,
+    }
+
+    /// Solve with diffsol on `m`'s right-hand side and analytic Jacobian (J·v
+    /// from the full Jacobian, recomputed only when (t, y) changes), restarting
+    /// at `t_disc`. Returns the states at `times`, steps and rhs evaluations.
+    fn diffsol_solve<M: Model>(
+        m: &M,
+        which: Ds,
+        rtol: f64,
+        atol: &[f64],
+        times: &[f64],
+        t_disc: f64,
+    ) -> Result<(Vec<Vec<f64>>, usize, usize), String> {
+        let n = m.n_states();
+        let mut y0 = vec![0.0; n];
+        m.initial_state(&mut y0);
+        let t_end = *times.last().unwrap();
+        let mut rows = vec![y0.clone()];
+        let (mut steps, mut nrhs) = (0usize, 0usize);
+        let counter = RefCell::new(0usize);
+        let segments = [(0.0, t_disc, true), (t_disc, t_end, false)];
+        for (a, b, first) in segments {
+            let mut teval: Vec<f64> = times
+                .iter()
+                .copied()
+                .filter(|&t| t > a + 1e-12 && t < b - 1e-12)
+                .collect();
+            teval.push(b);
+            let clamp = move |t: f64| {
+                if first {
+                    t.min(next_below(b))
+                } else {
+                    t.max(a)
+                }
+            };
+            let cache = RefCell::new((f64::NAN, vec![f64::NAN; n], vec![0.0; n * n]));
+            let y_start = rows.last().unwrap().clone();
+            let problem = OdeBuilder::<NalgebraMat<f64>>::new()
+                .t0(a)
+                .rtol(rtol)
+                .atol(atol.to_vec())
+                .rhs_implicit(
+                    |x: &[f64], _p: &[f64], t: f64, y: &mut [f64]| {
+                        *counter.borrow_mut() += 1;
+                        let _ = m.rhs(clamp(t), x, y);
+                    },
+                    |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
+                        let mut c = cache.borrow_mut();
+                        let (tc, xc, jac) = &mut *c;
+                        if *tc != t || xc.as_slice() != x {
+                            let _ = m.jacobian(clamp(t), x, jac);
+                            *tc = t;
+                            xc.copy_from_slice(x);
                         }
-                        y[i] = s;
-                    }
-                },
-            )
-            .init(
-                move |_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(&y_start),
-                n,
-            )
-            .build()
-            .map_err(|e| e.to_string())?;
-        let (soln, st) = match which {
-            Ds::Bdf => {
-                let mut s = problem
-                    .bdf::<NalgebraLU<f64>>()
-                    .map_err(|e| e.to_string())?;
-                let (soln, _) = s.solve_dense(&teval).map_err(|e| e.to_string())?;
-                (soln, s.get_statistics().number_of_steps)
+                        for i in 0..n {
+                            let mut s = 0.0;
+                            for j in 0..n {
+                                s += jac[i * n + j] * v[j];
+                            }
+                            y[i] = s;
+                        }
+                    },
+                )
+                .init(
+                    move |_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(&y_start),
+                    n,
+                )
+                .build()
+                .map_err(|e| e.to_string())?;
+            let (soln, st) = match which {
+                Ds::Bdf => {
+                    let mut s = problem
+                        .bdf::<NalgebraLU<f64>>()
+                        .map_err(|e| e.to_string())?;
+                    let (soln, _) = s.solve_dense(&teval).map_err(|e| e.to_string())?;
+                    (soln, s.get_statistics().number_of_steps)
+                }
+                Ds::Esdirk34 => {
+                    let mut s = problem
+                        .esdirk34::<NalgebraLU<f64>>()
+                        .map_err(|e| e.to_string())?;
+                    let (soln, _) = s.solve_dense(&teval).map_err(|e| e.to_string())?;
+                    (soln, s.get_statistics().number_of_steps)
+                }
+                Ds::Tsit45 => {
+                    let mut s = problem.tsit45().map_err(|e| e.to_string())?;
+                    let (soln, _) = s.solve_dense(&teval).map_err(|e| e.to_string())?;
+                    (soln, s.get_statistics().number_of_steps)
+                }
+            };
+            steps += st;
+            for i in 0..soln.ncols() {
+                rows.push(soln.column(i).into_owned().clone_as_vec());
             }
-            Ds::Esdirk34 => {
-                let mut s = problem
-                    .esdirk34::<NalgebraLU<f64>>()
-                    .map_err(|e| e.to_string())?;
-                let (soln, _) = s.solve_dense(&teval).map_err(|e| e.to_string())?;
-                (soln, s.get_statistics().number_of_steps)
-            }
-            Ds::Tsit45 => {
-                let mut s = problem.tsit45().map_err(|e| e.to_string())?;
-                let (soln, _) = s.solve_dense(&teval).map_err(|e| e.to_string())?;
-                (soln, s.get_statistics().number_of_steps)
-            }
-        };
-        steps += st;
-        for i in 0..soln.ncols() {
-            rows.push(soln.column(i).into_owned().clone_as_vec());
         }
+        nrhs += *counter.borrow();
+        // The first segment's last column (t_disc) is a sample time too.
+        if rows.len() != times.len() {
+            return Err(format!("{} samples, expected {}", rows.len(), times.len()));
+        }
+        Ok((rows, steps, nrhs))
     }
-    nrhs += *counter.borrow();
-    // The first segment's last column (t_disc) is a sample time too.
-    if rows.len() != times.len() {
-        return Err(format!("{} samples, expected {}", rows.len(), times.len()));
-    }
-    Ok((rows, steps, nrhs))
-}
 
-fn diffsol_run<M: Model>(
-    m: &M,
-    which: Ds,
-    rtol: f64,
-    scale: &[f64],
-    t_disc: f64,
-    r: &Ref,
-    reps: usize,
-) -> Run {
-    let atol = common::atol_from_scale(rtol, scale);
-    match diffsol_solve(m, which, rtol, &atol, &r.times, t_disc) {
-        Ok((rows, steps, rhs)) => {
-            let secs = common::time_runs(reps, || {
-                diffsol_solve(m, which, rtol, &atol, &r.times, t_disc).map(|x| x.1)
-            });
-            let out = outputs_of(m, &r.times, &rows);
-            Run {
-                secs,
-                err: common::max_rel_error(&r.states, &out),
-                steps,
-                rhs,
+    pub fn diffsol_run<M: Model>(
+        m: &M,
+        which: Ds,
+        rtol: f64,
+        scale: &[f64],
+        t_disc: f64,
+        r: &Ref,
+        reps: usize,
+    ) -> Run {
+        let atol = common::atol_from_scale(rtol, scale);
+        match diffsol_solve(m, which, rtol, &atol, &r.times, t_disc) {
+            Ok((rows, steps, rhs)) => {
+                let secs = common::time_runs(reps, || {
+                    diffsol_solve(m, which, rtol, &atol, &r.times, t_disc).map(|x| x.1)
+                });
+                let out = outputs_of(m, &r.times, &rows);
+                Run {
+                    secs,
+                    err: common::max_rel_error(&r.states, &out),
+                    steps,
+                    rhs,
+                }
             }
-        }
-        Err(e) => {
-            eprintln!("diffsol {which:?} rtol {rtol:e} failed: {e}");
-            Run {
-                secs: f64::NAN,
-                err: f64::INFINITY,
-                steps: 0,
-                rhs: 0,
+            Err(e) => {
+                eprintln!("diffsol {which:?} rtol {rtol:e} failed: {e}");
+                Run {
+                    secs: f64::NAN,
+                    err: f64::INFINITY,
+                    steps: 0,
+                    rhs: 0,
+                }
             }
         }
     }
@@ -321,22 +331,26 @@ fn bench_model<G: Model>(
                 "rodas4",
                 bgc_run(&eval, Method::Rodas, rtol, &scale, r, reps),
             ),
-            (
-                "diffsol",
-                "bdf",
-                diffsol_run(gen, Ds::Bdf, rtol, &scale, t_disc, r, reps),
-            ),
-            (
-                "diffsol",
-                "esdirk34",
-                diffsol_run(gen, Ds::Esdirk34, rtol, &scale, t_disc, r, reps),
-            ),
-            (
-                "diffsol",
-                "tsit45",
-                diffsol_run(gen, Ds::Tsit45, rtol, &scale, t_disc, r, reps),
-            ),
         ];
+        #[cfg(feature = "bench-diffsol")]
+        let runs = {
+            use ds::{diffsol_run, Ds};
+            let mut runs = runs;
+            for (m, which) in [
+                ("bdf", Ds::Bdf),
+                ("esdirk34", Ds::Esdirk34),
+                ("tsit45", Ds::Tsit45),
+            ] {
+                runs.push((
+                    "diffsol",
+                    m,
+                    diffsol_run(gen, which, rtol, &scale, t_disc, r, reps),
+                ));
+            }
+            runs
+        };
+        #[cfg(not(feature = "bench-diffsol"))]
+        let _ = t_disc;
         let base = runs[0].2.secs;
         for (tool, method, run) in &runs {
             rows.push(vec![

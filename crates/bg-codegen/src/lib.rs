@@ -6,10 +6,12 @@
 //! common-subexpression elimination by construction), with derivative
 //! causality and algebraic loops resolved; then its symbolic Jacobian,
 //! emitted Rust (for build.rs and the proc macro) or a compact program for
-//! direct evaluation by `bgc run`.
+//! direct evaluation by `bgc run` (module `eval`, the default feature `eval`,
+//! the only part that depends on `bg-runtime`).
 
 pub mod build;
 pub mod derive;
+#[cfg(feature = "eval")]
 pub mod eval;
 pub mod expr;
 pub mod print;

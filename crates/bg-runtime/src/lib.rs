@@ -12,8 +12,8 @@
 //!
 //! [`output`] writes trajectories as CSV or JSON (atomically: temporary file,
 //! fsync, rename); [`plot`] draws chosen variables against time into PNG or
-//! SVG with an embedded font (no system font libraries); it is the default
-//! feature `plot`, which generated models need not carry.
+//! SVG with an embedded font (no system font libraries); it is the feature
+//! `plot`, which generated models need not carry.
 //!
 //! Architecture invariant: this crate does not depend on the compiler.
 

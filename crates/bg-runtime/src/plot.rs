@@ -202,8 +202,12 @@ pub fn plot_runs(
     let tmp = temp_path(path, ext).map_err(perr)?;
     let res = match format {
         PlotFormat::Png => {
-            let root = BitMapBackend::new(&tmp, (w, h)).into_drawing_area();
-            draw(root, runs, spec, &data, stacked)
+            let mut rgb = vec![0u8; w as usize * h as usize * 3];
+            let drawn = {
+                let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+                draw(root, runs, spec, &data, stacked)
+            };
+            drawn.and_then(|()| write_png(&tmp, w, h, &rgb))
         }
         PlotFormat::Svg => {
             let root = SVGBackend::new(&tmp, (w, h)).into_drawing_area();
@@ -222,6 +226,19 @@ pub fn plot_runs(
     res?;
     sync_dir(path);
     Ok(())
+}
+
+/// Encode an RGB buffer as PNG into `path`.
+fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), PlotError> {
+    let file = std::fs::File::create(path).map_err(perr)?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    enc.set_compression(png::Compression::Best);
+    let mut writer = enc.write_header().map_err(perr)?;
+    writer.write_image_data(rgb).map_err(perr)?;
+    writer.finish().map_err(perr)
 }
 
 fn range(values: &[&[f64]]) -> (f64, f64) {
