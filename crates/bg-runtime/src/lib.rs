@@ -4,7 +4,9 @@
 //! evaluator of `bgc run`) and integrates it with [`simulate`]: fixed-step
 //! RK4, Dormand–Prince 5(4) with PI step control and dense output, and the
 //! stiff Rosenbrock method RODAS4 using the model's Jacobian (or finite
-//! differences). Hands back a [`SimResult`]: a [`Trajectory`] sampled at the
+//! differences), factorised densely, or with a banded LU in reverse
+//! Cuthill–McKee order when the model gives its sparsity pattern
+//! ([`linalg`]). Hands back a [`SimResult`]: a [`Trajectory`] sampled at the
 //! requested output times, solver [`Stats`], and on failure a [`SimError`]
 //! that says where and why, together with the trajectory computed up to that
 //! point. Declared input discontinuities are hit exactly and the method is
@@ -16,6 +18,7 @@
 //!
 //! Architecture invariant: this crate does not depend on the compiler.
 
+pub mod linalg;
 pub mod model;
 pub mod output;
 pub mod plot;
@@ -25,6 +28,6 @@ pub use model::*;
 pub use output::{write_csv, write_json, RunInfo};
 pub use plot::{plot, PlotError, PlotFormat, PlotLayout, PlotSpec, Series};
 pub use solver::{
-    simulate, simulate_from, CancelFlag, Method, OutputTimes, Progress, SimError, SimErrorKind,
-    SimResult, SolverOptions, Stats, Trajectory,
+    simulate, simulate_from, CancelFlag, LinearSolver, Method, OutputTimes, Progress, SimError,
+    SimErrorKind, SimResult, SolverOptions, Stats, Trajectory,
 };

@@ -14,6 +14,18 @@
 //!   `Ok(true)`, else forward finite differences; `∂f/∂t` by a forward (or,
 //!   at the end of a segment, backward) difference.
 //!
+//!   When the model gives its Jacobian's sparsity pattern
+//!   ([`Model::jacobian_pattern`]), the Jacobian is kept as values in
+//!   pattern order ([`Model::jacobian_values`], else finite differences
+//!   with one rhs per group of columns sharing no row), the states are
+//!   renumbered by reverse Cuthill–McKee, and when the resulting band is
+//!   narrow (`4·(2·kl + ku + 1) ≤ n`, `n ≥` [`BANDED_MIN_STATES`]) the
+//!   iteration matrix is factorised by a banded LU
+//!   ([`crate::linalg::BandLu`]): memory and cost per step linear in `n`,
+//!   no state limit. Otherwise the dense LU ([`crate::linalg::DenseLu`],
+//!   the same arithmetic as nalgebra's, in place) is used, up to
+//!   [`RODAS_MAX_STATES`] states. [`Stats::linear_solver`] says which.
+//!
 //! The driver splits `[t_start, t_end]` at [`Model::discontinuities`] and
 //! restarts the method at each (fresh initial step, fresh `f(t, y)`), so no
 //! step straddles a jump. Output times are interpolated with each method's
@@ -22,8 +34,8 @@
 // Method coefficients are kept digit for digit as published.
 #![allow(clippy::excessive_precision)]
 
+use crate::linalg::{bandwidth, color_columns, invert, rcm, BandLu, DenseLu};
 use crate::model::{Model, RhsError};
-use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -256,6 +268,37 @@ pub struct Stats {
     pub jac_evals: usize,
     /// LU factorisations.
     pub factorizations: usize,
+    /// The linear solver RODAS used for the iteration matrix (`None` for
+    /// the explicit methods).
+    #[serde(default)]
+    pub linear_solver: LinearSolver,
+    /// Right-hand sides per finite-difference Jacobian: `n` without a
+    /// sparsity pattern, the number of column groups with one; 0 when the
+    /// Jacobian is analytic or not needed.
+    #[serde(default)]
+    pub fd_groups: usize,
+}
+
+/// How RODAS solves with its iteration matrix `W = I/(γh) − J`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LinearSolver {
+    /// No linear algebra (explicit method).
+    #[default]
+    None,
+    /// Dense LU with partial pivoting (`n²` storage, `n³/3` per
+    /// factorisation): models without a sparsity pattern, small models, and
+    /// patterns with a wide band.
+    Dense,
+    /// Banded LU with partial pivoting after a reverse Cuthill–McKee
+    /// reordering of the Jacobian's sparsity pattern: `lower` sub- and
+    /// `upper` superdiagonals in that order (cost linear in `n` for a fixed
+    /// bandwidth).
+    Banded {
+        /// Subdiagonals.
+        lower: usize,
+        /// Superdiagonals.
+        upper: usize,
+    },
 }
 
 /// Why a simulation stopped early.
@@ -419,9 +462,13 @@ const DP_FACMAX: f64 = 10.0;
 const DP_BETA: f64 = 0.04;
 const RO_FACMIN: f64 = 0.2;
 const RO_FACMAX: f64 = 6.0;
-/// Largest model RODAS takes: it stores two dense n×n matrices (the
-/// Jacobian and the iteration matrix) and factorises one per step.
+/// Largest model RODAS takes with the dense LU: it stores two dense n×n
+/// matrices (the Jacobian and the iteration matrix) and factorises one per
+/// step. Models with a narrow-banded sparsity pattern
+/// ([`Model::jacobian_pattern`]) take the banded LU and have no such limit.
 pub const RODAS_MAX_STATES: usize = 5000;
+/// Smallest model for which RODAS considers the banded LU.
+pub const BANDED_MIN_STATES: usize = 32;
 /// Relative step-size floor: `h < UNDERFLOW·|t|` is an underflow.
 const UNDERFLOW: f64 = 1e-14;
 
@@ -447,6 +494,162 @@ enum Reject {
     Singular,
 }
 
+/// A Jacobian given by its sparsity pattern: values in pattern order and
+/// what finite differences need, computed once per simulation.
+struct SparseJac {
+    pattern: Vec<(usize, usize)>,
+    vals: Vec<f64>,
+    /// Columns of each finite-difference group (no two share a row).
+    groups: Vec<Vec<usize>>,
+    /// Pattern entries of column `j`: `col_ent[col_ptr[j]..col_ptr[j + 1]]`.
+    col_ptr: Vec<usize>,
+    col_ent: Vec<usize>,
+    /// Finite-difference increment per column (scratch).
+    dj: Vec<f64>,
+}
+
+/// The iteration matrix and its factors.
+#[derive(Default)]
+enum Lin {
+    /// Explicit methods.
+    #[default]
+    None,
+    /// Assembled from the dense `Work::jac`.
+    Dense(DenseLu),
+    /// Assembled from the pattern values, rows and columns renumbered by
+    /// `perm` (`perm[new] = old`).
+    Banded {
+        lu: BandLu,
+        perm: Vec<usize>,
+        /// Storage position of each pattern entry (`usize::MAX`: ignored).
+        pos: Vec<usize>,
+        /// Storage position of each diagonal entry.
+        dpos: Vec<usize>,
+        tmp: Vec<f64>,
+    },
+}
+
+impl Lin {
+    /// Solve with the factors in place; `false` on a zero pivot.
+    fn solve(&mut self, b: &mut [f64]) -> bool {
+        match self {
+            Lin::None => true,
+            Lin::Dense(lu) => lu.solve(b),
+            Lin::Banded { lu, perm, tmp, .. } => {
+                for (t, &p) in tmp.iter_mut().zip(perm.iter()) {
+                    *t = b[p];
+                }
+                lu.solve(tmp);
+                for (t, &p) in tmp.iter().zip(perm.iter()) {
+                    b[p] = *t;
+                }
+                true
+            }
+        }
+    }
+}
+
+/// Choose RODAS's linear solver from the model's sparsity pattern: banded
+/// when the pattern exists and its reverse Cuthill–McKee bandwidth is small
+/// beside `n`, dense otherwise (refused beyond [`RODAS_MAX_STATES`]).
+fn setup_linear<M: Model + ?Sized>(
+    model: &M,
+    n: usize,
+) -> Result<(Lin, Option<SparseJac>, LinearSolver), String> {
+    let too_big = |n: usize| {
+        format!(
+            "rodas works with dense {n}×{n} matrices ({:.1} GB) and is limited to {RODAS_MAX_STATES} states \
+             unless the model's Jacobian pattern is banded; use dopri5 or rk4 for this model",
+            2.0 * 8.0 * (n as f64).powi(2) / 1e9
+        )
+    };
+    let Some(pattern) = model.jacobian_pattern() else {
+        if n > RODAS_MAX_STATES {
+            return Err(too_big(n));
+        }
+        return Ok((Lin::Dense(DenseLu::new(n)), None, LinearSolver::Dense));
+    };
+    let valid: Vec<(usize, usize)> = pattern
+        .iter()
+        .copied()
+        .filter(|&(i, j)| i < n && j < n)
+        .collect();
+    let perm = rcm(n, &valid);
+    let inv = invert(&perm);
+    let (kl, ku) = bandwidth(&valid, Some(&inv));
+    let width = 2 * kl + ku + 1;
+    let banded = (n >= BANDED_MIN_STATES && 4 * width <= n)
+        || (n > RODAS_MAX_STATES && width * n <= 2 * RODAS_MAX_STATES * RODAS_MAX_STATES);
+    if !banded && n > RODAS_MAX_STATES {
+        return Err(too_big(n));
+    }
+    let order: Vec<usize> = if banded {
+        perm.clone()
+    } else {
+        (0..n).collect()
+    };
+    let (color, ncolors) = color_columns(n, &valid, &order);
+    let mut groups = vec![Vec::new(); ncolors];
+    for &j in &order {
+        groups[color[j]].push(j);
+    }
+    let mut col_ptr = vec![0usize; n + 1];
+    for &(i, j) in &pattern {
+        if i < n && j < n {
+            col_ptr[j + 1] += 1;
+        }
+    }
+    for j in 0..n {
+        col_ptr[j + 1] += col_ptr[j];
+    }
+    let mut fill = col_ptr.clone();
+    let mut col_ent = vec![0usize; col_ptr[n]];
+    for (k, &(i, j)) in pattern.iter().enumerate() {
+        if i < n && j < n {
+            col_ent[fill[j]] = k;
+            fill[j] += 1;
+        }
+    }
+    let sp = SparseJac {
+        vals: vec![0.0; pattern.len()],
+        pattern,
+        groups,
+        col_ptr,
+        col_ent,
+        dj: vec![0.0; n],
+    };
+    if !banded {
+        return Ok((Lin::Dense(DenseLu::new(n)), Some(sp), LinearSolver::Dense));
+    }
+    let lu = BandLu::new(n, kl, ku);
+    let pos = sp
+        .pattern
+        .iter()
+        .map(|&(i, j)| {
+            if i < n && j < n {
+                lu.index(inv[i], inv[j]).expect("entry inside the band")
+            } else {
+                usize::MAX
+            }
+        })
+        .collect();
+    let dpos = (0..n).map(|a| lu.index(a, a).expect("diagonal")).collect();
+    Ok((
+        Lin::Banded {
+            lu,
+            perm,
+            pos,
+            dpos,
+            tmp: vec![0.0; n],
+        },
+        Some(sp),
+        LinearSolver::Banded {
+            lower: kl,
+            upper: ku,
+        },
+    ))
+}
+
 struct Work<'m, M: Model + ?Sized> {
     model: &'m M,
     n: usize,
@@ -459,11 +662,15 @@ struct Work<'m, M: Model + ?Sized> {
     /// Dense-output coefficients of the last accepted step.
     cont: Vec<Vec<f64>>,
     // Rodas
+    /// Dense row-major Jacobian (dense linear solver only; else empty).
     jac: Vec<f64>,
+    /// The sparsity pattern and the Jacobian's values in its order.
+    sp: Option<SparseJac>,
+    /// The factorised iteration matrix.
+    lin: Lin,
     ft: Vec<f64>,
     ftmp: Vec<f64>,
-    w: DMatrix<f64>,
-    rhsv: DVector<f64>,
+    rhsv: Vec<f64>,
     jac_current: bool,
     analytic_jac: Option<bool>,
     /// Largest time the rhs may see in the current segment.
@@ -695,11 +902,19 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
     // ---- RODAS4 ------------------------------------------------------------
 
     fn jacobian(&mut self, t: f64, y: &[f64], f0: &[f64]) -> Result<Attempt, RhsError> {
-        let n = self.n;
         self.stats.jac_evals += 1;
+        if let Some(mut sp) = self.sp.take() {
+            let r = self.sparse_jacobian(&mut sp, t, y, f0);
+            self.sp = Some(sp);
+            return r;
+        }
+        let n = self.n;
         if self.analytic_jac != Some(false) {
             let has = self.model.jacobian(t, y, &mut self.jac)?;
             self.analytic_jac = Some(has);
+            if !has {
+                self.stats.fd_groups = n;
+            }
         }
         if self.analytic_jac != Some(true) {
             // Forward differences, column by column.
@@ -732,6 +947,76 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
                 .filter(|&i| (0..n).any(|j| !self.jac[i * n + j].is_finite()))
                 .collect();
             return Ok(Attempt::NonFinite(bad));
+        }
+        Ok(Attempt::Done(0.0))
+    }
+
+    /// The Jacobian in pattern order: [`Model::jacobian_values`], else
+    /// forward differences with one rhs per column group. Scattered into
+    /// the dense `jac` when the linear solver is dense.
+    fn sparse_jacobian(
+        &mut self,
+        sp: &mut SparseJac,
+        t: f64,
+        y: &[f64],
+        f0: &[f64],
+    ) -> Result<Attempt, RhsError> {
+        let n = self.n;
+        if self.analytic_jac != Some(false) {
+            let has = self.model.jacobian_values(t, y, &mut sp.vals)?;
+            self.analytic_jac = Some(has);
+            if !has {
+                self.stats.fd_groups = sp.groups.len();
+            }
+        }
+        if self.analytic_jac != Some(true) {
+            let sq = f64::EPSILON.sqrt();
+            let mut yt = std::mem::take(&mut self.ytmp);
+            let mut ft = std::mem::take(&mut self.ftmp);
+            yt.copy_from_slice(y);
+            let mut res = Ok(());
+            for g in &sp.groups {
+                for &j in g {
+                    let scale = y[j].abs().max(self.atol[j] / self.rtol.max(f64::EPSILON));
+                    let d = sq * scale.max(f64::MIN_POSITIVE);
+                    yt[j] = y[j] + d;
+                    sp.dj[j] = yt[j] - y[j];
+                }
+                if let Err(e) = self.eval(t, &yt, &mut ft) {
+                    res = Err(e);
+                    break;
+                }
+                for &j in g {
+                    for &k in &sp.col_ent[sp.col_ptr[j]..sp.col_ptr[j + 1]] {
+                        let i = sp.pattern[k].0;
+                        sp.vals[k] = (ft[i] - f0[i]) / sp.dj[j];
+                    }
+                    yt[j] = y[j];
+                }
+            }
+            self.ytmp = yt;
+            self.ftmp = ft;
+            res?;
+        }
+        if sp.vals.iter().any(|v| !v.is_finite()) {
+            let mut bad: Vec<usize> = sp
+                .pattern
+                .iter()
+                .zip(&sp.vals)
+                .filter(|(p, v)| !v.is_finite() && p.0 < n)
+                .map(|(p, _)| p.0)
+                .collect();
+            bad.sort_unstable();
+            bad.dedup();
+            return Ok(Attempt::NonFinite(bad));
+        }
+        if matches!(self.lin, Lin::Dense(_)) {
+            self.jac.fill(0.0);
+            for (&(i, j), &v) in sp.pattern.iter().zip(&sp.vals) {
+                if i < n && j < n {
+                    self.jac[i * n + j] = v;
+                }
+            }
         }
         Ok(Attempt::Done(0.0))
     }
@@ -785,31 +1070,50 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             self.jac_current = true;
         }
         let fac = 1.0 / (RO_GAMMA * h);
-        for i in 0..n {
-            for j in 0..n {
-                self.w[(i, j)] = -self.jac[i * n + j];
-            }
-            self.w[(i, i)] += fac;
-        }
         self.stats.factorizations += 1;
-        let lu = self.w.clone().lu();
-        if !lu.is_invertible() {
+        let ok = match &mut self.lin {
+            Lin::None => true,
+            Lin::Dense(lu) => {
+                for j in 0..n {
+                    for i in 0..n {
+                        *lu.at(i, j) = -self.jac[i * n + j];
+                    }
+                    *lu.at(j, j) += fac;
+                }
+                lu.factor()
+            }
+            Lin::Banded { lu, pos, dpos, .. } => {
+                lu.clear();
+                let w = lu.values_mut();
+                let vals = &self.sp.as_ref().expect("banded needs the pattern").vals;
+                for (&p, &v) in pos.iter().zip(vals) {
+                    if p != usize::MAX {
+                        w[p] = -v;
+                    }
+                }
+                for &p in dpos.iter() {
+                    w[p] += fac;
+                }
+                lu.factor()
+            }
+        };
+        if !ok {
             return Ok(Attempt::Singular);
         }
+        let mut lin = std::mem::take(&mut self.lin);
         let mut k = std::mem::take(&mut self.k);
         let mut yt = std::mem::take(&mut self.ytmp);
         let mut ftmp = std::mem::take(&mut self.ftmp);
-        let mut rv = std::mem::replace(&mut self.rhsv, DVector::zeros(0));
+        let mut rv = std::mem::take(&mut self.rhsv);
         let ft = std::mem::take(&mut self.ft);
         let hi = 1.0 / h;
         let r = (|| -> Result<bool, RhsError> {
             macro_rules! solve_into {
                 ($dst:expr) => {{
-                    // (nalgebra's triangular solves underflow on 0×0)
-                    if n > 0 && !lu.solve_mut(&mut rv) {
+                    if !lin.solve(&mut rv) {
                         return Ok(false);
                     }
-                    $dst.copy_from_slice(rv.as_slice());
+                    $dst.copy_from_slice(&rv);
                 }};
             }
             // stage 1
@@ -882,6 +1186,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             self.eval(t + h, ynew, fnew)?;
             Ok(true)
         })();
+        self.lin = lin;
         self.k = k;
         self.ytmp = yt;
         self.ftmp = ftmp;
@@ -1033,12 +1338,6 @@ fn validate<M: Model + ?Sized>(model: &M, opts: &SolverOptions) -> Result<Vec<f6
     if !(opts.rtol > 0.0 && opts.rtol.is_finite()) {
         return Err(format!("rtol must be positive, got {}", opts.rtol));
     }
-    if opts.method == Method::Rodas && n > RODAS_MAX_STATES {
-        return Err(format!(
-            "rodas works with dense {n}×{n} matrices ({:.1} GB) and is limited to {RODAS_MAX_STATES} states; use dopri5 or rk4 for this model",
-            2.0 * 8.0 * (n as f64).powi(2) / 1e9
-        ));
-    }
     let atol = match opts.atol.len() {
         1 => vec![opts.atol[0]; n],
         l if l == n => opts.atol.clone(),
@@ -1139,22 +1438,43 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
         Method::Dopri5 => 6,
         Method::Rodas => 6,
     };
-    let is_rodas = method == Method::Rodas;
-    let nn = if is_rodas { n } else { 0 };
+    let (lin, sp, linear_solver) = if method == Method::Rodas {
+        match setup_linear(model, n) {
+            Ok(x) => x,
+            Err(m) => {
+                return fail(
+                    rec,
+                    Stats::default(),
+                    opts.t_start,
+                    0.0,
+                    SimErrorKind::InvalidOptions(m.clone()),
+                    format!("invalid solver options: {m}"),
+                )
+            }
+        }
+    } else {
+        (Lin::None, None, LinearSolver::None)
+    };
+    let nn = if matches!(lin, Lin::Dense(_)) { n } else { 0 };
+    let nr = if method == Method::Rodas { n } else { 0 };
     let mut wk = Work {
         model,
         n,
-        stats: Stats::default(),
+        stats: Stats {
+            linear_solver,
+            ..Stats::default()
+        },
         rtol: opts.rtol,
         atol,
         k: vec![vec![0.0; n]; nk],
         ytmp: vec![0.0; n],
         cont: vec![vec![0.0; n]; 5],
         jac: vec![0.0; nn * nn],
-        ft: vec![0.0; nn],
+        sp,
+        lin,
+        ft: vec![0.0; nr],
         ftmp: vec![0.0; n],
-        w: DMatrix::zeros(nn, nn),
-        rhsv: DVector::zeros(nn),
+        rhsv: vec![0.0; nr],
         jac_current: false,
         analytic_jac: None,
         t_cap: f64::INFINITY,

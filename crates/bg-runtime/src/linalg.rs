@@ -1,0 +1,723 @@
+//! Linear algebra for the stiff integrator: the LU factorisations of the
+//! iteration matrix `W = I/(γh) − J` and the orderings and colourings
+//! computed once per simulation from the Jacobian's sparsity pattern.
+//!
+//! * [`DenseLu`]: dense LU with partial pivoting, factorised in place (no
+//!   allocation per factorisation). It performs the same floating-point
+//!   operations in the same order as nalgebra's `LU` (and its triangular
+//!   solves), so results are bit-for-bit those of nalgebra.
+//! * [`BandLu`]: banded LU with partial pivoting in the style of LAPACK's
+//!   `dgbtrf`/`dgbtrs`: `kl` sub- and `ku` superdiagonals, room for the
+//!   upper bandwidth to grow to `kl + ku` by row interchanges. Cost
+//!   `O(n·kl·(kl + ku))` per factorisation, `O(n·(2kl + ku))` per solve.
+//! * [`rcm`]: reverse Cuthill–McKee ordering of the symmetrised pattern,
+//!   which brings chains and thin graphs to a small bandwidth.
+//! * [`bandwidth`] of a pattern under an ordering, and [`color_columns`]: the
+//!   Curtis–Powell–Reid greedy grouping of columns that share no row, so a
+//!   finite-difference Jacobian needs one right-hand side per group.
+
+/// Dense `n × n` LU with partial pivoting, column-major, in place.
+#[derive(Clone, Debug, Default)]
+pub struct DenseLu {
+    n: usize,
+    /// The matrix (column-major, `a[j * n + i]` = row `i`, column `j`);
+    /// after [`DenseLu::factor`], L (unit diagonal, below) and U.
+    a: Vec<f64>,
+    /// Row interchanges `(i, p)` in the order they were made.
+    swaps: Vec<(usize, usize)>,
+}
+
+impl DenseLu {
+    /// A zero `n × n` matrix.
+    pub fn new(n: usize) -> Self {
+        DenseLu {
+            n,
+            a: vec![0.0; n * n],
+            swaps: Vec::with_capacity(n),
+        }
+    }
+
+    /// Order of the matrix.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Mutable entry at row `i`, column `j` (before factorising).
+    #[inline]
+    pub fn at(&mut self, i: usize, j: usize) -> &mut f64 {
+        &mut self.a[j * self.n + i]
+    }
+
+    /// Factorise in place; `false` when the matrix is singular (a column
+    /// with no non-zero pivot candidate).
+    pub fn factor(&mut self) -> bool {
+        let n = self.n;
+        self.swaps.clear();
+        let a = &mut self.a;
+        for i in 0..n {
+            // first entry of largest magnitude in column i, rows i..
+            let mut piv = i;
+            let mut best = a[i * n + i].abs();
+            for r in i + 1..n {
+                let v = a[i * n + r].abs();
+                if v > best {
+                    best = v;
+                    piv = r;
+                }
+            }
+            let diag = a[i * n + piv];
+            if diag == 0.0 {
+                return false;
+            }
+            if piv != i {
+                self.swaps.push((i, piv));
+                for c in 0..n {
+                    a.swap(c * n + i, c * n + piv);
+                }
+            }
+            let inv = 1.0 / diag;
+            let (left, right) = a.split_at_mut((i + 1) * n);
+            let coeffs = &mut left[i * n + i + 1..];
+            for l in coeffs.iter_mut() {
+                *l *= inv;
+            }
+            for c in 0..n - i - 1 {
+                let col = &mut right[c * n..(c + 1) * n];
+                let u = -col[i];
+                for (y, &l) in col[i + 1..].iter_mut().zip(coeffs.iter()) {
+                    *y += u * l;
+                }
+            }
+        }
+        true
+    }
+
+    /// Solve `A x = b` in place with the factors; `false` on a zero pivot.
+    pub fn solve(&self, b: &mut [f64]) -> bool {
+        let n = self.n;
+        let a = &self.a;
+        for &(i, p) in &self.swaps {
+            b.swap(i, p);
+        }
+        for i in 0..n.saturating_sub(1) {
+            let c = -b[i];
+            for (y, &l) in b[i + 1..].iter_mut().zip(&a[i * n + i + 1..(i + 1) * n]) {
+                *y += c * l;
+            }
+        }
+        for i in (0..n).rev() {
+            let d = a[i * n + i];
+            if d == 0.0 {
+                return false;
+            }
+            let c = b[i] / d;
+            b[i] = c;
+            let c = -c;
+            for (y, &u) in b[..i].iter_mut().zip(&a[i * n..i * n + i]) {
+                *y += c * u;
+            }
+        }
+        true
+    }
+}
+
+/// Banded `n × n` LU with partial pivoting (LAPACK `dgbtrf`/`dgbtrs` style).
+///
+/// Row `i` stores columns `i − kl ..= i + ku + kl` (row-major, width
+/// `2·kl + ku + 1`); the extra `kl` superdiagonals take the fill of row
+/// interchanges.
+#[derive(Clone, Debug, Default)]
+pub struct BandLu {
+    n: usize,
+    kl: usize,
+    ku: usize,
+    w: usize,
+    ab: Vec<f64>,
+    ipiv: Vec<usize>,
+}
+
+impl BandLu {
+    /// A zero matrix with `kl` sub- and `ku` superdiagonals.
+    pub fn new(n: usize, kl: usize, ku: usize) -> Self {
+        let w = 2 * kl + ku + 1;
+        BandLu {
+            n,
+            kl,
+            ku,
+            w,
+            ab: vec![0.0; n * w],
+            ipiv: vec![0; n],
+        }
+    }
+
+    /// Order of the matrix.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// `(kl, ku)`: sub- and superdiagonals of the matrix (before fill).
+    pub fn bands(&self) -> (usize, usize) {
+        (self.kl, self.ku)
+    }
+
+    /// Entries stored (`n·(2·kl + ku + 1)`).
+    pub fn storage(&self) -> usize {
+        self.ab.len()
+    }
+
+    /// Index into the storage of row `i`, column `j`; `None` outside the
+    /// band (`j < i − kl` or `j > i + ku`).
+    #[inline]
+    pub fn index(&self, i: usize, j: usize) -> Option<usize> {
+        (i < self.n && j < self.n && j + self.kl >= i && j <= i + self.ku)
+            .then(|| i * self.w + (j + self.kl - i))
+    }
+
+    /// Set every entry to zero (before assembling a new matrix).
+    pub fn clear(&mut self) {
+        self.ab.fill(0.0);
+    }
+
+    /// The storage, to be written at positions from [`BandLu::index`].
+    #[inline]
+    pub fn values_mut(&mut self) -> &mut [f64] {
+        &mut self.ab
+    }
+
+    /// Factorise in place; `false` when the matrix is singular (no non-zero
+    /// pivot candidate in some column).
+    pub fn factor(&mut self) -> bool {
+        let (n, kl, ku, w) = (self.n, self.kl, self.ku, self.w);
+        let ab = &mut self.ab;
+        // storage offset of (i, j) with j − i in [−kl, ku + kl]
+        let at = |i: usize, j: usize| i * w + (j + kl - i);
+        let mut ju = 0usize; // last column touched by the pivot rows so far
+        for k in 0..n {
+            let km = kl.min(n - 1 - k);
+            let mut p = k;
+            let mut best = ab[at(k, k)].abs();
+            for r in k + 1..=k + km {
+                let v = ab[at(r, k)].abs();
+                if v > best {
+                    best = v;
+                    p = r;
+                }
+            }
+            let d = ab[at(p, k)];
+            if d == 0.0 {
+                return false;
+            }
+            self.ipiv[k] = p;
+            ju = ju.max((p + ku).min(n - 1));
+            let len = ju - k + 1;
+            if p != k {
+                let (top, bot) = ab.split_at_mut(p * w);
+                let rk = &mut top[at(k, k)..at(k, k) + len];
+                let o = k + kl - p;
+                rk.swap_with_slice(&mut bot[o..o + len]);
+            }
+            let inv = 1.0 / d;
+            let (top, bot) = ab.split_at_mut((k + 1) * w);
+            let urow = &top[at(k, k) + 1..at(k, k) + len];
+            for r in k + 1..=k + km {
+                let base = (r - k - 1) * w + (k + kl - r);
+                let l = bot[base] * inv;
+                bot[base] = l;
+                if l != 0.0 {
+                    let row = &mut bot[base + 1..base + len];
+                    for (y, &u) in row.iter_mut().zip(urow) {
+                        *y -= l * u;
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Solve `A x = b` in place with the factors.
+    pub fn solve(&self, b: &mut [f64]) {
+        let (n, kl, w) = (self.n, self.kl, self.w);
+        let kv = self.kl + self.ku;
+        let ab = &self.ab;
+        for k in 0..n {
+            let p = self.ipiv[k];
+            if p != k {
+                b.swap(k, p);
+            }
+            let bk = b[k];
+            if bk != 0.0 {
+                for r in k + 1..=(k + kl).min(n - 1) {
+                    b[r] -= ab[r * w + (k + kl - r)] * bk;
+                }
+            }
+        }
+        for k in (0..n).rev() {
+            let last = (k + kv).min(n - 1);
+            let row = &ab[k * w + kl..k * w + kl + (last - k) + 1];
+            let mut s = b[k];
+            for (u, x) in row[1..].iter().zip(&b[k + 1..=last]) {
+                s -= u * x;
+            }
+            b[k] = s / row[0];
+        }
+    }
+}
+
+/// Reverse Cuthill–McKee ordering of the graph of `A + Aᵀ` for the pattern
+/// `(row, col)` of an `n × n` matrix: `perm[new] = old`. Each connected
+/// component starts from a pseudo-peripheral node (George–Liu); neighbours
+/// are visited in order of increasing degree.
+pub fn rcm(n: usize, pattern: &[(usize, usize)]) -> Vec<usize> {
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for &(i, j) in pattern {
+        if i != j && i < n && j < n {
+            adj[i].push(j);
+            adj[j].push(i);
+        }
+    }
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let deg: Vec<usize> = adj.iter().map(Vec::len).collect();
+    for a in &mut adj {
+        a.sort_by_key(|&v| (deg[v], v));
+    }
+    let mut order = Vec::with_capacity(n);
+    let mut placed = vec![false; n];
+    let mut level = vec![usize::MAX; n];
+    // BFS from `s` over unplaced nodes: (nodes in BFS order, last level).
+    let bfs = |s: usize, placed: &[bool], level: &mut [usize]| -> (Vec<usize>, usize) {
+        let mut q = vec![s];
+        level[s] = 0;
+        let mut h = 0;
+        while h < q.len() {
+            let u = q[h];
+            h += 1;
+            for &v in &adj[u] {
+                if !placed[v] && level[v] == usize::MAX {
+                    level[v] = level[u] + 1;
+                    q.push(v);
+                }
+            }
+        }
+        let ecc = level[*q.last().unwrap()];
+        (q, ecc)
+    };
+    let mut by_degree: Vec<usize> = (0..n).collect();
+    by_degree.sort_by_key(|&v| (deg[v], v));
+    for &s0 in &by_degree {
+        if placed[s0] {
+            continue;
+        }
+        // pseudo-peripheral start
+        let mut s = s0;
+        let (mut q, mut ecc) = bfs(s, &placed, &mut level);
+        loop {
+            let cand = q
+                .iter()
+                .copied()
+                .filter(|&v| level[v] == ecc)
+                .min_by_key(|&v| (deg[v], v))
+                .unwrap();
+            for &v in &q {
+                level[v] = usize::MAX;
+            }
+            let (q2, ecc2) = bfs(cand, &placed, &mut level);
+            if ecc2 > ecc {
+                s = cand;
+                q = q2;
+                ecc = ecc2;
+            } else {
+                for &v in &q2 {
+                    level[v] = usize::MAX;
+                }
+                break;
+            }
+        }
+        for &v in &q {
+            level[v] = usize::MAX;
+        }
+        // Cuthill–McKee from s
+        let start = order.len();
+        order.push(s);
+        placed[s] = true;
+        let mut h = start;
+        while h < order.len() {
+            let u = order[h];
+            h += 1;
+            for &v in &adj[u] {
+                if !placed[v] {
+                    placed[v] = true;
+                    order.push(v);
+                }
+            }
+        }
+    }
+    order.reverse();
+    order
+}
+
+/// Inverse of a permutation: `inv[perm[k]] = k`.
+pub fn invert(perm: &[usize]) -> Vec<usize> {
+    let mut inv = vec![0; perm.len()];
+    for (k, &p) in perm.iter().enumerate() {
+        inv[p] = k;
+    }
+    inv
+}
+
+/// `(kl, ku)`: sub- and superdiagonals of the pattern with rows and columns
+/// renumbered by `inv` (`inv[old] = new`; `None`: as they are).
+pub fn bandwidth(pattern: &[(usize, usize)], inv: Option<&[usize]>) -> (usize, usize) {
+    let (mut kl, mut ku) = (0, 0);
+    for &(i, j) in pattern {
+        let (a, b) = match inv {
+            Some(p) => (p[i], p[j]),
+            None => (i, j),
+        };
+        if a > b {
+            kl = kl.max(a - b);
+        } else {
+            ku = ku.max(b - a);
+        }
+    }
+    (kl, ku)
+}
+
+/// Curtis–Powell–Reid grouping: colours of the `n` columns such that no two
+/// columns of one colour have an entry in the same row. Greedy, visiting
+/// columns in `order`; returns the colour of each column and the number of
+/// colours.
+pub fn color_columns(n: usize, pattern: &[(usize, usize)], order: &[usize]) -> (Vec<usize>, usize) {
+    let mut row_cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut col_rows: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for &(i, j) in pattern {
+        row_cols[i].push(j);
+        col_rows[j].push(i);
+    }
+    let mut color = vec![usize::MAX; n];
+    let mut stamp: Vec<usize> = Vec::new(); // stamp[c] = last column forbidding colour c
+    let mut ncolors = 0;
+    for &j in order {
+        for &r in &col_rows[j] {
+            for &c in &row_cols[r] {
+                let k = color[c];
+                if k != usize::MAX {
+                    stamp[k] = j;
+                }
+            }
+        }
+        let k = (0..ncolors).find(|&k| stamp[k] != j).unwrap_or_else(|| {
+            stamp.push(usize::MAX);
+            ncolors += 1;
+            ncolors - 1
+        });
+        color[j] = k;
+    }
+    (color, ncolors)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// xorshift64*: deterministic test data without a dependency.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+        fn below(&mut self, n: usize) -> usize {
+            ((self.next() + 1.0) * 0.5 * n as f64) as usize % n.max(1)
+        }
+    }
+
+    fn shuffle(rng: &mut Rng, n: usize) -> Vec<usize> {
+        let mut p: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            p.swap(i, rng.below(i + 1));
+        }
+        p
+    }
+
+    /// A random banded matrix; `dominant` adds a large diagonal (no pivoting
+    /// needed), otherwise the diagonal is small and pivoting is required.
+    fn random_band(rng: &mut Rng, n: usize, kl: usize, ku: usize, dominant: bool) -> DMatrix<f64> {
+        let mut a = DMatrix::zeros(n, n);
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
+                a[(i, j)] = rng.next();
+            }
+            a[(i, i)] = if dominant {
+                (kl + ku + 1) as f64 + rng.next()
+            } else {
+                1e-3 * rng.next()
+            };
+        }
+        a
+    }
+
+    fn band_of(a: &DMatrix<f64>, kl: usize, ku: usize) -> BandLu {
+        let n = a.nrows();
+        let mut b = BandLu::new(n, kl, ku);
+        for i in 0..n {
+            for j in 0..n {
+                if a[(i, j)] != 0.0 {
+                    let k = b.index(i, j).expect("inside the band");
+                    b.values_mut()[k] = a[(i, j)];
+                }
+            }
+        }
+        b
+    }
+
+    fn max_diff(x: &[f64], y: &[f64]) -> f64 {
+        x.iter()
+            .zip(y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn band_lu_matches_dense_lu() {
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        for &(n, kl, ku) in &[
+            (1, 0, 0),
+            (2, 1, 1),
+            (7, 0, 0),
+            (10, 1, 1),
+            (30, 2, 3),
+            (40, 5, 1),
+            (50, 0, 4),
+            (64, 3, 0),
+            (200, 4, 4),
+        ] {
+            for dominant in [true, false] {
+                let a = random_band(&mut rng, n, kl, ku, dominant);
+                let rhs: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+                let x_ref = a
+                    .clone()
+                    .lu()
+                    .solve(&DVector::from_vec(rhs.clone()))
+                    .unwrap();
+                let mut b = band_of(&a, kl, ku);
+                assert!(b.factor(), "n = {n} kl = {kl} ku = {ku}");
+                let mut x = rhs.clone();
+                b.solve(&mut x);
+                let scale = x_ref.amax().max(1.0);
+                let d = max_diff(&x, x_ref.as_slice());
+                assert!(
+                    d <= 1e-10 * scale,
+                    "n = {n} kl = {kl} ku = {ku} dominant = {dominant}: {d:e}"
+                );
+                // and the residual
+                let r = &a * DVector::from_vec(x) - DVector::from_vec(rhs);
+                assert!(r.amax() <= 1e-10 * scale, "residual {:e}", r.amax());
+            }
+        }
+    }
+
+    #[test]
+    fn band_lu_pivots_when_the_diagonal_is_zero() {
+        // [[0, 1], [1, 0]] and a tridiagonal matrix with zero diagonal
+        let n = 9;
+        let mut a = DMatrix::zeros(n, n);
+        for i in 0..n - 1 {
+            a[(i, i + 1)] = 1.0 + i as f64;
+            a[(i + 1, i)] = 2.0 - 0.1 * i as f64;
+        }
+        a[(n - 1, n - 1)] = 3.0; // n odd: the zero-diagonal part alone is singular
+        let rhs: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let x_ref = a
+            .clone()
+            .lu()
+            .solve(&DVector::from_vec(rhs.clone()))
+            .unwrap();
+        let mut b = band_of(&a, 1, 1);
+        assert!(b.factor());
+        let mut x = rhs;
+        b.solve(&mut x);
+        assert!(max_diff(&x, x_ref.as_slice()) <= 1e-12 * x_ref.amax().max(1.0));
+    }
+
+    #[test]
+    fn band_lu_reports_singular() {
+        let n = 6;
+        let mut a = DMatrix::zeros(n, n);
+        for i in 0..n {
+            a[(i, i)] = 1.0;
+            if i + 1 < n {
+                a[(i, i + 1)] = 2.0;
+            }
+        }
+        // column 3 zero below and on the diagonal after elimination: zero it
+        for i in 0..n {
+            a[(i, 3)] = 0.0;
+        }
+        let mut b = band_of(&a, 1, 1);
+        assert!(!b.factor());
+        let mut z = BandLu::new(4, 1, 1);
+        assert!(!z.factor());
+    }
+
+    /// The dense LU does what nalgebra's does, bit for bit.
+    #[test]
+    fn dense_lu_is_nalgebra_bit_for_bit() {
+        let mut rng = Rng(12345);
+        for n in [0usize, 1, 2, 3, 8, 33, 90] {
+            for rep in 0..3 {
+                let mut a = DMatrix::<f64>::zeros(n, n);
+                for i in 0..n {
+                    for j in 0..n {
+                        a[(i, j)] = rng.next();
+                    }
+                    if rep == 0 {
+                        a[(i, i)] += n as f64;
+                    }
+                }
+                let mut d = DenseLu::new(n);
+                for i in 0..n {
+                    for j in 0..n {
+                        *d.at(i, j) = a[(i, j)];
+                    }
+                }
+                assert!(d.factor());
+                let rhs: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+                let mut x = rhs.clone();
+                assert!(d.solve(&mut x));
+                let lu = a.clone().lu();
+                assert_eq!(d.a.as_slice(), lu.lu_internal().as_slice(), "n = {n}");
+                let mut xr = DVector::from_vec(rhs);
+                if n > 0 {
+                    assert!(lu.solve_mut(&mut xr));
+                }
+                assert_eq!(x.as_slice(), xr.as_slice(), "n = {n}");
+            }
+        }
+        let mut s = DenseLu::new(3);
+        *s.at(0, 0) = 1.0;
+        *s.at(1, 0) = 1.0;
+        *s.at(2, 2) = 1.0;
+        assert!(!s.factor(), "column 1 is zero");
+    }
+
+    fn chain_pattern(n: usize) -> Vec<(usize, usize)> {
+        let mut p = Vec::new();
+        for i in 0..n {
+            p.push((i, i));
+            if i + 1 < n {
+                p.push((i, i + 1));
+                p.push((i + 1, i));
+            }
+        }
+        p
+    }
+
+    #[test]
+    fn rcm_recovers_the_bandwidth_of_a_shuffled_chain() {
+        let mut rng = Rng(777);
+        for n in [1usize, 2, 5, 100, 1000] {
+            let s = shuffle(&mut rng, n); // s[k] = new name of chain node k
+            let pat: Vec<(usize, usize)> = chain_pattern(n)
+                .into_iter()
+                .map(|(i, j)| (s[i], s[j]))
+                .collect();
+            let perm = rcm(n, &pat);
+            let mut seen = perm.clone();
+            seen.sort_unstable();
+            assert_eq!(seen, (0..n).collect::<Vec<_>>(), "a permutation");
+            let inv = invert(&perm);
+            assert_eq!(bandwidth(&pat, Some(&inv)), (n.min(2) - 1, n.min(2) - 1));
+            if n >= 100 {
+                assert!(bandwidth(&pat, None).0 > 10, "the shuffle spread the band");
+            }
+        }
+        // two components and an isolated node
+        let pat = vec![(0, 3), (3, 0), (3, 5), (5, 3), (1, 4), (4, 1), (2, 2)];
+        let perm = rcm(6, &pat);
+        assert_eq!(bandwidth(&pat, Some(&invert(&perm))), (1, 1));
+    }
+
+    #[test]
+    fn rcm_orders_a_chain_of_cells_to_a_small_band() {
+        // 2 states per cell (x_i, v_i); x_i couples to v_i, v_i to x_{i-1},
+        // x_i, v_{i±1}; numbered x_0..x_{N-1}, v_0..v_{N-1} (band N).
+        let cells = 300;
+        let mut pat = Vec::new();
+        for i in 0..cells {
+            let (x, v) = (i, cells + i);
+            pat.push((x, v));
+            pat.push((v, x));
+            pat.push((v, v));
+            if i > 0 {
+                pat.push((v, i - 1));
+                pat.push((v, cells + i - 1));
+                pat.push((cells + i - 1, x));
+            }
+        }
+        assert!(bandwidth(&pat, None).0 >= cells - 1);
+        let inv = invert(&rcm(2 * cells, &pat));
+        let (kl, ku) = bandwidth(&pat, Some(&inv));
+        assert!(kl <= 3 && ku <= 3, "({kl}, {ku})");
+    }
+
+    #[test]
+    fn lu_of_a_permuted_band_matrix() {
+        // a band matrix with rows and columns shuffled: RCM + band LU solve it
+        let mut rng = Rng(4242);
+        let n = 120;
+        let a = random_band(&mut rng, n, 2, 2, false);
+        let s = shuffle(&mut rng, n);
+        let mut ap = DMatrix::zeros(n, n);
+        let mut pat = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                if a[(i, j)] != 0.0 {
+                    ap[(s[i], s[j])] = a[(i, j)];
+                    pat.push((s[i], s[j]));
+                }
+            }
+        }
+        let perm = rcm(n, &pat);
+        let inv = invert(&perm);
+        let (kl, ku) = bandwidth(&pat, Some(&inv));
+        assert!(kl <= 4 && ku <= 4, "({kl}, {ku})");
+        let mut b = BandLu::new(n, kl, ku);
+        for &(i, j) in &pat {
+            let k = b.index(inv[i], inv[j]).unwrap();
+            b.values_mut()[k] = ap[(i, j)];
+        }
+        assert!(b.factor());
+        let rhs: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let mut x: Vec<f64> = perm.iter().map(|&p| rhs[p]).collect();
+        b.solve(&mut x);
+        let mut xo = vec![0.0; n];
+        for (k, &p) in perm.iter().enumerate() {
+            xo[p] = x[k];
+        }
+        let x_ref = ap.lu().solve(&DVector::from_vec(rhs)).unwrap();
+        assert!(max_diff(&xo, x_ref.as_slice()) <= 1e-10 * x_ref.amax().max(1.0));
+    }
+
+    #[test]
+    fn column_groups_of_a_band() {
+        let n = 50;
+        let pat = chain_pattern(n);
+        let order: Vec<usize> = (0..n).collect();
+        let (color, k) = color_columns(n, &pat, &order);
+        assert_eq!(k, 3);
+        for &(i, j) in &pat {
+            for &(i2, j2) in &pat {
+                if i == i2 && j != j2 {
+                    assert_ne!(color[j], color[j2]);
+                }
+            }
+        }
+    }
+}
