@@ -155,7 +155,8 @@ struct Segment {
     out: Vec<u32>,
 }
 
-/// The Jacobian program and its `(row * n + col, register)` entries.
+/// The Jacobian program and its `(row * n + col, register)` entries (each
+/// `(row, col)` once, in the order of `EquationSystem::jacobian`).
 type JacProg = (Vec<Instr>, Vec<(usize, u32)>);
 
 /// Sizes of the compiled programs (for reports and tuning).
@@ -376,6 +377,26 @@ impl Model for Compiled {
         jac[..nn].fill(0.0);
         for &(k, reg) in entries {
             jac[k] = r[reg as usize];
+        }
+        Ok(true)
+    }
+    fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
+        let n = self.n;
+        self.jac
+            .as_ref()
+            .map(|(_, entries)| entries.iter().map(|&(k, _)| (k / n, k % n)).collect())
+    }
+    fn jacobian_values(&self, t: f64, y: &[f64], vals: &mut [f64]) -> Result<bool, RhsError> {
+        let Some((prog, entries)) = &self.jac else {
+            return Ok(false);
+        };
+        let mut regs = self.regs.borrow_mut();
+        let r = &mut regs[..];
+        self.load(r, t, y);
+        self.solve_newton(r, t)?;
+        run(prog, r, &self.tables);
+        for (v, &(_, reg)) in vals.iter_mut().zip(entries) {
+            *v = r[reg as usize];
         }
         Ok(true)
     }

@@ -1,0 +1,230 @@
+//! The direct evaluator's sparsity pattern and Jacobian values, and RODAS4
+//! with the banded LU on a compiled chain of mass–spring–damper cells:
+//! against the dense path on the same model, and against the matrix
+//! exponential of the chain's equations written down by hand.
+
+use bg_codegen::eval::{compile, Compiled};
+use bg_runtime::{
+    simulate, Energy, LinearSolver, Method, Model, OutputTimes, RhsError, SolverOptions,
+};
+use nalgebra::{DMatrix, DVector};
+use std::fmt::Write as _;
+
+const F0: f64 = 1.0;
+const B: f64 = 50.0;
+const K: f64 = 1e7;
+
+fn mass(i: usize) -> f64 {
+    (1 + i % 7) as f64
+}
+
+/// The chain of `benches/stiff.rs`: a force on the first of `n` cells, each
+/// a mass and a damper on one velocity, joined to the next by a spring.
+fn chain_text(n: usize) -> String {
+    let mut s =
+        format!("param F0 = {F0} [N]\nparam b = {B} [N*s/m]\nparam k = {K} [N/m]\nSe F = F0\n");
+    for i in 0..n {
+        let _ = writeln!(
+            s,
+            "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} = b\nC k{i} = 1 / k",
+            mass(i)
+        );
+        let parent = if i == 0 {
+            "F".to_string()
+        } else {
+            format!("n{}", i - 1)
+        };
+        let _ = writeln!(
+            s,
+            "{parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}\nv{i} -> n{i} -> k{i}"
+        );
+    }
+    s
+}
+
+fn build(n: usize) -> Compiled {
+    let (model, _) = match bg_lang::load_str("chain.bg", &chain_text(n), None) {
+        Ok(m) => m,
+        Err((src, d)) => panic!("{}", bg_lang::diag::render(&src, &d)),
+    };
+    let causal = bg_causality::assign(&model).expect("causality");
+    let sys = bg_codegen::derive(&model, &causal).expect("equations");
+    compile(&sys)
+}
+
+/// The same model without its sparsity pattern (so RODAS takes the dense
+/// path).
+struct NoPattern<'a>(&'a Compiled);
+
+impl Model for NoPattern<'_> {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn n_states(&self) -> usize {
+        self.0.n_states()
+    }
+    fn state_names(&self) -> Vec<String> {
+        self.0.state_names()
+    }
+    fn initial_state(&self, y: &mut [f64]) {
+        self.0.initial_state(y)
+    }
+    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
+        self.0.rhs(t, y, dy)
+    }
+    fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
+        self.0.jacobian(t, y, jac)
+    }
+    fn energy(&self, t: f64, y: &[f64]) -> Option<Energy> {
+        self.0.energy(t, y)
+    }
+}
+
+fn opts(t_end: f64, rtol: f64) -> SolverOptions {
+    let mut o =
+        SolverOptions::new(Method::Rodas, 0.0, t_end).output(OutputTimes::Every(t_end / 20.0));
+    o.rtol = rtol;
+    o.atol = vec![rtol * 1e-6];
+    o
+}
+
+#[test]
+fn pattern_and_values_agree_with_the_dense_jacobian() {
+    let m = build(30);
+    let n = m.n_states();
+    let pat = m.jacobian_pattern().expect("a pattern");
+    let mut y = vec![0.0; n];
+    m.initial_state(&mut y);
+    for (i, v) in y.iter_mut().enumerate() {
+        *v += 1e-3 * (i as f64 + 1.0).sin();
+    }
+    let mut dense = vec![0.0; n * n];
+    assert!(m.jacobian(0.0, &y, &mut dense).unwrap());
+    let mut vals = vec![0.0; pat.len()];
+    assert!(m.jacobian_values(0.0, &y, &mut vals).unwrap());
+    let mut scattered = vec![0.0; n * n];
+    let mut seen = std::collections::HashSet::new();
+    for (&(i, j), &v) in pat.iter().zip(&vals) {
+        assert!(i < n && j < n);
+        assert!(seen.insert((i, j)), "({i}, {j}) twice");
+        scattered[i * n + j] = v;
+    }
+    assert_eq!(scattered, dense);
+    // the chain is banded: about 5 non-zeros per cell, not n²
+    assert!(pat.len() <= 6 * 30, "{} entries", pat.len());
+}
+
+#[test]
+fn banded_chain_equals_the_dense_chain() {
+    let m = build(100);
+    let o = opts(2e-3, 1e-8);
+    let rb = simulate(&m, &o);
+    let rd = simulate(&NoPattern(&m), &o);
+    assert!(rb.is_ok() && rd.is_ok(), "{:?} {:?}", rb.error, rd.error);
+    eprintln!("banded: {:?}\ndense:  {:?}", rb.stats, rd.stats);
+    assert!(matches!(
+        rb.stats.linear_solver,
+        LinearSolver::Banded { lower, upper } if lower <= 4 && upper <= 4
+    ));
+    assert_eq!(rd.stats.linear_solver, LinearSolver::Dense);
+    let scale: Vec<f64> = (0..m.n_states())
+        .map(|j| {
+            rd.traj
+                .states
+                .iter()
+                .map(|r| r[j].abs())
+                .fold(0.0, f64::max)
+                .max(1e-12)
+        })
+        .collect();
+    let mut worst: f64 = 0.0;
+    for (a, b) in rb.traj.states.iter().zip(&rd.traj.states) {
+        for j in 0..a.len() {
+            worst = worst.max((a[j] - b[j]).abs() / scale[j]);
+        }
+    }
+    eprintln!("largest banded − dense difference: {worst:e} of the state's range");
+    assert!(worst < 1e-9, "{worst:e}");
+}
+
+/// Hand-derived equations of the chain: states `p_i` (momentum of `m_i`)
+/// and `q_i` (deflection of spring `k_i`), `v_i = p_i / m_i`,
+/// `p_i' = e_i − b v_i − k q_i` with `e_0 = F0`, `e_i = k q_{i−1}`, and
+/// `q_i' = v_i − v_{i+1}` (`v_N = 0`). Returns `(A, c)` of `y' = A y + c`
+/// with `y = (p_0, q_0, p_1, q_1, …)`.
+fn chain_equations(cells: usize) -> (DMatrix<f64>, DVector<f64>) {
+    let n = 2 * cells;
+    let (p, q) = (|i: usize| 2 * i, |i: usize| 2 * i + 1);
+    let mut a = DMatrix::zeros(n, n);
+    let mut c = DVector::zeros(n);
+    for i in 0..cells {
+        let mi = mass(i);
+        if i == 0 {
+            c[p(0)] = F0;
+        } else {
+            a[(p(i), q(i - 1))] = K;
+        }
+        a[(p(i), p(i))] = -B / mi;
+        a[(p(i), q(i))] = -K;
+        a[(q(i), p(i))] = 1.0 / mi;
+        if i + 1 < cells {
+            a[(q(i), p(i + 1))] = -1.0 / mass(i + 1);
+        }
+    }
+    (a, c)
+}
+
+#[test]
+fn banded_chain_matches_the_matrix_exponential() {
+    let cells = 20; // 40 states: above the banded threshold
+    let m = build(cells);
+    let names = m.state_names();
+    // map the compiled model's states to (p_i, q_i)
+    let index = |name: &str| -> usize {
+        for tok in name.split(|c: char| !c.is_ascii_alphanumeric()) {
+            if let Some(i) = tok.strip_prefix('m').and_then(|d| d.parse::<usize>().ok()) {
+                return 2 * i;
+            }
+            if let Some(i) = tok.strip_prefix('k').and_then(|d| d.parse::<usize>().ok()) {
+                return 2 * i + 1;
+            }
+        }
+        panic!("unexpected state name {name}")
+    };
+    let map: Vec<usize> = names.iter().map(|s| index(s)).collect();
+    let mut sorted = map.clone();
+    sorted.sort_unstable();
+    assert_eq!(sorted, (0..2 * cells).collect::<Vec<_>>(), "{names:?}");
+
+    let t_end = 5e-3;
+    let o = opts(t_end, 1e-10);
+    let r = simulate(&m, &o);
+    assert!(r.is_ok(), "{:?}", r.error);
+    assert!(matches!(r.stats.linear_solver, LinearSolver::Banded { .. }));
+
+    // y(t) = exp(M t) (y0, 1) with M = [[A, c], [0, 0]]; y0 = 0 (at rest)
+    let (a, c) = chain_equations(cells);
+    let n = 2 * cells;
+    let mut mm = DMatrix::zeros(n + 1, n + 1);
+    mm.view_mut((0, 0), (n, n)).copy_from(&a);
+    mm.view_mut((0, n), (n, 1)).copy_from(&c);
+    let mut worst: f64 = 0.0;
+    let mut scale = vec![0.0f64; n];
+    let mut exact_all = Vec::new();
+    for &t in &r.traj.times {
+        let mut z0 = DVector::zeros(n + 1);
+        z0[n] = 1.0;
+        let z = (&mm * t).exp() * z0;
+        for k in 0..n {
+            scale[k] = scale[k].max(z[k].abs());
+        }
+        exact_all.push(z);
+    }
+    for (y, z) in r.traj.states.iter().zip(&exact_all) {
+        for (s, &k) in map.iter().enumerate() {
+            worst = worst.max((y[s] - z[k]).abs() / scale[k].max(1e-300));
+        }
+    }
+    eprintln!("chain of {cells} cells vs exp(At): largest error {worst:e} of the range");
+    assert!(worst < 1e-6, "{worst:e}");
+}
