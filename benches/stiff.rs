@@ -1,19 +1,24 @@
 //! Large stiff systems (issue 7, item 5): what a RODAS4 step costs on a
-//! chain of N mass–spring–damper cells (2 N states) with the runtime's dense
-//! LU, for N = 100, 300, 1 000, and where the time goes (Jacobian, LU,
-//! right-hand sides). The runtime has no banded or sparse factorisation yet,
-//! so N = 10 000 is extrapolated, not run (see docs/performance.md).
+//! chain of N mass–spring–damper cells (2 N states) with the banded LU the
+//! runtime picks from the compile-time sparsity pattern, for N = 100,
+//! 1 000, 10 000 and 100 000, against the dense LU for the small sizes
+//! (the same model with its pattern hidden), and where the time goes
+//! (Jacobian, factorisation, solves, right-hand sides). Prints the ratios
+//! of time per step between sizes beside the size ratios (linearity).
 //!
-//! `cargo bench --bench stiff` (`-- --n 300` for one size).
+//! `cargo bench --bench stiff` (`-- --n 300,3000` for chosen sizes,
+//! `-- --dense-max 1000` for the largest dense comparison).
 
 // Index loops over small fixed-size state vectors read best as they are.
 #![allow(clippy::needless_range_loop)]
 
 mod common;
 
-use bg_runtime::{simulate, Method, Model, OutputTimes, SolverOptions};
+use bg_runtime::linalg::{bandwidth, invert, rcm, BandLu, DenseLu};
+use bg_runtime::{
+    simulate, Energy, LinearSolver, Method, Model, OutputTimes, RhsError, SimResult, SolverOptions,
+};
 use common::{fmt_time, table};
-use nalgebra::DMatrix;
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::time::Instant;
@@ -52,107 +57,268 @@ fn build(n: usize) -> bg_codegen::eval::Compiled {
     bg_codegen::eval::compile(&sys)
 }
 
-fn main() {
-    let sizes: Vec<usize> = if let Some(n) = common::arg("--n") {
-        vec![n.parse().expect("--n N")]
-    } else if common::bench_mode() {
-        vec![100, 300, 1_000]
-    } else {
-        vec![10]
-    };
-    let mut rows = Vec::new();
-    let mut per_step = Vec::new();
-    for &cells in &sizes {
-        let m = build(cells);
-        let n = m.n_states();
-        let steps = if !common::bench_mode() {
-            2
-        } else if cells <= 300 {
-            20
-        } else {
-            3
-        };
-        let h = 1e-4;
-        let mut opts = SolverOptions::new(Method::Rodas, 0.0, steps as f64 * h)
+/// The model with its sparsity pattern hidden: RODAS takes the dense LU.
+struct Dense<'a, M: Model>(&'a M);
+
+impl<M: Model> Model for Dense<'_, M> {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn n_states(&self) -> usize {
+        self.0.n_states()
+    }
+    fn state_names(&self) -> Vec<String> {
+        self.0.state_names()
+    }
+    fn initial_state(&self, y: &mut [f64]) {
+        self.0.initial_state(y)
+    }
+    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
+        self.0.rhs(t, y, dy)
+    }
+    fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
+        self.0.jacobian(t, y, jac)
+    }
+    fn energy(&self, t: f64, y: &[f64]) -> Option<Energy> {
+        self.0.energy(t, y)
+    }
+}
+
+/// Fixed RODAS4 steps of h = 1e-4: the result of `1 + steps` steps and the
+/// seconds per step, from the difference to a 1-step run (so the set-up
+/// of the simulation, pattern and ordering, is not counted in the step).
+fn run(m: &dyn Model, steps: usize) -> (SimResult, f64) {
+    let h = 1e-4;
+    let time = |k: usize| {
+        let mut opts = SolverOptions::new(Method::Rodas, 0.0, k as f64 * h)
             .tol(1e-6, 1e-9)
             .output(OutputTimes::Times(vec![]));
         opts.fixed_step = Some(h);
-        // Whole steps.
         let t0 = Instant::now();
-        let r = simulate(&m, &opts);
-        let t_run = t0.elapsed().as_secs_f64();
+        let r = simulate(m, &opts);
+        let t = t0.elapsed().as_secs_f64();
         assert!(r.error.is_none(), "{:?}", r.error);
-        let t_step = t_run / r.stats.steps as f64;
+        (r, t)
+    };
+    let (_, t1) = time(1);
+    let (r, t) = time(1 + steps);
+    let per = ((t - t1) / steps as f64).max(1e-9);
+    (r, per)
+}
 
-        // Pieces at the initial state.
-        let mut y = vec![0.0; n];
-        m.initial_state(&mut y);
-        let mut dy = vec![0.0; n];
-        let reps = if cells <= 300 { 20 } else { 3 };
-        let t_rhs = common::time_runs(reps, || m.rhs(0.0, &y, &mut dy).is_ok());
-        let mut jac = vec![0.0; n * n];
-        let t_jac = common::time_runs(reps, || m.jacobian(0.0, &y, &mut jac).is_ok());
-        let nnz = jac.iter().filter(|v| **v != 0.0).count();
-        let mut w = DMatrix::<f64>::zeros(n, n);
-        for i in 0..n {
-            for j in 0..n {
-                w[(i, j)] = -jac[i * n + j];
-            }
-            w[(i, i)] += 1e4;
+/// Where a step's time goes: (Jacobian values, assemble + factorise,
+/// 6 solves, 6 rhs), measured at the initial state with the solver's own
+/// pieces.
+fn pieces_banded(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
+    let n = m.n_states();
+    let mut y = vec![0.0; n];
+    m.initial_state(&mut y);
+    let mut dy = vec![0.0; n];
+    let t_rhs = common::time_runs(reps, || m.rhs(0.0, &y, &mut dy).is_ok());
+    let pat = m.jacobian_pattern().expect("pattern");
+    let mut vals = vec![0.0; pat.len()];
+    let t_jac = common::time_runs(reps, || m.jacobian_values(0.0, &y, &mut vals).is_ok());
+    let perm = rcm(n, &pat);
+    let inv = invert(&perm);
+    let (kl, ku) = bandwidth(&pat, Some(&inv));
+    let mut lu = BandLu::new(n, kl, ku);
+    let pos: Vec<usize> = pat
+        .iter()
+        .map(|&(i, j)| lu.index(inv[i], inv[j]).unwrap())
+        .collect();
+    let dpos: Vec<usize> = (0..n).map(|a| lu.index(a, a).unwrap()).collect();
+    let t_lu = common::time_runs(reps, || {
+        lu.clear();
+        let w = lu.values_mut();
+        for (&p, &v) in pos.iter().zip(&vals) {
+            w[p] = -v;
         }
-        let t_lu = common::time_runs(reps, || w.clone().lu().is_invertible());
-        let lu = w.clone().lu();
-        let mut b = nalgebra::DVector::from_element(n, 1.0);
-        let t_solve = common::time_runs(reps, || {
-            b.fill(1.0);
-            lu.solve_mut(&mut b)
-        });
-        black_box(&b);
-        per_step.push((cells, n, t_step));
-        rows.push(vec![
-            format!("{cells}"),
-            format!("{n}"),
-            format!("{nnz} ({:.2}%)", 100.0 * nnz as f64 / (n * n) as f64),
-            fmt_time(t_step),
-            fmt_time(t_jac),
-            fmt_time(t_lu),
-            fmt_time(6.0 * t_solve),
-            fmt_time(6.0 * t_rhs),
-            format!("{:.0}%", 100.0 * t_lu / t_step),
-            format!("{:.0} MB", (3 * n * n * 8) as f64 / 1e6),
-        ]);
+        for &p in &dpos {
+            w[p] += 1e4;
+        }
+        lu.factor()
+    });
+    let mut b = vec![1.0; n];
+    let mut tmp = vec![0.0; n];
+    let t_solve = common::time_runs(reps, || {
+        b.fill(1.0); // (repeated solves would shrink b to subnormals)
+        for (t, &p) in tmp.iter_mut().zip(&perm) {
+            *t = b[p];
+        }
+        lu.solve(&mut tmp);
+        for (t, &p) in tmp.iter().zip(&perm) {
+            b[p] = *t;
+        }
+    });
+    black_box(&b);
+    [t_jac, t_lu, 6.0 * t_solve, 6.0 * t_rhs]
+}
+
+fn pieces_dense(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
+    let n = m.n_states();
+    let mut y = vec![0.0; n];
+    m.initial_state(&mut y);
+    let mut dy = vec![0.0; n];
+    let t_rhs = common::time_runs(reps, || m.rhs(0.0, &y, &mut dy).is_ok());
+    let mut jac = vec![0.0; n * n];
+    let t_jac = common::time_runs(reps, || m.jacobian(0.0, &y, &mut jac).is_ok());
+    let mut lu = DenseLu::new(n);
+    let t_lu = common::time_runs(reps, || {
+        for j in 0..n {
+            for i in 0..n {
+                *lu.at(i, j) = -jac[i * n + j];
+            }
+            *lu.at(j, j) += 1e4;
+        }
+        lu.factor()
+    });
+    let mut b = vec![1.0; n];
+    let t_solve = common::time_runs(reps, || {
+        b.fill(1.0);
+        lu.solve(&mut b)
+    });
+    black_box(&b);
+    [t_jac, t_lu, 6.0 * t_solve, 6.0 * t_rhs]
+}
+
+fn solver_name(s: LinearSolver) -> String {
+    match s {
+        LinearSolver::None => "none".into(),
+        LinearSolver::Dense => "dense".into(),
+        LinearSolver::Banded { lower, upper } => format!("banded ({lower}, {upper})"),
+    }
+}
+
+fn main() {
+    let bench = common::bench_mode();
+    let sizes: Vec<usize> = if let Some(n) = common::arg("--n") {
+        n.split(',')
+            .map(|s| s.parse().expect("--n N,N,…"))
+            .collect()
+    } else if bench {
+        vec![100, 1_000, 10_000, 100_000]
+    } else {
+        vec![20, 40]
+    };
+    let dense_max: usize = common::arg("--dense-max")
+        .map(|s| s.parse().expect("--dense-max N"))
+        .unwrap_or(if bench { 1_000 } else { 40 });
+    let mut rows = Vec::new();
+    let mut per_step = Vec::new(); // (cells, banded time/step, dense time/step)
+    for &cells in &sizes {
+        let t0 = Instant::now();
+        let m = build(cells);
+        let t_build = t0.elapsed().as_secs_f64();
+        let n = m.n_states();
+        let nnz = m.jacobian_pattern().map_or(0, |p| p.len());
+        // enough steps for about a second of banded work, at least 3
+        let steps = if bench {
+            (2_000_000 / n).clamp(3, 200)
+        } else {
+            2
+        };
+        let reps = if bench {
+            (2_000_000 / n).clamp(3, 50)
+        } else {
+            1
+        };
+        let (rb, tb) = run(&m, steps);
+        let t_setup = {
+            let t0 = Instant::now();
+            let pat = m.jacobian_pattern().expect("pattern");
+            let inv = invert(&rcm(n, &pat));
+            black_box(bandwidth(&pat, Some(&inv)));
+            t0.elapsed().as_secs_f64()
+        };
+        let pb = pieces_banded(&m, reps);
+        let mut dense = None;
+        if cells <= dense_max {
+            let dsteps = if !bench {
+                2
+            } else if n <= 300 {
+                20
+            } else {
+                2
+            };
+            let (rd, td) = run(&Dense(&m), dsteps);
+            assert_eq!(rd.stats.linear_solver, LinearSolver::Dense);
+            let pd = pieces_dense(&m, if n <= 300 { reps } else { 1 });
+            dense = Some((rd, td, pd));
+        }
+        per_step.push((cells, tb, dense.as_ref().map(|d| d.1)));
+        let mem = common::peak_rss().map_or("?".into(), |b| format!("{:.0} MB", b as f64 / 1e6));
+        let mut row = |solver: String, t: f64, p: [f64; 4], st: usize| {
+            rows.push(vec![
+                format!("{cells}"),
+                format!("{n}"),
+                format!("{nnz}"),
+                solver,
+                fmt_time(t),
+                fmt_time(t / n as f64),
+                fmt_time(p[0]),
+                fmt_time(p[1]),
+                fmt_time(p[2]),
+                fmt_time(p[3]),
+                format!("{st}"),
+            ]);
+        };
+        row(solver_name(rb.stats.linear_solver), tb, pb, rb.stats.steps);
+        if let Some((rd, td, pd)) = &dense {
+            row("dense".into(), *td, *pd, rd.stats.steps);
+        }
         eprintln!(
-            "N = {cells}: {} steps in {}",
-            r.stats.steps,
-            fmt_time(t_run)
+            "N = {cells}: model built in {}, pattern + RCM once {}, banded {} / step ({:?}), peak RSS {mem}",
+            fmt_time(t_build),
+            fmt_time(t_setup),
+            fmt_time(tb),
+            rb.stats.linear_solver
         );
     }
-    println!("## RODAS4 with the dense LU on a chain of N cells (fixed steps)\n");
+    println!("## RODAS4 on a chain of N cells (fixed steps h = 1e-4)\n");
     table(
         &[
             "N cells",
             "states n",
             "Jacobian non-zeros",
+            "linear solver (kl, ku)",
             "time / step",
+            "per state",
             "Jacobian (eval)",
-            "dense LU",
+            "assemble + LU",
             "6 solves",
             "6 rhs",
-            "LU share",
-            "n×n matrices held (J, W, LU copy)",
+            "steps run",
         ],
         &rows,
     );
     if per_step.len() >= 2 {
-        let (c0, n0, t0) = per_step[0];
-        let (c1, n1, t1) = *per_step.last().unwrap();
-        let p = (t1 / t0).ln() / ((n1 as f64) / (n0 as f64)).ln();
-        let n10k = 20_000.0f64;
+        let mut r = Vec::new();
+        for w in per_step.windows(2) {
+            let ((c0, t0, _), (c1, t1, _)) = (w[0], w[1]);
+            let size = c1 as f64 / c0 as f64;
+            r.push(vec![
+                format!("{c0} → {c1}"),
+                format!("{size:.0}×"),
+                format!("{:.2}×", t1 / t0),
+                format!("{:.2}", (t1 / t0).ln() / size.ln()),
+            ]);
+        }
         println!(
-            "time/step grows as n^{p:.2} from N = {c0} to N = {c1}; at N = 10000 (n = 20000) \
-             a dense step would take about {} and hold {:.1} GB\n",
-            fmt_time(t1 * (n10k / n1 as f64).powf(3.0)),
-            3.0 * n10k * n10k * 8.0 / 1e9
+            "## Banded: time per step between sizes (linear: ratio = size ratio, exponent 1)\n"
         );
+        table(
+            &["sizes", "size ratio", "time / step ratio", "exponent"],
+            &r,
+        );
+        let mut d = Vec::new();
+        for &(c, tb, td) in &per_step {
+            if let Some(td) = td {
+                d.push(vec![format!("{c}"), format!("{:.0}×", td / tb)]);
+            }
+        }
+        if !d.is_empty() {
+            println!("## Dense / banded time per step, same model\n");
+            table(&["N cells", "dense / banded"], &d);
+        }
     }
 }
