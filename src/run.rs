@@ -303,8 +303,15 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
     }
     if !args.quiet {
         let s = &result.stats;
+        let lu = match s.linear_solver {
+            bg_runtime::LinearSolver::None => String::new(),
+            bg_runtime::LinearSolver::Dense => " (dense LU)".into(),
+            bg_runtime::LinearSolver::Banded { lower, upper } => {
+                format!(" (banded LU, {lower} below and {upper} above the diagonal)")
+            }
+        };
         eprintln!(
-            "{}: {} steps ({} rejected), {} rhs and {} Jacobian evaluations, {} factorisations, {:.3} s",
+            "{}: {} steps ({} rejected), {} rhs and {} Jacobian evaluations, {} factorisations{lu}, {:.3} s",
             opts.method.name(),
             s.steps,
             s.rejected,
