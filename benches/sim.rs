@@ -1,5 +1,5 @@
 //! Whole simulations of P1 and H1, work against precision (issue 7,
-//! item 3): bgc's RODAS4 and DOPRI5 on the generated Rust (and RODAS4 on the
+//! item 3): bgc's RODAS4, DOPRI5 and Tsit5 on the generated Rust (and RODAS4 on the
 //! direct evaluator, as `bgc run` does) against diffsol's BDF, ESDIRK34 and
 //! TSIT45 on the very same generated right-hand side and analytic Jacobian.
 //! Error: the largest deviation over the run (samples every 1 ms) from the
@@ -325,6 +325,11 @@ fn bench_model<G: Model>(
                 "bgc",
                 "dopri5",
                 bgc_run(gen, Method::Dopri5, rtol, &scale, r, reps),
+            ),
+            (
+                "bgc",
+                "tsit5",
+                bgc_run(gen, Method::Tsit5, rtol, &scale, r, reps),
             ),
             (
                 "bgc-eval",

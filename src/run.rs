@@ -21,7 +21,7 @@ pub struct RunArgs {
     /// Output interval [s] (default: the model's `dt_out`, else t_end / 500).
     #[arg(long)]
     pub dt_out: Option<f64>,
-    /// Integrator: rk4, dopri5 or rodas (default: the model's, else rodas).
+    /// Integrator: rk4, dopri5, tsit5 or rodas (default: the model's, else rodas).
     #[arg(long)]
     pub solver: Option<String>,
     /// Relative tolerance (default: the model's, else 1e-6).
@@ -85,10 +85,11 @@ pub fn solver_options(args: &RunArgs, sys: &EquationSystem) -> Result<SolverOpti
             h: max_step.unwrap_or(dt_out / 10.0),
         },
         "dopri5" => Method::Dopri5,
+        "tsit5" => Method::Tsit5,
         "rodas" | "rodas4" => Method::Rodas,
         other => {
             return Err(format!(
-                "unknown solver `{other}`: choose rk4, dopri5 or rodas"
+                "unknown solver `{other}`: choose rk4, dopri5, tsit5 or rodas"
             ))
         }
     };

@@ -7,6 +7,9 @@
 //! * [`Method::Dopri5`]: Dormand–Prince 5(4) with Hairer's PI step-size
 //!   control (`beta = 0.04`) and the 4th-order continuous extension of
 //!   DOPRI5 for output times.
+//! * [`Method::Tsit5`]: Tsitouras' 5(4) pair (2011), seven stages with
+//!   FSAL like DOPRI5 but with smaller error constants, the same PI
+//!   controller, and its own 4th-order continuous extension.
 //! * [`Method::Rodas`]: the stiffly accurate Rosenbrock method RODAS4 of
 //!   Hairer & Wanner (order 4, embedded order 3, six stages, one LU per
 //!   step), with Gustafsson's predictive step-size controller and RODAS's
@@ -105,6 +108,9 @@ pub enum Method {
     },
     /// Dormand–Prince 5(4), adaptive, with dense output.
     Dopri5,
+    /// Tsitouras 5(4), adaptive, with dense output: usually fewer steps
+    /// than DOPRI5 for the same error.
+    Tsit5,
     /// RODAS4 (Hairer–Wanner) Rosenbrock method for stiff problems.
     Rodas,
 }
@@ -115,6 +121,7 @@ impl Method {
         match self {
             Method::Rk4 { .. } => "rk4",
             Method::Dopri5 => "dopri5",
+            Method::Tsit5 => "tsit5",
             Method::Rodas => "rodas4",
         }
     }
@@ -460,6 +467,92 @@ const SAFE: f64 = 0.9;
 const DP_FACMIN: f64 = 0.2;
 const DP_FACMAX: f64 = 10.0;
 const DP_BETA: f64 = 0.04;
+
+// Tsitouras 5(4): Ch. Tsitouras, Runge–Kutta pairs of order 5(4) satisfying
+// only the first column simplifying assumption, Comput. Math. Appl. 62
+// (2011) 770–775. Row 7 is the 5th-order solution (FSAL); `TS_E` gives the
+// error estimate h·Σ e_i k_i; `ts_dense` the continuous extension. The
+// order conditions are checked in the tests below.
+const TS_C: [f64; 7] = [0.0, 0.161, 0.327, 0.9, 0.980_025_540_904_509_7, 1.0, 1.0];
+const TS_A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [0.161, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [
+        -0.008_480_655_492_356_989,
+        0.335_480_655_492_357,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ],
+    [
+        2.897_153_057_105_493,
+        -6.359_448_489_975_075,
+        4.362_295_432_869_581_5,
+        0.0,
+        0.0,
+        0.0,
+    ],
+    [
+        5.325_864_828_439_257,
+        -11.748_883_564_062_828,
+        7.495_539_342_889_836_5,
+        -0.092_495_066_361_755_25,
+        0.0,
+        0.0,
+    ],
+    [
+        5.861_455_442_946_42,
+        -12.920_969_317_847_11,
+        8.159_367_898_576_159,
+        -0.071_584_973_281_401,
+        -0.028_269_050_394_068_383,
+        0.0,
+    ],
+    [
+        0.096_460_766_818_065_23,
+        0.01,
+        0.479_889_650_414_499_6,
+        1.379_008_574_103_742,
+        -3.290_069_515_436_081,
+        2.324_710_524_099_774,
+    ],
+];
+const TS_E: [f64; 7] = [
+    -0.001_780_011_052_225_777_1,
+    -0.000_816_434_459_656_746_9,
+    0.007_880_878_010_261_995,
+    -0.144_711_007_173_262_9,
+    0.582_357_165_452_555_2,
+    -0.458_082_105_929_186_97,
+    1.0 / 66.0,
+];
+
+/// Weights of the continuous extension of Tsit5 at `θ ∈ [0, 1]`
+/// (`y(t + θh) ≈ y + h Σ b_i(θ) k_i`, order 4; `b_i(1)` are the weights).
+fn ts_dense(th: f64) -> [f64; 7] {
+    let t2 = th * th;
+    [
+        -1.053_088_497_729_021_6
+            * th
+            * (th - 1.329_989_018_975_141_2)
+            * (t2 - 1.436_402_854_171_635_1 * th + 0.713_981_691_707_420_9),
+        0.1017 * t2 * (t2 - 2.196_656_833_824_975_4 * th + 1.294_985_250_737_463_1),
+        2.490_627_285_651_252_8
+            * t2
+            * (t2 - 2.385_356_454_720_616_6 * th + 1.578_034_682_080_924_9),
+        -16.548_102_889_244_902
+            * (th - 1.217_129_272_955_332_4)
+            * (th - 0.616_204_060_378_000_9)
+            * t2,
+        47.379_521_962_819_28
+            * (th - 1.203_071_208_372_362_6)
+            * (th - 0.658_047_292_653_547_4)
+            * t2,
+        -34.870_657_861_496_61 * (th - 1.2) * (th - 2.0 / 3.0) * t2,
+        2.5 * (th - 1.0) * (th - 0.6) * t2,
+    ]
+}
 const RO_FACMIN: f64 = 0.2;
 const RO_FACMAX: f64 = 6.0;
 /// Largest model RODAS takes with the dense LU: it stores two dense n×n
@@ -880,6 +973,78 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         })
     }
 
+    /// One Tsit5 step: stages in `k[1..6]`, `fnew` = f(t + h, ynew) (FSAL),
+    /// the error estimate in `ytmp`.
+    fn tsit5_attempt(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+    ) -> Result<Attempt, RhsError> {
+        let n = self.n;
+        let mut k = std::mem::take(&mut self.k);
+        let mut yt = std::mem::take(&mut self.ytmp);
+        let r = (|| {
+            for s in 1..6 {
+                let a = &TS_A[s];
+                for i in 0..n {
+                    let mut acc = a[0] * f0[i];
+                    for (j, kj) in k.iter().enumerate().take(s).skip(1) {
+                        acc += a[j] * kj[i];
+                    }
+                    yt[i] = y[i] + h * acc;
+                }
+                let (ks, _) = k.split_at_mut(s + 1);
+                self.eval(t + TS_C[s] * h, &yt, &mut ks[s])?;
+            }
+            let b = &TS_A[6];
+            for i in 0..n {
+                let mut acc = b[0] * f0[i];
+                for j in 1..6 {
+                    acc += b[j] * k[j][i];
+                }
+                ynew[i] = y[i] + h * acc;
+            }
+            self.eval(t + h, ynew, fnew)?;
+            for i in 0..n {
+                let mut acc = TS_E[0] * f0[i] + TS_E[6] * fnew[i];
+                for j in 1..6 {
+                    acc += TS_E[j] * k[j][i];
+                }
+                yt[i] = h * acc;
+            }
+            Ok(())
+        })();
+        self.k = k;
+        self.ytmp = yt;
+        r?;
+        let mut bad = self.non_finite(ynew, fnew);
+        let err = self.err_norm(&self.ytmp, y, ynew);
+        if bad.is_empty() && !err.is_finite() {
+            bad = self.non_finite(&self.ytmp, &self.ytmp);
+        }
+        Ok(if bad.is_empty() {
+            Attempt::Done(err)
+        } else {
+            Attempt::NonFinite(bad)
+        })
+    }
+
+    /// Keep what Tsit5's dense output needs: `y`, `h·k_1 … h·k_7`.
+    fn tsit5_dense_prepare(&mut self, h: f64, y: &[f64], f0: &[f64], fnew: &[f64]) {
+        for i in 0..self.n {
+            self.cont[0][i] = y[i];
+            self.cont[1][i] = h * f0[i];
+            for j in 1..6 {
+                self.cont[1 + j][i] = h * self.k[j][i];
+            }
+            self.cont[7][i] = h * fnew[i];
+        }
+    }
+
     fn dopri_dense_prepare(&mut self, h: f64, y: &[f64], f0: &[f64], ynew: &[f64], fnew: &[f64]) {
         let k = &self.k;
         for i in 0..self.n {
@@ -1245,6 +1410,16 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
                     *o = c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * c[4][i])));
                 }
             }
+            Method::Tsit5 => {
+                let b = ts_dense(s);
+                for (i, o) in out.iter_mut().enumerate() {
+                    let mut acc = c[0][i];
+                    for j in 0..7 {
+                        acc += b[j] * c[1 + j][i];
+                    }
+                    *o = acc;
+                }
+            }
             Method::Rodas => {
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = c[0][i] * s1 + s * (c[1][i] + s1 * (c[2][i] + s * c[3][i]));
@@ -1435,7 +1610,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
     let method = opts.method.clone();
     let nk = match method {
         Method::Rk4 { .. } => 4,
-        Method::Dopri5 => 6,
+        Method::Dopri5 | Method::Tsit5 => 6,
         Method::Rodas => 6,
     };
     let (lin, sp, linear_solver) = if method == Method::Rodas {
@@ -1468,7 +1643,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
         atol,
         k: vec![vec![0.0; n]; nk],
         ytmp: vec![0.0; n],
-        cont: vec![vec![0.0; n]; 5],
+        cont: vec![vec![0.0; n]; if method == Method::Tsit5 { 8 } else { 5 }],
         jac: vec![0.0; nn * nn],
         sp,
         lin,
@@ -1562,7 +1737,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
     };
     let order = match method {
         Method::Rk4 { .. } => 4.0,
-        Method::Dopri5 => 5.0,
+        Method::Dopri5 | Method::Tsit5 => 5.0,
         Method::Rodas => 4.0,
     };
     let mut attempts = 0usize;
@@ -1714,6 +1889,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
             let res = match method {
                 Method::Rk4 { .. } => wk.rk4_attempt(t, h, &y, &f0, &mut ynew, &mut fnew),
                 Method::Dopri5 => wk.dopri_attempt(t, h, &y, &f0, &mut ynew, &mut fnew),
+                Method::Tsit5 => wk.tsit5_attempt(t, h, &y, &f0, &mut ynew, &mut fnew),
                 Method::Rodas => wk.rodas_attempt(t, h, &y, &f0, &mut ynew, &mut fnew, seg_end),
             };
             let err = match res {
@@ -1757,7 +1933,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
                 wk.stats.rejected += 1;
                 last_rejected = true;
                 h = match method {
-                    Method::Dopri5 => {
+                    Method::Dopri5 | Method::Tsit5 => {
                         let fac11 = err.powf(0.2 - DP_BETA * 0.75);
                         h / (1.0 / DP_FACMIN).min(fac11 / SAFE)
                     }
@@ -1773,6 +1949,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
             match method {
                 Method::Rk4 { .. } => wk.hermite_prepare(h, &y, &f0, &ynew, &fnew),
                 Method::Dopri5 => wk.dopri_dense_prepare(h, &y, &f0, &ynew, &fnew),
+                Method::Tsit5 => wk.tsit5_dense_prepare(h, &y, &f0, &fnew),
                 Method::Rodas => wk.rodas_dense_prepare(&y, &ynew),
             }
             let t_new = if last { seg_end } else { t + h };
@@ -1807,7 +1984,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
             // new step size
             if fixed_h.is_none() {
                 let mut hnew = match method {
-                    Method::Dopri5 => {
+                    Method::Dopri5 | Method::Tsit5 => {
                         let expo1 = 0.2 - DP_BETA * 0.75;
                         let fac11 = err.powf(expo1);
                         let fac = fac11 / facold.powf(DP_BETA);
@@ -1854,5 +2031,123 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
         traj: rec.traj,
         stats: wk.stats,
         error: None,
+    }
+}
+
+#[cfg(test)]
+mod tsit5_tests {
+    use super::{ts_dense, TS_A, TS_C, TS_E};
+
+    /// Σ_j a_ij v_j for the 7-stage matrix (row 7 = the weights).
+    fn a_times(v: &[f64; 7]) -> [f64; 7] {
+        let mut r = [0.0; 7];
+        for i in 0..7 {
+            for j in 0..i.min(6) {
+                r[i] += TS_A[i][j] * v[j];
+            }
+        }
+        r
+    }
+
+    fn dot(b: &[f64; 7], v: &[f64; 7]) -> f64 {
+        b.iter().zip(v).map(|(x, y)| x * y).sum()
+    }
+
+    fn mul(a: &[f64; 7], b: &[f64; 7]) -> [f64; 7] {
+        let mut r = [0.0; 7];
+        for i in 0..7 {
+            r[i] = a[i] * b[i];
+        }
+        r
+    }
+
+    /// The order conditions (elementary weights of the rooted trees) up to
+    /// `order`, as `(value, 1/γ)` pairs, for weights `b`, scaled by θ^k
+    /// for the continuous extension at θ (θ = 1: the plain conditions).
+    fn conditions(b: &[f64; 7], order: usize, th: f64) -> Vec<(f64, f64)> {
+        let c = TS_C;
+        let one = [1.0; 7];
+        let c2 = mul(&c, &c);
+        let c3 = mul(&c2, &c);
+        let ac = a_times(&c);
+        let ac2 = a_times(&c2);
+        let aac = a_times(&ac);
+        let mut v = vec![(dot(b, &one), th)];
+        if order >= 2 {
+            v.push((dot(b, &c), th.powi(2) / 2.0));
+        }
+        if order >= 3 {
+            v.push((dot(b, &c2), th.powi(3) / 3.0));
+            v.push((dot(b, &ac), th.powi(3) / 6.0));
+        }
+        if order >= 4 {
+            let t4 = th.powi(4);
+            v.push((dot(b, &c3), t4 / 4.0));
+            v.push((dot(b, &mul(&c, &ac)), t4 / 8.0));
+            v.push((dot(b, &ac2), t4 / 12.0));
+            v.push((dot(b, &aac), t4 / 24.0));
+        }
+        if order >= 5 {
+            let t5 = th.powi(5);
+            v.push((dot(b, &mul(&c3, &c)), t5 / 5.0));
+            v.push((dot(b, &mul(&c2, &ac)), t5 / 10.0));
+            v.push((dot(b, &mul(&c, &ac2)), t5 / 15.0));
+            v.push((dot(b, &mul(&ac, &ac)), t5 / 20.0));
+            v.push((dot(b, &mul(&c, &aac)), t5 / 30.0));
+            v.push((dot(b, &a_times(&c3)), t5 / 20.0));
+            v.push((dot(b, &a_times(&mul(&c, &ac))), t5 / 40.0));
+            v.push((dot(b, &a_times(&ac2)), t5 / 60.0));
+            v.push((dot(b, &a_times(&aac)), t5 / 120.0));
+        }
+        v
+    }
+
+    #[test]
+    fn rows_sum_to_the_nodes() {
+        for i in 1..7 {
+            let s: f64 = TS_A[i].iter().sum();
+            assert!((s - TS_C[i]).abs() < 1e-14, "row {i}: {s} vs {}", TS_C[i]);
+        }
+    }
+
+    #[test]
+    fn weights_have_order_5_and_the_embedded_pair_order_4() {
+        let mut b = [0.0; 7];
+        b[..6].copy_from_slice(&TS_A[6]);
+        let conds = conditions(&b, 5, 1.0);
+        assert_eq!(conds.len(), 17);
+        for (k, (v, want)) in conds.iter().enumerate() {
+            assert!((v - want).abs() < 1e-13, "condition {k}: {v} vs {want}");
+        }
+        let mut bhat = [0.0; 7];
+        for i in 0..7 {
+            bhat[i] = b[i] - TS_E[i];
+        }
+        for (k, (v, want)) in conditions(&bhat, 4, 1.0).iter().enumerate() {
+            assert!(
+                (v - want).abs() < 1e-13,
+                "embedded condition {k}: {v} vs {want}"
+            );
+        }
+        // and the embedded pair is really of order 4 only
+        let fifth = conditions(&bhat, 5, 1.0);
+        assert!(fifth[8..].iter().any(|(v, w)| (v - w).abs() > 1e-6));
+    }
+
+    #[test]
+    fn continuous_extension_has_order_4_and_ends_on_the_weights() {
+        let end = ts_dense(1.0);
+        for i in 0..6 {
+            assert!((end[i] - TS_A[6][i]).abs() < 1e-12, "b_{i}(1) = {}", end[i]);
+        }
+        assert!(end[6].abs() < 1e-15);
+        for th in [0.1, 0.25, 0.5, 0.77, 0.9] {
+            for (k, (v, want)) in conditions(&ts_dense(th), 4, th).iter().enumerate() {
+                assert!(
+                    (v - want).abs() < 1e-12,
+                    "θ = {th}, condition {k}: {v} vs {want}"
+                );
+            }
+        }
     }
 }

@@ -4,7 +4,7 @@
 mod common;
 
 use bg_runtime::{simulate, Method, OutputTimes, SolverOptions};
-use common::Linear;
+use common::{FnModel, Linear};
 
 const T_END: f64 = 2.0;
 
@@ -78,6 +78,64 @@ fn dopri5_order_5() {
 }
 
 #[test]
+fn tsit5_order_5() {
+    let p = observed_order(
+        "tsit5",
+        Method::Tsit5,
+        &[0.05, 0.025, 0.0125, 0.00625],
+        false,
+    );
+    // Tsitouras chose the pair to make the 6th-order error terms small, so
+    // at these steps the slope is still above 5 (the order conditions
+    // themselves are checked exactly in the solver's unit tests)
+    assert!((4.8..=5.6).contains(&p), "tsit5 order {p}");
+}
+
+/// A nonlinear, non-autonomous problem (the linear one only probes the
+/// "tall" order conditions): y' = -2 t y², y(0) = 1, so y = 1 / (1 + t²);
+/// z' = z (1 - z), z(0) = 0.1 (logistic), z = 1 / (1 + 9 e^{-t}).
+#[test]
+fn explicit_methods_order_5_on_a_nonlinear_problem() {
+    let m = FnModel {
+        name: "nonlinear",
+        names: vec!["y", "z"],
+        y0: vec![1.0, 0.1],
+        f: |t, y, dy| {
+            dy[0] = -2.0 * t * y[0] * y[0];
+            dy[1] = y[1] * (1.0 - y[1]);
+            Ok(())
+        },
+        disc: vec![],
+    };
+    let t_end: f64 = 3.0;
+    let exact = [
+        1.0 / (1.0 + t_end * t_end),
+        1.0 / (1.0 + 9.0 * (-t_end).exp()),
+    ];
+    for method in [Method::Dopri5, Method::Tsit5] {
+        let errs: Vec<f64> = [0.1, 0.05, 0.025, 0.0125]
+            .iter()
+            .map(|&h| {
+                let mut o = SolverOptions::new(method.clone(), 0.0, t_end)
+                    .output(OutputTimes::Times(vec![]));
+                o.fixed_step = Some(h);
+                let r = simulate(&m, &o);
+                let y = r.traj.last_state().unwrap();
+                (y[0] - exact[0]).abs().max((y[1] - exact[1]).abs())
+            })
+            .collect();
+        eprintln!("{method:?} errors {errs:?}");
+        // the pairwise slopes fall towards 5 (5.9, 5.5, 5.3 for DOPRI5)
+        let q: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+        assert!(q.windows(2).all(|p| p[1] < p[0] + 0.05), "{method:?} {q:?}");
+        assert!(
+            (4.8..=5.5).contains(&q[2]),
+            "{method:?} pairwise orders {q:?}"
+        );
+    }
+}
+
+#[test]
 fn rodas_order_4_analytic_jacobian() {
     let p = observed_order(
         "rodas (analytic J)",
@@ -131,6 +189,9 @@ fn dense_output_accuracy() {
         .output(OutputTimes::Times(vec![]));
     let r = simulate(&Linear { analytic_jac: true }, &o);
     assert_eq!(r.stats.steps, steps, "dense output must not force steps");
+    let (e, steps) = dense_error(Method::Tsit5, 1e-10);
+    eprintln!("tsit5 dense output max error {e:.3e} in {steps} steps");
+    assert!(e < 2e-9, "tsit5 dense error {e}");
     let (e, steps) = dense_error(Method::Rodas, 1e-10);
     eprintln!("rodas dense output max error {e:.3e} in {steps} steps");
     assert!(e < 2e-8, "rodas dense error {e}");
@@ -142,7 +203,7 @@ fn dense_output_accuracy() {
 /// Tolerance proportionality of the adaptive methods: error shrinks with rtol.
 #[test]
 fn tolerance_proportionality() {
-    for m in [Method::Dopri5, Method::Rodas] {
+    for m in [Method::Dopri5, Method::Tsit5, Method::Rodas] {
         let mut prev = f64::INFINITY;
         for rtol in [1e-4, 1e-6, 1e-8, 1e-10] {
             let o = SolverOptions::new(m.clone(), 0.0, T_END)
