@@ -198,6 +198,19 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
             .map(|(k, p)| {
                 let r = (|| -> Result<Vec<(String, f64)>, String> {
                     let compiled = if idx.iter().all(|i| i.is_some()) {
+                        // the values of this point must not make the model
+                        // singular either (zero volume, negative mass, ...)
+                        let mut m = model.clone();
+                        for (a, ax) in axes.iter().enumerate() {
+                            bg_lang::set_param(&mut m, &ax.name, p[a])?;
+                        }
+                        let bad = bg_codegen::validate::validate(&m, &causal);
+                        if let Some(d) = bad.iter().find(|d| d.is_error()) {
+                            return Err(match &d.help {
+                                Some(h) => format!("{} ({h})", d.message),
+                                None => d.message.clone(),
+                            });
+                        }
                         let mut values = sys.param_values();
                         for (a, i) in idx.iter().enumerate() {
                             values[i.unwrap_or(0)] = p[a];

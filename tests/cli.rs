@@ -439,3 +439,23 @@ fn plot_overlays_runs_and_reports_bad_input() {
         "{err}"
     );
 }
+
+/// A sweep point whose values make the model singular fails in its row with
+/// the validation message, as a single run would; the others still run.
+#[test]
+fn sweep_validates_every_point() {
+    let f = write("osc_sweep_zero.bg", OSC);
+    let out = bgc()
+        .args(["sweep", "--set", "m=1,0"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> = text.lines().collect();
+    assert!(rows[1].ends_with(",ok"), "{text}");
+    assert!(rows[2].contains("an inertance must be positive"), "{text}");
+    // the good run's end value is the closed form's
+    let x_end: f64 = rows[1].split(',').nth(2).unwrap().parse().unwrap();
+    assert!((x_end - osc_exact(5.0)).abs() < 1e-7, "{x_end}");
+}
