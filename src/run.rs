@@ -348,7 +348,7 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
 /// A flag set by Ctrl-C (SIGINT): the first stops the simulation at its next
 /// step, so the results so far are written; a second one exits at once
 /// with status 130.
-fn interrupt_flag() -> bg_runtime::CancelFlag {
+pub(crate) fn interrupt_flag() -> bg_runtime::CancelFlag {
     let flag = bg_runtime::CancelFlag::new();
     let f = flag.clone();
     // fails only if a handler is already installed: then run without one

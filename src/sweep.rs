@@ -172,7 +172,11 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
     }
     let causal = pipeline::causality(&model)?;
     let sys = pipeline::equations(&model, &causal)?;
-    let opts = run::solver_options(&args.run, &sys).map_err(usage)?;
+    let mut opts = run::solver_options(&args.run, &sys).map_err(usage)?;
+    // Ctrl-C stops the runs in progress at their next step, skips the rest,
+    // and the table is still written (exit 130)
+    let interrupted = run::interrupt_flag();
+    opts.cancel = Some(interrupted.clone());
     // base parameters can be changed in the compiled program; derived ones need a re-derivation
     let idx: Vec<Option<usize>> = axes
         .iter()
@@ -197,6 +201,9 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
             .enumerate()
             .map(|(k, p)| {
                 let r = (|| -> Result<Vec<(String, f64)>, String> {
+                    if interrupted.is_cancelled() {
+                        return Err("not run: interrupted by Ctrl-C".into());
+                    }
                     let compiled = if idx.iter().all(|i| i.is_some()) {
                         // the values of this point must not make the model
                         // singular either (zero volume, negative mass, ...)
@@ -286,7 +293,15 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
     }
     let out = args.run.output.clone();
     pipeline::write_out(out.as_deref(), &table)?;
-    if !args.run.quiet {
+    if interrupted.is_cancelled() {
+        eprintln!(
+            "interrupted by Ctrl-C: {} of {} runs finished, the others stopped or not run{}",
+            rows.len() - failed,
+            rows.len(),
+            out.map(|o| format!("; wrote {}", o.display()))
+                .unwrap_or_default()
+        );
+    } else if !args.run.quiet {
         eprintln!(
             "{} runs, {} failed{}",
             rows.len(),
@@ -295,7 +310,13 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
                 .unwrap_or_default()
         );
     }
-    Ok(if failed > 0 { EXIT_SIM } else { EXIT_OK })
+    Ok(if interrupted.is_cancelled() {
+        crate::EXIT_INTERRUPTED
+    } else if failed > 0 {
+        EXIT_SIM
+    } else {
+        EXIT_OK
+    })
 }
 
 #[cfg(test)]

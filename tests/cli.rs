@@ -459,3 +459,30 @@ fn sweep_validates_every_point() {
     let x_end: f64 = rows[1].split(',').nth(2).unwrap().parse().unwrap();
     assert!((x_end - osc_exact(5.0)).abs() < 1e-7, "{x_end}");
 }
+
+/// Ctrl-C (a real SIGINT) during a sweep: the runs in progress stop, the
+/// rest are skipped, the table is written with a row for every run, exit 130.
+#[cfg(unix)]
+#[test]
+fn sweep_is_interrupted_by_sigint() {
+    let out = tmp("sweep_interrupted.csv");
+    let mut child = bgc()
+        .args(["sweep", "models/scenarios/p1.bg", "-q", "--set", "joint.k=1e5..2e5:400", "-o"])
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // 400 runs of P1 take many seconds; interrupt once the handler is in
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let res = child.wait_with_output().unwrap();
+    assert_eq!(res.status.code(), Some(130), "{}", String::from_utf8_lossy(&res.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 400);
+    assert!(rows.iter().any(|r| r.contains("interrupted") || r.contains("cancel")));
+}
