@@ -14,7 +14,7 @@
 //! assert_eq!(model.bonds.len(), 2);
 //! ```
 
-use std::collections::HashMap;
+use bg_lang::fxhash::FxHashMap as HashMap;
 
 use bg_lang::ir::{
     Bond, BondId, Expr, FlatModel, Law, Node, NodeId, NodeKind, PortVar, Span, Stroke,

@@ -3,11 +3,11 @@
 
 use crate::ast::{self, ExprKind, LawItem, StmtKind, UnOp};
 use crate::diag::Diagnostic;
+use crate::fxhash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use crate::ir::*;
 use crate::load::{normalize, LoadedFile};
 use crate::names::did_you_mean;
 use crate::units::{self, dim, parse_unit};
-use std::collections::{HashMap, HashSet};
 
 /// Maximum depth of component instances inside each other.
 pub const MAX_INSTANCE_DEPTH: usize = 32;
@@ -418,8 +418,8 @@ impl<'a> Elab<'a> {
     pub(crate) fn new(files: &'a [LoadedFile], standalone: bool) -> Self {
         let mut e = Elab {
             files,
-            comps: HashMap::new(),
-            gfns: HashMap::new(),
+            comps: HashMap::default(),
+            gfns: HashMap::default(),
             m: FlatModel::default(),
             diags: Vec::new(),
             scopes: Vec::new(),
@@ -431,16 +431,16 @@ impl<'a> Elab<'a> {
             sdim: Vec::new(),
             elems: Vec::new(),
             ndom: Vec::new(),
-            port_nodes: HashSet::new(),
-            ders: HashMap::new(),
+            port_nodes: HashSet::default(),
+            ders: HashMap::default(),
             table_pts: Vec::new(),
             lazy_depth: 0,
             standalone,
             inst_count: 0,
             sim_seen: None,
             sim_exprs: Vec::new(),
-            poisoned: HashSet::new(),
-            excused: HashSet::new(),
+            poisoned: HashSet::default(),
+            excused: HashSet::default(),
         };
         e.collect_globals();
         e
@@ -671,10 +671,10 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path: String::new(),
             comp_name: String::new(),
-            names: HashMap::new(),
+            names: HashMap::default(),
             order: Vec::new(),
             ports: Vec::new(),
-            fns: HashMap::new(),
+            fns: HashMap::default(),
             stmts,
             is_top: true,
         });
@@ -688,10 +688,10 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path: String::new(),
             comp_name: c.name.name.clone(),
-            names: HashMap::new(),
+            names: HashMap::default(),
             order: Vec::new(),
             ports: Vec::new(),
-            fns: HashMap::new(),
+            fns: HashMap::default(),
             stmts: &c.body,
             is_top: false,
         });
@@ -974,10 +974,10 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path,
             comp_name: comp.name.clone(),
-            names: HashMap::new(),
+            names: HashMap::default(),
             order: Vec::new(),
             ports: Vec::new(),
-            fns: HashMap::new(),
+            fns: HashMap::default(),
             stmts: &c.body,
             is_top: false,
         });
@@ -987,7 +987,7 @@ impl<'a> Elab<'a> {
         self.declare_body(child, &c.body, stack);
         stack.pop();
         // Bind arguments.
-        let mut seen: HashMap<&str, Span> = HashMap::new();
+        let mut seen: HashMap<&str, Span> = HashMap::default();
         for a in args {
             if let Some(prev) = seen.get(a.name.name.as_str()) {
                 let d = Diagnostic::error(
@@ -1440,7 +1440,7 @@ impl<'a> Elab<'a> {
                 parent[x] = y;
             }
         }
-        let mut set_dom: HashMap<usize, (Domain, Span, String)> = HashMap::new();
+        let mut set_dom: HashMap<usize, (Domain, Span, String)> = HashMap::default();
         let mut conflicts = Vec::new();
         for s in 0..self.scopes.len() {
             let comp = self
@@ -1485,7 +1485,7 @@ impl<'a> Elab<'a> {
                 }
             }
         }
-        let mut seen = HashSet::new();
+        let mut seen = HashSet::default();
         for (d, sp, what, d0, sp0, what0) in conflicts {
             if !seen.insert((sp.start, sp.file)) {
                 continue;
@@ -2157,7 +2157,7 @@ impl<'a> Elab<'a> {
             self.err(d);
             return zero;
         }
-        let mut amap = HashMap::new();
+        let mut amap = HashMap::default();
         for (p, a) in def.params.iter().zip(args) {
             let r = self.resolve(a, cx);
             amap.insert(p.name.clone(), r);
@@ -3303,7 +3303,7 @@ impl<'a> Elab<'a> {
         const KEYS: [&str; 7] = [
             "t_start", "t_end", "dt_out", "solver", "rtol", "atol", "max_step",
         ];
-        let mut seen: HashMap<String, Span> = HashMap::new();
+        let mut seen: HashMap<String, Span> = HashMap::default();
         for (k, v) in entries {
             if !KEYS.contains(&k.name.as_str()) {
                 let mut d = Diagnostic::error(
@@ -3599,7 +3599,7 @@ impl<'a> Elab<'a> {
         let lib = self.standalone;
         self.check_two_ports(lib);
         // Dedupe (inlined functions may repeat the same problem).
-        let mut seen = HashSet::new();
+        let mut seen = HashSet::default();
         let diags: Vec<Diagnostic> = std::mem::take(&mut self.diags)
             .into_iter()
             .filter(|d| seen.insert((d.code, d.message.clone(), d.span, d.label.clone())))

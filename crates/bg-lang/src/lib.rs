@@ -20,6 +20,7 @@ pub mod ast;
 pub mod diag;
 pub mod elab;
 mod fmt;
+pub mod fxhash;
 pub mod ir;
 pub mod load;
 pub mod names;
