@@ -24,7 +24,7 @@
 //!   velocity-dependent terms from ∂g/∂φ · φ̇.
 //! - **Sensors** `q(n)`, `p(n)` of nodes without a state add integrator states.
 
-use std::collections::HashMap;
+use bg_lang::fxhash::FxHashMap as HashMap;
 
 use bg_causality::{CausalModel, StorageCausality};
 use bg_lang::diag::Diagnostic;
@@ -62,6 +62,16 @@ enum Var {
     F(BondId),
 }
 
+impl Var {
+    /// Dense index: 2 b for the effort of bond b, 2 b + 1 for its flow.
+    fn idx(self) -> usize {
+        match self {
+            Var::E(b) => 2 * b.idx(),
+            Var::F(b) => 2 * b.idx() + 1,
+        }
+    }
+}
+
 struct Lambda {
     /// Unknown index of λ.
     unknown: u32,
@@ -92,8 +102,10 @@ struct Deriver<'a> {
     states: Vec<StateInfo>,
     /// derivative expression per state (filled in `run`)
     derivs: Vec<Option<ExprId>>,
-    memo: HashMap<Var, ExprId>,
-    in_progress: HashMap<Var, ()>,
+    /// value per bond variable, indexed by [`Var::idx`]
+    memo: Vec<Option<ExprId>>,
+    /// bond variables being built, indexed by [`Var::idx`]
+    in_progress: Vec<bool>,
     torn: HashMap<Var, u32>,
     signal_memo: HashMap<SignalId, ExprId>,
     signal_busy: HashMap<SignalId, ()>,
@@ -136,17 +148,17 @@ impl<'a> Deriver<'a> {
             a,
             errors: Vec::new(),
             adj,
-            node_state: HashMap::new(),
-            sensor_state: HashMap::new(),
-            signal_state: HashMap::new(),
+            node_state: HashMap::default(),
+            sensor_state: HashMap::default(),
+            signal_state: HashMap::default(),
             states: Vec::new(),
             derivs: Vec::new(),
-            memo: HashMap::new(),
-            in_progress: HashMap::new(),
-            torn: HashMap::new(),
-            signal_memo: HashMap::new(),
-            signal_busy: HashMap::new(),
-            param_memo: HashMap::new(),
+            memo: vec![None; 2 * m.bonds.len()],
+            in_progress: vec![false; 2 * m.bonds.len()],
+            torn: HashMap::default(),
+            signal_memo: HashMap::default(),
+            signal_busy: HashMap::default(),
+            param_memo: HashMap::default(),
             next_unknown: 0,
             residuals: Vec::new(),
             lambdas: Vec::new(),
@@ -319,7 +331,8 @@ impl<'a> Deriver<'a> {
             );
         }
         self.signal_busy.insert(s, ());
-        let sig = self.m.signal(s).clone();
+        let m = self.m;
+        let sig = m.signal(s);
         let e = match &sig.kind {
             SignalKind::Algebraic(expr) => self.lower(expr, None, sig.span),
             SignalKind::State { .. } => unreachable_state(&mut self.a),
@@ -500,7 +513,8 @@ impl<'a> Deriver<'a> {
     }
 
     fn sensor(&mut self, n: NodeId, v: PortVar, span: Span) -> ExprId {
-        let node = self.m.node(n).clone();
+        let m = self.m;
+        let node = m.node(n);
         let kind = node.kind;
         match v {
             PortVar::E | PortVar::F => {
@@ -626,22 +640,23 @@ impl<'a> Deriver<'a> {
     }
 
     fn value(&mut self, v: Var) -> ExprId {
-        if let Some(&e) = self.memo.get(&v) {
+        let vi = v.idx();
+        if let Some(e) = self.memo[vi] {
             return e;
         }
-        if self.in_progress.contains_key(&v) {
+        if self.in_progress[vi] {
             // re-entered: an algebraic loop. Tear here.
             let (k, z) = self.unknown();
             self.torn.insert(v, k);
-            self.memo.insert(v, z);
+            self.memo[vi] = Some(z);
             return z;
         }
-        self.in_progress.insert(v, ());
+        self.in_progress[vi] = true;
         let e = match v {
             Var::E(b) => self.compute_effort(b),
             Var::F(b) => self.compute_flow(b),
         };
-        self.in_progress.remove(&v);
+        self.in_progress[vi] = false;
         if let Some(&k) = self.torn.get(&v) {
             let z = self.a.sym(Sym::Unknown(k));
             let r = self.a.sub(z, e);
@@ -657,7 +672,7 @@ impl<'a> Deriver<'a> {
             });
             z
         } else {
-            self.memo.insert(v, e);
+            self.memo[vi] = Some(e);
             let (b, what) = match v {
                 Var::E(b) => (b, "e"),
                 Var::F(b) => (b, "f"),
@@ -672,7 +687,8 @@ impl<'a> Deriver<'a> {
     }
 
     fn modulus(&mut self, n: NodeId) -> ExprId {
-        let node = self.m.node(n).clone();
+        let m = self.m;
+        let node = m.node(n);
         match &node.law {
             Law::Param(e) => self.lower(e, None, node.span),
             Law::Explicit { expr, .. } => self.lower(expr, None, node.span),
@@ -693,7 +709,8 @@ impl<'a> Deriver<'a> {
         law: &Expr,
         what: &str,
     ) -> ExprId {
-        let node = self.m.node(n).clone();
+        let m = self.m;
+        let node = m.node(n);
         let (k, y) = self.unknown();
         let input = match law_var {
             PortVar::F => PortVar::E,
@@ -716,7 +733,8 @@ impl<'a> Deriver<'a> {
     fn compute_effort(&mut self, b: BondId) -> ExprId {
         let taker = self.effort_taker(b);
         let giver = self.other_end(b, taker);
-        let node = self.m.node(giver).clone();
+        let m = self.m;
+        let node = m.node(giver);
         match node.kind {
             NodeKind::Se | NodeKind::MSe => self.modulus(giver),
             NodeKind::C => {
@@ -853,9 +871,9 @@ impl<'a> Deriver<'a> {
             NodeKind::One => {
                 // b is the strong bond: Σ_in e = Σ_out e
                 let b_in = self.points_in(b, giver);
-                let bonds = self.adj[giver.idx()].clone();
                 let mut acc = self.a.num(0.0);
-                for ob in bonds {
+                for k in 0..self.adj[giver.idx()].len() {
+                    let ob = self.adj[giver.idx()][k];
                     if ob == b {
                         continue;
                     }
@@ -904,7 +922,8 @@ impl<'a> Deriver<'a> {
 
     fn compute_flow(&mut self, b: BondId) -> ExprId {
         let taker = self.effort_taker(b);
-        let node = self.m.node(taker).clone();
+        let m = self.m;
+        let node = m.node(taker);
         match node.kind {
             NodeKind::Sf | NodeKind::MSf => self.modulus(taker),
             NodeKind::I => {
@@ -1032,9 +1051,9 @@ impl<'a> Deriver<'a> {
             NodeKind::Zero => {
                 // b is the strong bond: Σ_in f = Σ_out f
                 let b_in = self.points_in(b, taker);
-                let bonds = self.adj[taker.idx()].clone();
                 let mut acc = self.a.num(0.0);
-                for ob in bonds {
+                for k in 0..self.adj[taker.idx()].len() {
+                    let ob = self.adj[taker.idx()][k];
                     if ob == b {
                         continue;
                     }
@@ -1189,7 +1208,8 @@ impl Deriver<'_> {
         let half = self.a.num(0.5);
         for i in 0..self.m.nodes.len() {
             let n = NodeId::from(i);
-            let node = self.m.node(n).clone();
+            let m = self.m;
+            let node = m.node(n);
             let Some(b) = self.one_bond(n) else { continue };
             if node.kind.bond_count() != Some(1) {
                 continue;
@@ -1267,7 +1287,7 @@ impl Deriver<'_> {
         }
 
         // 1. residuals: solve the affine ones symbolically, keep the rest for Newton.
-        let mut solved: HashMap<Sym, ExprId> = HashMap::new();
+        let mut solved: HashMap<Sym, ExprId> = HashMap::default();
         let mut newton_raw: Vec<(u32, ExprId, String, Span)> = Vec::new();
         let residuals = std::mem::take(&mut self.residuals);
         for r in residuals {
@@ -1302,12 +1322,12 @@ impl Deriver<'_> {
             }
             if affine {
                 let zero = self.a.num(0.0);
-                let mut m0 = HashMap::new();
+                let mut m0 = HashMap::default();
                 m0.insert(z, zero);
                 let r0 = self.a.subst(rr, &m0);
                 let nr0 = self.a.neg(r0);
                 let sol = self.a.div(nr0, dr);
-                let mut one = HashMap::new();
+                let mut one = HashMap::default();
                 one.insert(z, sol);
                 let mut keys: Vec<Sym> = solved.keys().copied().collect();
                 keys.sort();
@@ -1471,7 +1491,7 @@ impl Deriver<'_> {
                     }
                     lam_expr.push(acc);
                 }
-                let mut lmap = HashMap::new();
+                let mut lmap = HashMap::default();
                 for (k, l) in self.lambdas.iter().enumerate() {
                     lmap.insert(Sym::Unknown(l.unknown), lam_expr[k]);
                 }
@@ -1479,7 +1499,7 @@ impl Deriver<'_> {
                 let mut amat = Vec::new();
                 let mut bvec = Vec::new();
                 let wids: Vec<u32> = wsym.iter().map(|w| w.0).collect();
-                let mut zero_w = HashMap::new();
+                let mut zero_w = HashMap::default();
                 for &(k, _) in &wsym {
                     zero_w.insert(Sym::Unknown(k), zero);
                 }
@@ -1506,11 +1526,11 @@ impl Deriver<'_> {
                     ));
                 } else {
                     let sol = solve_small(&mut self.a, &amat, &bvec, u.len());
-                    let mut wmap = HashMap::new();
+                    let mut wmap = HashMap::default();
                     for (i, &(k, _)) in wsym.iter().enumerate() {
                         wmap.insert(Sym::Unknown(k), sol[i]);
                     }
-                    let mut lfinal = HashMap::new();
+                    let mut lfinal = HashMap::default();
                     for (k, l) in self.lambdas.iter().enumerate() {
                         let e = self.a.subst(lam_expr[k], &wmap);
                         lfinal.insert(Sym::Unknown(l.unknown), e);

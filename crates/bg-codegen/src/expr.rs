@@ -7,7 +7,7 @@
 //! eliminated by construction. Differentiation and substitution are memoised
 //! over the DAG, so their cost is linear in its size.
 
-use std::collections::HashMap;
+use bg_lang::fxhash::FxHashMap as HashMap;
 
 /// Handle of a node in an [`Arena`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -689,7 +689,7 @@ impl Arena {
 
     /// Replace symbols by expressions (memoised per call).
     pub fn subst(&mut self, e: ExprId, map: &HashMap<Sym, ExprId>) -> ExprId {
-        let mut memo: HashMap<ExprId, ExprId> = HashMap::new();
+        let mut memo: HashMap<ExprId, ExprId> = HashMap::default();
         self.subst_memo(e, map, &mut memo)
     }
 
@@ -748,7 +748,7 @@ impl Arena {
 
     /// Evaluate with a symbol lookup (reference semantics for tests and folding).
     pub fn eval(&self, e: ExprId, env: &dyn Fn(Sym) -> f64) -> f64 {
-        let mut memo: HashMap<ExprId, f64> = HashMap::new();
+        let mut memo: HashMap<ExprId, f64> = HashMap::default();
         let mut stack = vec![(e, false)];
         while let Some((n, expanded)) = stack.pop() {
             if memo.contains_key(&n) {
@@ -860,7 +860,7 @@ mod tests {
         let u = a.sym(Sym::Unknown(0));
         let e = a.mul(x, u);
         let three = a.num(3.0);
-        let mut m = HashMap::new();
+        let mut m = HashMap::default();
         m.insert(Sym::Unknown(0), three);
         let r = a.subst(e, &m);
         assert_eq!(a.eval(r, &|_| 2.0), 6.0);
