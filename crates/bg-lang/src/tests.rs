@@ -360,3 +360,73 @@ fn fmt_canonical_spacing() {
 
 // The corpus of broken models (tests/diagnostics) is driven by the root
 // package's `tests/diagnostics.rs`, which also runs causality and derivation.
+
+/// The hand-written fast path of the parser gives exactly what pest gives
+/// (statements, spans, docs and diagnostics), on the repository's models,
+/// the test corpora and lines chosen to sit on its edges.
+#[test]
+fn fast_path_matches_pest() {
+    fn walk(dir: &std::path::Path, out: &mut Vec<String>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        let mut paths: Vec<_> = rd.flatten().map(|e| e.path()).collect();
+        paths.sort();
+        for p in paths {
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "bg") {
+                out.push(std::fs::read_to_string(&p).unwrap());
+            }
+        }
+    }
+    let mut texts: Vec<String> = Vec::new();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for dir in ["models", "tests", "examples", "fuzz"] {
+        walk(&root.join(dir), &mut texts);
+    }
+    assert!(texts.len() > 20, "only {} model files found", texts.len());
+    let edges = [
+        "1 v0 ",
+        "a -> b",
+        "x -> y -> z ",
+        "I m = 3 \nR r \t\nC c = a * b\t\r\nv -> m \nv -> m ->| k\t\na -> b -> c -> d \n",
+        "0 n0\n1 v0\n0 n1, n2\n1 a.b\n1 if\n0 0x\n0\n1 v0 // c\n1 v0;\n0 n0 x\n",
+        "I m0 = 3\nR b0 = b\nC k0 = 1 / k\nC k1 = 1/k\nR r = a + b * c - d / e\nR r = a - b - c\n",
+        "I m = 3 [kg]\nI m = 1e3\nI m = 1.5\nI m = 1.\nI m = .5\nI m = -1\nI m = a.b\nI m = f(x)\nI m = f (x)\n",
+        "R r = a ^ 2\nR r = a -> b\nR r = a == b\nR r = a - -b\nR r = a // c\nR r = a /// d\nR r\nR r { e = 2 * f }\n",
+        "C c = 9999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999\n",
+        "a -> b\na.b -> c.d ->| e |-> f\na->b\na -> b -> \na -> param\nC -> x\nC.x -> y\nFoo bar\nFoo bar(k = 2)\na - > b\n",
+        "Se F = F0\nMSe s = u\nTF t = 2\nMGY g = r\nSf\nSe 2\n0 n0\t\n1\tv0 \r\n",
+        "/// doc\n1 v0\n/// two\n/// lines\nv0 -> m0\nv0 -> m0 /// trail\n",
+        "component K {\n  port p: mech = j\n  1 j\n  I m = 1\n  j -> m\n}\nK k1\nk1.p -> x\n",
+        "1 é\nI mé = 1\nR r = (a + b)\nR r = a +\nR r = a + \n1 v0\n",
+        "param and = 1\n1 not\nI m = or\nI m = x and y\nder -> x\ntable -> x\n",
+    ];
+    texts.extend(edges.iter().map(|s| s.to_string()));
+    let mut chain =
+        String::from("param F0 = 1 [N]\nparam b = 0.5 [N*s/m]\nparam k = 1000 [N/m]\nSe F = F0\n");
+    for i in 0..50 {
+        chain += &format!(
+            "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} = b\nC k{i} = 1 / k\n",
+            1 + i % 7
+        );
+        let parent = if i == 0 {
+            "F".to_string()
+        } else {
+            format!("n{}", i - 1)
+        };
+        chain += &format!("{parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}\nv{i} -> n{i} -> k{i}\n");
+    }
+    texts.push(chain);
+    for t in &texts {
+        let fast = parser::parse_file_with(t, 0, true);
+        let slow = parser::parse_file_with(t, 0, false);
+        assert_eq!(fast.0, slow.0, "statements differ on:\n{t}");
+        assert_eq!(
+            format!("{:?}", fast.1),
+            format!("{:?}", slow.1),
+            "diagnostics differ on:\n{t}"
+        );
+    }
+}
