@@ -120,6 +120,21 @@ struct Deriver<'a> {
     energy_tmp: Option<(ExprId, ExprId, ExprId)>,
 }
 
+/// `e[a -> b]` / `f[a -> b]`, written without the formatting machinery
+/// (one per bond variable: it showed in profiles of large models).
+fn bond_var_name(m: &FlatModel, what: &str, b: BondId) -> String {
+    let bond = m.bond(b);
+    let (from, to) = (&m.node(bond.from).name, &m.node(bond.to).name);
+    let mut s = String::with_capacity(what.len() + from.len() + to.len() + 6);
+    s.push_str(what);
+    s.push('[');
+    s.push_str(from);
+    s.push_str(" -> ");
+    s.push_str(to);
+    s.push(']');
+    s
+}
+
 fn bond_name(m: &FlatModel, b: BondId) -> String {
     let bond = m.bond(b);
     format!("{} -> {}", m.node(bond.from).name, m.node(bond.to).name)
@@ -212,7 +227,12 @@ impl<'a> Deriver<'a> {
                     (StateKind::Momentum(id), "p")
                 };
                 let zero = self.a.num(0.0);
-                let st = self.add_state(format!("{}.{}", node.name, letter), kind, zero, node.span);
+                let st = self.add_state(
+                    [node.name.as_str(), ".", letter].concat(),
+                    kind,
+                    zero,
+                    node.span,
+                );
                 self.node_state.insert(id, st);
             }
         }
@@ -678,7 +698,7 @@ impl<'a> Deriver<'a> {
                 Var::F(b) => (b, "f"),
             };
             self.named.push(Named {
-                name: format!("{what}[{}]", bond_name(self.m, b)),
+                name: bond_var_name(self.m, what, b),
                 expr: e,
                 span: self.m.bond(b).span,
             });

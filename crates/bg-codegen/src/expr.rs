@@ -140,7 +140,12 @@ pub struct Arena {
     nodes: Vec<Node>,
     map: HashMap<Node, ExprId>,
     pub tables: Vec<TableData>,
-    diff_memo: HashMap<(ExprId, Sym), ExprId>,
+    /// ∂n/∂s per symbol s: one small map per symbol keeps the lookups of
+    /// one differentiation in cache (a single map keyed by (n, s) grew to
+    /// millions of entries on large models and missed on every probe).
+    diff_memo: HashMap<Sym, HashMap<ExprId, ExprId>>,
+    /// The map of `diff_memo` for the symbol being differentiated.
+    cur: HashMap<ExprId, ExprId>,
 }
 
 pub fn f1_eval(f: F1, a: f64) -> f64 {
@@ -442,11 +447,18 @@ impl Arena {
 
     /// Children of a node, in order.
     pub fn children(&self, id: ExprId) -> Vec<ExprId> {
+        let (k, m) = self.kids(id);
+        k[..m].to_vec()
+    }
+
+    /// Children of a node, in order, without allocating: `k[..m]`.
+    #[inline]
+    fn kids(&self, id: ExprId) -> ([ExprId; 3], usize) {
         match self.node(id) {
-            Node::Const(_) | Node::Sym(_) => vec![],
-            Node::F1(_, a) | Node::Table(_, a) | Node::TableSlope(_, a) => vec![a],
-            Node::F2(_, a, b) => vec![a, b],
-            Node::Select(c, a, b) => vec![c, a, b],
+            Node::Const(_) | Node::Sym(_) => ([id; 3], 0),
+            Node::F1(_, a) | Node::Table(_, a) | Node::TableSlope(_, a) => ([a; 3], 1),
+            Node::F2(_, a, b) => ([a, b, b], 2),
+            Node::Select(c, a, b) => ([c, a, b], 3),
         }
     }
 
@@ -461,7 +473,10 @@ impl Arena {
             seen[n.idx()] = true;
             match self.node(n) {
                 Node::Sym(s) if pred(s) => return true,
-                _ => stack.extend(self.children(n)),
+                _ => {
+                    let (k, m) = self.kids(n);
+                    stack.extend_from_slice(&k[..m]);
+                }
             }
         }
         false
@@ -479,7 +494,10 @@ impl Arena {
             seen[n.idx()] = true;
             match self.node(n) {
                 Node::Sym(s) => out.push(s),
-                _ => stack.extend(self.children(n)),
+                _ => {
+                    let (k, m) = self.kids(n);
+                    stack.extend_from_slice(&k[..m]);
+                }
             }
         }
         out.sort();
@@ -524,36 +542,46 @@ impl Arena {
 
     /// ∂e/∂s, simplified, memoised.
     pub fn diff(&mut self, e: ExprId, s: Sym) -> ExprId {
-        if let Some(&d) = self.diff_memo.get(&(e, s)) {
+        let memo = self.diff_memo.remove(&s).unwrap_or_default();
+        if let Some(&d) = memo.get(&e) {
+            self.diff_memo.insert(s, memo);
             return d;
         }
+        self.cur = memo;
         // iterative post-order to avoid deep recursion on long chains
         let mut stack = vec![(e, false)];
+        // interned here rather than per node: nothing else is interned
+        // before the first `diff_node`, so the ids are the same
+        let zero = self.num(0.0);
         while let Some((n, expanded)) = stack.pop() {
-            if self.diff_memo.contains_key(&(n, s)) {
+            if self.cur.contains_key(&n) {
                 continue;
             }
             if !expanded {
                 stack.push((n, true));
-                for c in self.children(n) {
-                    if !self.diff_memo.contains_key(&(c, s)) {
+                let (k, m) = self.kids(n);
+                for &c in &k[..m] {
+                    if !self.cur.contains_key(&c) {
                         stack.push((c, false));
                     }
                 }
                 continue;
             }
-            let d = self.diff_node(n, s);
-            self.diff_memo.insert((n, s), d);
+            let d = self.diff_node(n, s, zero);
+            self.cur.insert(n, d);
         }
-        self.diff_memo[&(e, s)]
+        let r = self.cur[&e];
+        let memo = std::mem::take(&mut self.cur);
+        self.diff_memo.insert(s, memo);
+        r
     }
 
-    fn d(&self, n: ExprId, s: Sym) -> ExprId {
-        self.diff_memo[&(n, s)]
+    /// ∂n/∂s of a child, computed earlier in the same [`Arena::diff`].
+    fn d(&self, n: ExprId, _s: Sym) -> ExprId {
+        self.cur[&n]
     }
 
-    fn diff_node(&mut self, n: ExprId, s: Sym) -> ExprId {
-        let zero = self.num(0.0);
+    fn diff_node(&mut self, n: ExprId, s: Sym, zero: ExprId) -> ExprId {
         match self.node(n) {
             Node::Const(_) => zero,
             Node::Sym(t) => {
@@ -710,7 +738,8 @@ impl Arena {
             }
             if !expanded {
                 stack.push((n, true));
-                for c in self.children(n) {
+                let (k, m) = self.kids(n);
+                for &c in &k[..m] {
                     if !memo.contains_key(&c) {
                         stack.push((c, false));
                     }
@@ -756,7 +785,8 @@ impl Arena {
             }
             if !expanded {
                 stack.push((n, true));
-                for c in self.children(n) {
+                let (k, m) = self.kids(n);
+                for &c in &k[..m] {
                     if !memo.contains_key(&c) {
                         stack.push((c, false));
                     }
@@ -799,7 +829,8 @@ impl Arena {
                 }
                 seen[n.idx()] = true;
                 stack.push((n, true));
-                for c in self.children(n).into_iter().rev() {
+                let (k, m) = self.kids(n);
+                for &c in k[..m].iter().rev() {
                     if !seen[c.idx()] {
                         stack.push((c, false));
                     }
