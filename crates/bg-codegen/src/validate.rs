@@ -27,6 +27,7 @@ use bg_lang::diag::Diagnostic;
 use bg_lang::ir::{
     BinOp, Builtin, Expr, FlatModel, Law, NodeId, NodeKind, ParamId, PortVar, SignalKind, Span,
 };
+use std::fmt;
 
 /// Validate parameter-only quantities and the direction of R laws; returns
 /// the errors found.
@@ -147,7 +148,7 @@ impl Validator<'_> {
     fn run(&mut self) {
         let m = self.m;
         for node in &m.nodes {
-            let what = format!("`{}`", node.name);
+            let what = What::Quoted(&node.name);
             match (&node.law, node.kind) {
                 (Law::Param(e), NodeKind::C | NodeKind::I) => {
                     self.storage(node.kind, &node.name, e, node.span)
@@ -174,33 +175,29 @@ impl Validator<'_> {
                             continue;
                         }
                     }
-                    self.expr(e, &what, node.span);
+                    self.expr(e, what, node.span);
                 }
                 (Law::Param(e), _) | (Law::Explicit { expr: e, .. }, _) => {
-                    self.expr(e, &what, node.span)
+                    self.expr(e, what, node.span)
                 }
                 (Law::None, _) => {}
             }
             if let Some((_, e)) = &node.init {
-                self.expr(
-                    e,
-                    &format!("the initial value of `{}`", node.name),
-                    node.span,
-                );
+                self.expr(e, What::Init(&node.name), node.span);
             }
         }
         for s in &m.signals {
-            let what = format!("signal `{}`", s.name);
+            let what = What::Signal(&s.name);
             match &s.kind {
-                SignalKind::Algebraic(e) => self.expr(e, &what, s.span),
+                SignalKind::Algebraic(e) => self.expr(e, what, s.span),
                 SignalKind::State { der, init } => {
-                    self.expr(der, &format!("`der({})`", s.name), s.span);
-                    self.expr(init, &format!("the initial value of `{}`", s.name), s.span);
+                    self.expr(der, What::Der(&s.name), s.span);
+                    self.expr(init, What::Init(&s.name), s.span);
                 }
             }
         }
         for o in &m.outputs {
-            self.expr(&o.expr, &format!("output `{}`", o.name), o.span);
+            self.expr(&o.expr, What::Output(&o.name), o.span);
         }
     }
 
@@ -264,7 +261,7 @@ impl Validator<'_> {
     /// A linear C or I: the coefficient must be finite and positive.
     fn storage(&mut self, kind: NodeKind, name: &str, e: &Expr, span: Span) {
         let Some(v) = self.eval(e) else {
-            self.expr(e, &format!("`{name}`"), span);
+            self.expr(e, What::Quoted(name), span);
             return;
         };
         let (quantity, code_zero) = if kind == NodeKind::C {
@@ -278,7 +275,7 @@ impl Validator<'_> {
         if !v.is_finite() {
             // a division by zero inside says more than "not finite"
             let before = self.diags.len();
-            self.expr(e, &format!("`{name}`"), span);
+            self.expr(e, What::Quoted(name), span);
             if self.diags.len() > before {
                 return;
             }
@@ -342,7 +339,7 @@ impl Validator<'_> {
     }
 
     /// Divisions by zero and non-finite parameter-only parts of `e`.
-    fn expr(&mut self, e: &Expr, what: &str, span: Span) {
+    fn expr(&mut self, e: &Expr, what: What, span: Span) {
         // stop at the first problem of an expression
         let mut found: Option<Diagnostic> = None;
         self.walk(e, what, span, &mut found, 0);
@@ -351,7 +348,7 @@ impl Validator<'_> {
         }
     }
 
-    fn walk(&self, e: &Expr, what: &str, span: Span, found: &mut Option<Diagnostic>, depth: usize) {
+    fn walk(&self, e: &Expr, what: What, span: Span, found: &mut Option<Diagnostic>, depth: usize) {
         if found.is_some() || depth > 10_000 {
             return;
         }
@@ -409,7 +406,7 @@ impl Validator<'_> {
     }
 
     /// A parameter-only expression built from finite parts that is not finite.
-    fn non_finite(&self, e: &Expr, what: &str, span: Span, found: &mut Option<Diagnostic>) {
+    fn non_finite(&self, e: &Expr, what: What, span: Span, found: &mut Option<Diagnostic>) {
         if found.is_some() {
             return;
         }
@@ -444,5 +441,34 @@ impl Validator<'_> {
             _ => "check the parameter values: this part of the law must be a finite number",
         });
         *found = Some(self.with_params(diag, e));
+    }
+}
+
+/// What an expression belongs to, as diagnostics name it; formatted only
+/// when a diagnostic is made (one `format!` per node showed in profiles of
+/// large models).
+#[derive(Clone, Copy)]
+enum What<'s> {
+    /// `` `name` ``
+    Quoted(&'s str),
+    /// ``signal `name` ``
+    Signal(&'s str),
+    /// `` `der(name)` ``
+    Der(&'s str),
+    /// ``the initial value of `name` ``
+    Init(&'s str),
+    /// ``output `name` ``
+    Output(&'s str),
+}
+
+impl fmt::Display for What<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            What::Quoted(n) => write!(f, "`{n}`"),
+            What::Signal(n) => write!(f, "signal `{n}`"),
+            What::Der(n) => write!(f, "`der({n})`"),
+            What::Init(n) => write!(f, "the initial value of `{n}`"),
+            What::Output(n) => write!(f, "output `{n}`"),
+        }
     }
 }
