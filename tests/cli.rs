@@ -467,7 +467,14 @@ fn sweep_validates_every_point() {
 fn sweep_is_interrupted_by_sigint() {
     let out = tmp("sweep_interrupted.csv");
     let mut child = bgc()
-        .args(["sweep", "models/scenarios/p1.bg", "-q", "--set", "joint.k=1e5..2e5:400", "-o"])
+        .args([
+            "sweep",
+            "models/scenarios/p1.bg",
+            "-q",
+            "--set",
+            "joint.k=1e5..2e5:400",
+            "-o",
+        ])
         .arg(&out)
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -480,9 +487,16 @@ fn sweep_is_interrupted_by_sigint() {
         .unwrap();
     assert!(st.success());
     let res = child.wait_with_output().unwrap();
-    assert_eq!(res.status.code(), Some(130), "{}", String::from_utf8_lossy(&res.stderr));
+    assert_eq!(
+        res.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
     let text = std::fs::read_to_string(&out).unwrap();
     let rows: Vec<&str> = text.lines().skip(1).collect();
     assert_eq!(rows.len(), 400);
-    assert!(rows.iter().any(|r| r.contains("interrupted") || r.contains("cancel")));
+    assert!(rows
+        .iter()
+        .any(|r| r.contains("interrupted") || r.contains("cancel")));
 }

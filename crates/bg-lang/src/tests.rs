@@ -430,3 +430,43 @@ fn fast_path_matches_pest() {
         );
     }
 }
+
+/// The fast path against pest on 4,000 random single-character mutations of
+/// lines the fast path takes (junctions, simple elements, bonds): whichever
+/// parser ends up reading the line, the result must be pest's.
+#[test]
+fn fast_path_matches_pest_on_mutations() {
+    let base = "param k = 1000 [N/m]\nSe F = F0\n1 v0\n0 n0\nI m0 = 3\nR b0 = b * 2\n\
+                C k0 = 1 / k\nF -> v0\nv0 -> m0\nv0 -> n0 -> k0\nv0 -> b0\n";
+    let alphabet: Vec<char> = " \t\r-<>|=./*+()[]{}#,;:01eaé_\"\\^".chars().collect();
+    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut next = move |n: usize| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % n as u64) as usize
+    };
+    let chars: Vec<char> = base.chars().collect();
+    for _ in 0..4000 {
+        let mut c = chars.clone();
+        for _ in 0..1 + next(3) {
+            let at = next(c.len());
+            match next(3) {
+                0 => {
+                    c.remove(at);
+                }
+                1 => c.insert(at, alphabet[next(alphabet.len())]),
+                _ => c[at] = alphabet[next(alphabet.len())],
+            }
+        }
+        let t: String = c.into_iter().collect();
+        let fast = parser::parse_file_with(&t, 0, true);
+        let slow = parser::parse_file_with(&t, 0, false);
+        assert_eq!(fast.0, slow.0, "statements differ on:\n{t:?}");
+        assert_eq!(
+            format!("{:?}", fast.1),
+            format!("{:?}", slow.1),
+            "diagnostics differ on:\n{t:?}"
+        );
+    }
+}
