@@ -193,6 +193,31 @@ fn huge_files_inner() {
     let _ = pipeline("5,000 chained signals", &s);
 }
 
+/// Library callers on small stacks (a rayon worker, a proc macro) derive
+/// long chains too: the front end and the derivation run on big stacks of
+/// their own. 256 KiB here, a 12,500-cell chain and 5,000 chained signals.
+#[test]
+fn small_caller_stack() {
+    std::thread::Builder::new()
+        .stack_size(256 << 10)
+        .spawn(|| {
+            let mut s = String::from("Se s = 1\n1 j0\ns -> j0\n");
+            for i in 0..12_500 {
+                s.push_str(&format!("R r{i} = 1\nj{i} -> r{i}\nI m{i} = 1\nj{i} -> m{i}\n0 z{i}\nj{i} -> z{i}\nC c{i} = 1\nz{i} -> c{i}\n1 j{}\nz{i} -> j{}\n", i + 1, i + 1));
+            }
+            assert!(pipeline("a chain of 50,000 elements", &s));
+            let mut s = String::from("signal u0 = step(0.1, 1)\n");
+            for i in 1..5_000 {
+                s.push_str(&format!("signal u{i} = u{} + 1\n", i - 1));
+            }
+            s.push_str("MSe e = u4999\n0 n\nC c = 1\ne -> n\nn -> c\n");
+            assert!(pipeline("5,000 chained signals", &s));
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
 #[test]
 fn multibyte_characters_before_a_brace() {
     // found by `cargo fuzz run parse`: a BOM (or any multi-byte character)

@@ -37,7 +37,30 @@ use crate::expr::{Arena, ExprId, Node, Sym, TableData, F1, F2};
 use crate::system::*;
 
 /// Derive the explicit equation system of a causal model.
+///
+/// The derivation recurses along causal paths, so it runs on a thread of its
+/// own with a 256 MiB stack (reserved, not committed): callers on small
+/// stacks (build scripts, proc macros, rayon workers) handle long chains too.
+/// A panic inside is reported as an internal-error diagnostic.
 pub fn derive(model: &FlatModel, causal: &CausalModel) -> Result<EquationSystem, Vec<Diagnostic>> {
+    std::thread::scope(|s| {
+        match std::thread::Builder::new()
+            .name("bg-derive".into())
+            .stack_size(256 << 20)
+            .spawn_scoped(s, || derive_here(model, causal))
+        {
+            Ok(h) => h.join().unwrap_or_else(|_| {
+                Err(vec![Diagnostic::global(
+                    "E0999",
+                    "internal error while deriving the equations (please report this with the model)",
+                )])
+            }),
+            Err(_) => derive_here(model, causal),
+        }
+    })
+}
+
+fn derive_here(model: &FlatModel, causal: &CausalModel) -> Result<EquationSystem, Vec<Diagnostic>> {
     let invalid = crate::validate::validate(model, causal);
     if !invalid.is_empty() {
         return Err(invalid);
