@@ -49,6 +49,15 @@ fn agree(generated: &dyn Model, direct: &dyn Model, t_end: f64) {
                 "jac[{i}] at t={t}"
             );
         }
+        // the sparse form holds exactly the dense matrix's entries
+        let pat = generated.jacobian_pattern().expect("a Jacobian pattern");
+        let mut vals = vec![f64::NAN; pat.len()];
+        assert!(generated.jacobian_values(t, y, &mut vals).unwrap());
+        let mut dense = vec![0.0; n * n];
+        for (&(i, j), &v) in pat.iter().zip(&vals) {
+            dense[i * n + j] = v;
+        }
+        assert_eq!(dense, ja, "jacobian_values at t={t}");
     }
 }
 
@@ -64,6 +73,31 @@ fn h1_golden_rust_agrees_with_direct_evaluation() {
 
 mod p1 {
     include!("golden/p1.rs");
+}
+
+/// The generated model's cache of parameter-only terms follows `set` and
+/// `set_params`.
+#[test]
+fn p1_golden_rust_agrees_after_parameter_changes() {
+    let mut g = p1::Model::default();
+    let mut d = direct("models/scenarios/p1.bg");
+    for (name, value) in [
+        ("rig.act.beta", 1.0e9),
+        ("rig.valve.rho", 870.0),
+        ("rig.nozzle.J_C", 30.0),
+        ("joint.k", 9.0e4),
+    ] {
+        g.set(name, value).unwrap();
+        d.set_param(name, value).unwrap();
+    }
+    assert_eq!(g.params().get("joint.k"), Some(9.0e4));
+    assert!(g.set("no.such", 1.0).is_err());
+    agree(&g, &d, 0.5);
+    let mut params = g.params().clone();
+    params.set("rig.act.beta", 1.2e9).unwrap();
+    g.set_params(params);
+    d.set_param("rig.act.beta", 1.2e9).unwrap();
+    agree(&g, &d, 0.5);
 }
 
 #[test]

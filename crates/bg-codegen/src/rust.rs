@@ -8,10 +8,15 @@
 //!   names sanitised: `rig.act.m` → `rig__act__m`), `Default` with the
 //!   file's values, `Params::set` / `Params::get` by dotted name and
 //!   `Params::NAMES`;
-//! - `pub struct Model { pub params: Params }` with `Model::new`, the
-//!   constants `NAME`, `N_STATES`, `STATE_NAMES`, `OUTPUT_NAMES`,
-//!   `HAS_JACOBIAN`, `ENERGY_COMPLETE`, a `pub type <CamelName> = Model;`
-//!   alias, and `impl <runtime>::Model for Model`;
+//! - `pub struct Model` holding the (private) `Params` and a cache `c` of the
+//!   parameter-only subexpressions of the per-call functions, with
+//!   `Model::new`, `params`, `set_params`, `set` (each recomputes the cache),
+//!   `Default`, the constants `NAME`, `N_STATES`, `STATE_NAMES`,
+//!   `OUTPUT_NAMES`, `HAS_JACOBIAN`, `ENERGY_COMPLETE` and, with an analytic
+//!   Jacobian, `JACOBIAN_PATTERN`; a `pub type <CamelName> = Model;` alias,
+//!   and `impl <runtime>::Model for Model` (with an analytic Jacobian:
+//!   `jacobian_pattern`, `jacobian_values`, and `jacobian` as a dense
+//!   wrapper over them);
 //! - private `#[inline(always)]` helpers (comparisons, `sign`, non-constant
 //!   powers, tables) and `static` table data, only those used.
 //!
@@ -28,7 +33,12 @@
 //! single use. Single-use branches of a `Select` stay inside the `if`. Each
 //! trait method computes only what its roots need, with the Newton blocks
 //! they depend on; nodes that do not depend on a block's unknown are
-//! computed once before its iteration.
+//! computed once before its iteration. The maximal parameter-only non-leaf
+//! nodes reachable from `rhs`, `jacobian_values`, `outputs`, `energy` and the
+//! Newton blocks are computed once per parameter set (`Model::hoist`, into
+//! `c`) and read there as leaves `c<k>`, as the direct evaluator hoists
+//! them; `initial_state` and `discontinuities` (once per run) compute
+//! everything themselves.
 
 use std::collections::{BTreeSet, HashMap, HashSet};
 use std::fmt::Write as _;
@@ -91,6 +101,13 @@ const NEWTON_HELPER: &str =
     }
     Err(res.abs())
 }";
+
+/// Caches of more hoisted values than this are boxed.
+const MAX_INLINE_CACHE: usize = 256;
+
+/// Dense-Jacobian wrappers with more entries than this take their values
+/// vector from the heap.
+const MAX_STACK_JACOBIAN: usize = 1024;
 
 /// Inline expressions deeper than this get a `let` of their own.
 const MAX_INLINE_DEPTH: u32 = 24;
@@ -330,6 +347,13 @@ struct Emitter<'a> {
     tables_used: BTreeSet<u32>,
     /// Field name per parameter index (base parameters only).
     fields: Vec<Option<String>>,
+    /// Hoisted parameter-only nodes: node → slot of the model's cache.
+    cache: HashMap<ExprId, usize>,
+    /// The hoisted nodes, by slot.
+    cache_nodes: Vec<ExprId>,
+    /// Whether hoisted nodes are read from the cache (the per-evaluation
+    /// functions) or computed (everything run once per parameter set).
+    use_cache: bool,
 }
 
 /// The code of one function body.
@@ -338,6 +362,8 @@ struct Body {
     roots: Vec<String>,
     states: BTreeSet<u32>,
     params: BTreeSet<u32>,
+    /// Cache slots read.
+    cached: BTreeSet<usize>,
     time: bool,
 }
 
@@ -352,6 +378,7 @@ struct Func<'e, 'a> {
     /// Single-use comparisons that are printed as `bool` conditions.
     states: BTreeSet<u32>,
     params: BTreeSet<u32>,
+    cached: BTreeSet<usize>,
     time: bool,
 }
 
@@ -409,15 +436,76 @@ impl<'a> Emitter<'a> {
             helpers: BTreeSet::new(),
             tables_used: BTreeSet::new(),
             fields,
+            cache: HashMap::new(),
+            cache_nodes: Vec::new(),
+            use_cache: false,
         }
+    }
+
+    /// Find the maximal parameter-only (no state, time or unknown) non-leaf
+    /// nodes reachable from the per-evaluation roots (derivatives, Jacobian
+    /// entries, outputs, energy, Newton blocks): they are computed once per
+    /// parameter set into the model's cache and read as leaves per call.
+    fn plan_cache(&mut self) {
+        let sys = self.sys;
+        let n = sys.states.len();
+        let nodes = sys.arena.nodes();
+        // children always precede their parents in the arena
+        let mut stat = vec![false; nodes.len()];
+        for (i, &nd) in nodes.iter().enumerate() {
+            stat[i] = match nd {
+                Node::Const(_) | Node::Sym(Sym::Param(_)) => true,
+                Node::Sym(_) => false,
+                _ => children(nd).into_iter().all(|c| stat[c.idx()]),
+            };
+        }
+        let mut roots: Vec<ExprId> = sys.derivs.clone();
+        if let Some(j) = &sys.jacobian {
+            roots.extend(j.iter().filter(|e| e.0 < n && e.1 < n).map(|e| e.2));
+        }
+        roots.extend(sys.outputs.iter().map(|o| o.expr));
+        if let Some(en) = &sys.energy {
+            roots.extend([en.stored, en.supplied, en.dissipated]);
+        }
+        for b in &sys.newton {
+            roots.extend([b.guess, b.residual, b.dresidual]);
+        }
+        let mut seen: HashSet<ExprId> = HashSet::new();
+        let mut hoisted: Vec<ExprId> = Vec::new();
+        let mut stack = roots;
+        while let Some(id) = stack.pop() {
+            if self.is_leaf(id) || !seen.insert(id) {
+                continue;
+            }
+            if stat[id.idx()] {
+                hoisted.push(id);
+            } else {
+                stack.extend(children(self.node(id)));
+            }
+        }
+        hoisted.sort();
+        self.cache = hoisted.iter().enumerate().map(|(k, &id)| (id, k)).collect();
+        self.cache_nodes = hoisted;
     }
 
     fn node(&self, id: ExprId) -> Node {
         self.sys.arena.node(id)
     }
 
+    /// A leaf: a constant, a symbol, or (in the per-evaluation functions) a
+    /// hoisted node.
     fn is_leaf(&self, id: ExprId) -> bool {
         matches!(self.node(id), Node::Const(_) | Node::Sym(_))
+            || (self.use_cache && self.cache.contains_key(&id))
+    }
+
+    /// The cache slot of a hoisted node, in the per-evaluation functions.
+    fn cached(&self, id: ExprId) -> Option<usize> {
+        if self.use_cache {
+            self.cache.get(&id).copied()
+        } else {
+            None
+        }
     }
 
     /// References from a parent to its children, with multiplicity (an
@@ -539,15 +627,43 @@ impl<'a> Emitter<'a> {
         o.push_str("}\n");
 
         // ---- Model
+        self.plan_cache();
+        let k = self.cache_nodes.len();
+        // The cache lives in the model; beyond a couple of kilobytes on the
+        // heap (a model is often built on a small thread stack).
+        let boxed = k > MAX_INLINE_CACHE;
+        let cache_ty = if boxed {
+            format!("Box<[f64; {k}]>")
+        } else {
+            format!("[f64; {k}]")
+        };
         let _ = writeln!(
             o,
-            "/// Model `{}`, generated by bgc: an explicit ODE `dy/dt = f(t, y)`.",
+            "/// Model `{}`, generated by bgc: an explicit ODE `dy/dt = f(t, y)`.\n\
+             ///\n/// The parameters are private: `set_params` and `set` change them and\n\
+             /// recompute the parameter-only terms the model caches.",
             sys.name
+        );
+        let cache_field = if k > 0 {
+            format!(
+                "/// Parameter-only subexpressions of the per-call functions, computed from `params`.\n\
+                 c: {cache_ty},"
+            )
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            o,
+            "{ALLOW}\n#[derive(Clone, Debug)]\npub struct Model {{ \
+             /// Parameter values used by every evaluation.\nparams: Params,\n{cache_field} }}"
         );
         let _ = writeln!(
             o,
-            "{ALLOW}\n#[derive(Clone, Debug, Default, PartialEq)]\npub struct Model {{ \
-             /// Parameter values used by every evaluation.\npub params: Params }}"
+            "{ALLOW}\nimpl PartialEq for Model {{ fn eq(&self, other: &Self) -> bool {{ self.params == other.params }} }}"
+        );
+        let _ = writeln!(
+            o,
+            "{ALLOW}\nimpl Default for Model {{ fn default() -> Self {{ Self::new(Params::default()) }} }}"
         );
         let camel = camel_name(&sys.name);
         if !camel.is_empty() && camel != "Model" && camel != "Params" {
@@ -559,6 +675,22 @@ impl<'a> Emitter<'a> {
         }
         let state_names: Vec<String> = sys.states.iter().map(|s| str_lit(&s.name)).collect();
         let output_names: Vec<String> = sys.outputs.iter().map(|s| str_lit(&s.name)).collect();
+        let (new_fn, rehoist) = if k == 0 {
+            ("Model { params }".to_string(), String::new())
+        } else {
+            let alloc = if boxed {
+                format!(
+                    "let mut c: {cache_ty} = match vec![0.0_f64; {k}].into_boxed_slice().try_into() \
+                     {{ Ok(c) => c, Err(_) => unreachable!() }};"
+                )
+            } else {
+                format!("let mut c = [0.0_f64; {k}];")
+            };
+            (
+                format!("{alloc} Self::hoist(&params, &mut c); Model {{ params, c }}"),
+                "Self::hoist(&self.params, &mut self.c);".to_string(),
+            )
+        };
         let _ = writeln!(
             o,
             "{ALLOW}\nimpl Model {{\n\
@@ -568,13 +700,24 @@ impl<'a> Emitter<'a> {
              /// Output names, in output order.\npub const OUTPUT_NAMES: &[&str] = &[{}];\n\
              /// Whether `jacobian` is analytic.\npub const HAS_JACOBIAN: bool = {};\n\
              /// Whether `energy` counts every storage element.\npub const ENERGY_COMPLETE: bool = {};\n\
-             /// A model with the given parameters.\n#[must_use] pub fn new(params: Params) -> Self {{ Model {{ params }} }}\n}}",
+             {}\
+             /// A model with the given parameters.\n#[must_use] pub fn new(params: Params) -> Self {{ {new_fn} }}\n\
+             /// The parameter values.\n#[must_use] pub fn params(&self) -> &Params {{ &self.params }}\n\
+             /// Replace the parameter values.\npub fn set_params(&mut self, params: Params) {{ self.params = params; {rehoist} }}\n\
+             /// Set a base parameter by its dotted name (see `Params::set`).\n///\n\
+             /// # Errors\n/// When the model has no base parameter of that name (nothing changes then).\n\
+             pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {{ self.params.set(name, value)?; {rehoist} Ok(()) }}\n",
             str_lit(&sys.name),
             state_names.join(", "),
             output_names.join(", "),
             sys.jacobian.is_some(),
             sys.energy.as_ref().is_some_and(|e| e.complete),
+            self.jacobian_pattern_const(),
         );
+        if k > 0 {
+            o.push_str(&self.fn_hoist());
+        }
+        o.push_str("}\n");
 
         let mut imp = String::new();
         let _ = writeln!(imp, "{ALLOW}\nimpl {rt}::Model for Model {{");
@@ -588,12 +731,19 @@ impl<'a> Emitter<'a> {
             "fn output_names(&self) -> Vec<String> { \
              Self::OUTPUT_NAMES.iter().map(|&s| String::from(s)).collect() }\n",
         );
+        // Per call, the hoisted nodes come from the cache; `initial_state`
+        // and `discontinuities` (once per run) compute them.
+        self.use_cache = false;
         imp.push_str(&self.fn_initial_state());
+        self.use_cache = true;
         imp.push_str(&self.fn_rhs());
         imp.push_str(&self.fn_jacobian());
         imp.push_str(&self.fn_outputs());
+        self.use_cache = false;
         imp.push_str(&self.fn_discontinuities());
+        self.use_cache = true;
         imp.push_str(&self.fn_energy());
+        self.use_cache = false;
         imp.push_str("}\n");
         o.push_str(&imp);
 
@@ -602,12 +752,17 @@ impl<'a> Emitter<'a> {
         o
     }
 
-    fn param_reads(&self, body: &Body) -> String {
+    /// `let`s of the parameters `body` reads, from `src` (a `&Params`), and
+    /// of the cache slots it reads.
+    fn param_reads(&self, body: &Body, src: &str) -> String {
         let mut s = String::new();
+        for &k in &body.cached {
+            let _ = writeln!(s, "let c{k} = self.c[{k}];");
+        }
         for &i in &body.params {
             match &self.fields[i as usize] {
                 Some(f) => {
-                    let _ = writeln!(s, "let p{i} = self.params.{f};");
+                    let _ = writeln!(s, "let p{i} = {src}.{f};");
                 }
                 // a derived parameter left in an expression: its file value
                 None => {
@@ -638,7 +793,7 @@ impl<'a> Emitter<'a> {
             return "fn initial_state(&self, _y: &mut [f64]) {}\n".into();
         }
         let mut s = String::from("fn initial_state(&self, y: &mut [f64]) {\n");
-        s.push_str(&self.param_reads(&body));
+        s.push_str(&self.param_reads(&body, "self.params"));
         s.push_str(&body.stmts);
         let _ = writeln!(
             s,
@@ -687,7 +842,7 @@ impl<'a> Emitter<'a> {
             );
         }
         s.push_str(&Self::state_reads(&body));
-        s.push_str(&self.param_reads(&body));
+        s.push_str(&self.param_reads(&body, "self.params"));
         s.push_str(&body.stmts);
         for (i, r) in body.roots.iter().enumerate() {
             s.push_str(&assign(i, r));
@@ -725,36 +880,104 @@ impl<'a> Emitter<'a> {
         s
     }
 
+    /// The Jacobian entries emitted: those inside the state block.
+    fn jacobian_entries(&self) -> Option<Vec<(usize, usize, ExprId)>> {
+        let n = self.sys.states.len();
+        let entries = self.sys.jacobian.as_ref()?;
+        Some(
+            entries
+                .iter()
+                .copied()
+                .filter(|e| e.0 < n && e.1 < n)
+                .collect(),
+        )
+    }
+
+    /// `JACOBIAN_PATTERN` (for models with an analytic Jacobian).
+    fn jacobian_pattern_const(&self) -> String {
+        let Some(entries) = self.jacobian_entries() else {
+            return String::new();
+        };
+        let mut s = String::from(
+            "/// Structural nonzeros `(row, column)` of the Jacobian, each once, in the order of\n\
+             /// `jacobian_values`.\npub const JACOBIAN_PATTERN: &[(u32, u32)] = &[",
+        );
+        for (k, e) in entries.iter().enumerate() {
+            if k > 0 {
+                s.push_str(", ");
+            }
+            let _ = write!(s, "({}, {})", e.0, e.1);
+        }
+        s.push_str("];\n");
+        s
+    }
+
+    /// `hoist`: the cache of parameter-only subexpressions from `params`.
+    fn fn_hoist(&mut self) -> String {
+        let k = self.cache_nodes.len();
+        let roots = self.cache_nodes.clone();
+        let saved = std::mem::replace(&mut self.use_cache, false);
+        let body = self.body(&roots, Fail::None, true);
+        self.use_cache = saved;
+        let pn = if body.params.is_empty() {
+            "_params"
+        } else {
+            "params"
+        };
+        let mut s = format!(
+            "/// Compute the parameter-only subexpressions of the per-call functions.\n\
+             fn hoist({pn}: &Params, c: &mut [f64; {k}]) {{\n"
+        );
+        s.push_str(&self.param_reads(&body, "params"));
+        s.push_str(&body.stmts);
+        for (i, r) in body.roots.iter().enumerate() {
+            let _ = writeln!(s, "c[{i}] = {r};");
+        }
+        s.push_str("}\n");
+        s
+    }
+
+    /// `jacobian_pattern`, `jacobian_values` and the dense `jacobian` over
+    /// them.
     fn fn_jacobian(&mut self) -> String {
         let rt = self.rt.clone();
         let n = self.sys.states.len();
-        let Some(entries) = self.sys.jacobian.clone() else {
+        let Some(entries) = self.jacobian_entries() else {
             return format!(
                 "fn jacobian(&self, _t: f64, _y: &[f64], _jac: &mut [f64]) -> Result<bool, {rt}::RhsError> {{ Ok(false) }}\n"
             );
         };
-        let entries: Vec<(usize, usize, ExprId)> =
-            entries.into_iter().filter(|e| e.0 < n && e.1 < n).collect();
+        let nnz = entries.len();
         let roots: Vec<ExprId> = entries.iter().map(|e| e.2).collect();
-        let idx: Vec<usize> = entries.iter().map(|e| e.0 * n + e.1).collect();
-        let nn = n * n;
-        let mut s = self.fn_eval(
-            "jacobian",
-            "jac",
-            nn,
-            &roots,
-            &|i, r| format!("jac[{}] = {r};\n", idx[i]),
-            "bool",
+        let mut s = String::from(
+            "fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> { \
+             Some(Self::JACOBIAN_PATTERN.iter().map(|&(i, j)| (i as usize, j as usize)).collect()) }\n",
         );
-        // zero the matrix before the entries are written
-        if nn > 0 {
-            let marker = "let Ok(jac) = ";
-            if let Some(p) = s.find(marker) {
-                let end = p + s[p..].find('\n').unwrap_or(0) + 1;
-                s.insert_str(end, "jac.fill(0.0);\n");
-            }
-        }
+        s.push_str(&self.fn_eval(
+            "jacobian_values",
+            "vals",
+            nnz,
+            &roots,
+            &|i, r| format!("vals[{i}] = {r};\n"),
+            "bool",
+        ));
         s.push_str("Ok(true)\n}\n");
+        let nn = n * n;
+        let vals = if nnz > MAX_STACK_JACOBIAN {
+            format!("vec![0.0_f64; {nnz}]")
+        } else {
+            format!("[0.0_f64; {nnz}]")
+        };
+        let _ = writeln!(
+            s,
+            "fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, {rt}::RhsError> {{\n\
+             if jac.len() != {nn} {{ return Err({rt}::RhsError::Fatal(String::from(\"jacobian: `jac` must have {nn} entries\"))); }}\n\
+             let mut vals = {vals};\n\
+             if !{rt}::Model::jacobian_values(self, t, y, &mut vals)? {{ return Ok(false); }}\n\
+             jac.fill(0.0);\n\
+             for (&(i, j), &v) in Self::JACOBIAN_PATTERN.iter().zip(&vals) {{ jac[i as usize * {n} + j as usize] = v; }}\n\
+             Ok(true)\n}}"
+        );
         s
     }
 
@@ -771,7 +994,7 @@ impl<'a> Emitter<'a> {
         }
         let body = self.body(&roots, Fail::None, true);
         let mut s = String::from("fn discontinuities(&self) -> Vec<f64> {\n");
-        s.push_str(&self.param_reads(&body));
+        s.push_str(&self.param_reads(&body, "self.params"));
         s.push_str(&body.stmts);
         let _ = writeln!(
             s,
@@ -798,7 +1021,7 @@ impl<'a> Emitter<'a> {
             let _ = writeln!(s, "let y = <&[f64; {n}]>::try_from(y).ok()?;");
         }
         s.push_str(&Self::state_reads(&body));
-        s.push_str(&self.param_reads(&body));
+        s.push_str(&self.param_reads(&body, "self.params"));
         s.push_str(&body.stmts);
         let _ = writeln!(
             s,
@@ -990,6 +1213,7 @@ impl<'a> Emitter<'a> {
             loop_bound,
             states: BTreeSet::new(),
             params: BTreeSet::new(),
+            cached: BTreeSet::new(),
             time: false,
         };
         let mut stmts = String::new();
@@ -1018,6 +1242,7 @@ impl<'a> Emitter<'a> {
             roots,
             states: f.states,
             params: f.params,
+            cached: f.cached,
             time: f.time,
         }
     }
@@ -1056,6 +1281,10 @@ impl<'a> Emitter<'a> {
 
 impl Func<'_, '_> {
     fn leaf(&mut self, id: ExprId) -> (String, Prec) {
+        if let Some(k) = self.em.cached(id) {
+            self.cached.insert(k);
+            return (format!("c{k}"), Prec::Atom);
+        }
         match self.em.node(id) {
             Node::Const(b) => {
                 let v = f64::from_bits(b);
@@ -1114,6 +1343,9 @@ impl Func<'_, '_> {
 
     /// A method receiver.
     fn recv(&mut self, id: ExprId, scope: Scope) -> String {
+        if self.em.cached(id).is_some() {
+            return self.leaf(id).0;
+        }
         if let Node::Const(b) = self.em.node(id) {
             let v = f64::from_bits(b);
             if !v.is_finite() {

@@ -98,6 +98,24 @@ fn agree_with_evaluator(sys: &EquationSystem, gen: &dyn Model, points: &[(f64, V
         assert_eq!(ha, hb);
         if ha == Ok(true) {
             assert_eq!(bits(&ja), bits(&jb), "jacobian at t={t} y={y:?}");
+            // the sparse form: each structural nonzero once, the dense
+            // matrix exactly the pattern's entries
+            let pat = gen.jacobian_pattern().expect("a pattern with the Jacobian");
+            let mut uniq = pat.clone();
+            uniq.sort_unstable();
+            uniq.dedup();
+            assert_eq!(uniq.len(), pat.len(), "pattern entries repeat");
+            let mut vals = vec![f64::NAN; pat.len()];
+            assert_eq!(gen.jacobian_values(*t, y, &mut vals), Ok(true));
+            let mut dense = vec![0.0; n * n];
+            for (&(i, j), &v) in pat.iter().zip(&vals) {
+                assert!(i < n && j < n);
+                dense[i * n + j] = v;
+            }
+            assert_eq!(bits(&dense), bits(&ja), "jacobian_values at t={t} y={y:?}");
+            assert!(gen.jacobian_values(*t, y, &mut [0.0; 1000]).is_err());
+        } else {
+            assert!(gen.jacobian_pattern().is_none());
         }
         let (ea, eb) = (gen.energy(*t, y), ev.energy(*t, y));
         assert_eq!(ea.is_some(), eb.is_some());
@@ -125,7 +143,7 @@ fn grid() -> Vec<(f64, Vec<f64>)> {
 #[test]
 fn oscillator_matches_hand_written_equations() {
     let m = oscillator::Model::default();
-    let p = &m.params;
+    let p = m.params();
     assert_eq!(
         (p.rig__act__m, p.k, p.c, p.t0, p.type_, p.Q_0),
         (2.0, 800.0, 0.1, 0.25, 1e-3, 0.01)
@@ -152,12 +170,22 @@ fn oscillator_matches_hand_written_equations() {
     );
     // parameters by dotted name
     let mut m2 = oscillator::MassSpring::new(oscillator::Params::default());
-    m2.params.set("rig.act.m", 4.0).unwrap();
-    assert_eq!(m2.params.get("rig.act.m"), Some(4.0));
-    assert!(m2.params.set("nope", 1.0).is_err());
+    m2.set("rig.act.m", 4.0).unwrap();
+    assert_eq!(m2.params().get("rig.act.m"), Some(4.0));
+    assert!(m2.set("nope", 1.0).is_err());
     assert_eq!(oscillator::Params::NAMES.len(), 6);
     m2.rhs(0.0, &[q, pm], &mut dy).unwrap();
     assert_eq!(dy[0], pm / 4.0);
+    // the cached parameter-only terms (1/m here) follow the parameters
+    m2.jacobian(0.0, &[q, pm], &mut jac).unwrap();
+    assert_eq!(jac, [0.0, 0.25, -800.0, -0.025]);
+    let mut p4 = m2.params().clone();
+    p4.set("rig.act.m", 2.0).unwrap();
+    m2.set_params(p4);
+    assert_eq!(m2, m);
+    m2.jacobian(0.0, &[q, pm], &mut jac).unwrap();
+    assert_eq!(jac, [0.0, 0.5, -800.0, -0.05]);
+    assert!(m.jacobian(0.0, &[q, pm], &mut [0.0; 3]).is_err());
     // wrong lengths are errors, not panics
     assert!(m.rhs(0.0, &[1.0], &mut dy).is_err());
     assert!(m.energy(0.0, &[1.0]).is_none());

@@ -27,8 +27,8 @@ fn state_index(names: &[&str], suffix: &str) -> usize {
 #[test]
 fn inline_model_matches_hand_written_equations() {
     let model = msd_inline::Model::default();
-    assert_eq!(model.params.m, 2.0);
-    assert_eq!(model.params.k, 800.0);
+    assert_eq!(model.params().m, 2.0);
+    assert_eq!(model.params().k, 800.0);
     let names = msd_inline::Model::STATE_NAMES;
     assert_eq!(names.len(), 2);
     let (iq, ip) = (state_index(names, ".q"), state_index(names, ".p"));
@@ -50,7 +50,7 @@ fn inline_model_matches_hand_written_equations() {
 #[test]
 fn file_model_matches_hand_written_equations() {
     let mut model = msd_file::Model::default();
-    model.params.set("b", 10.0).unwrap();
+    model.set("b", 10.0).unwrap();
     let names = msd_file::Model::STATE_NAMES;
     let (iq, ip) = (state_index(names, ".q"), state_index(names, ".p"));
     let (q, p) = (0.004, 0.3);
