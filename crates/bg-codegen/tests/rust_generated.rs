@@ -20,6 +20,9 @@ mod zoo {
 mod empty {
     include!("gen/empty.rs");
 }
+mod oscillator_recip {
+    include!("gen/oscillator_recip.rs");
+}
 
 use bg_codegen::expr::Sym;
 use bg_codegen::EquationSystem;
@@ -259,4 +262,38 @@ fn newton_blocks_solve_their_residuals() {
     assert!(m.energy(0.0, &[0.0, 0.0]).is_none());
     let mut jac = [0.0; 4];
     assert_eq!(m.jacobian(0.0, &[0.0, 0.0], &mut jac), Ok(false));
+}
+
+/// With `EmitOptions::reciprocals` the results agree with the reference to
+/// rounding (not bit for bit), the reciprocals follow the parameters, and
+/// the sparse Jacobian is the same.
+#[test]
+fn reciprocal_divisions_agree_to_rounding() {
+    let sys = systems::oscillator();
+    let ev = bg_codegen::eval::compile(&sys);
+    let mut m = oscillator_recip::Model::default();
+    let close = |a: &[f64], b: &[f64]| {
+        a.len() == b.len()
+            && a.iter().zip(b).all(|(x, y)| {
+                x.to_bits() == y.to_bits() || (x - y).abs() <= 1e-14 * (1.0 + y.abs())
+            })
+    };
+    for (t, y) in grid() {
+        let (mut a, mut b) = (vec![0.0; 2], vec![0.0; 2]);
+        m.rhs(t, &y, &mut a).unwrap();
+        ev.rhs(t, &y, &mut b).unwrap();
+        assert!(close(&a, &b), "rhs at t={t} y={y:?}: {a:?} vs {b:?}");
+        let (mut ja, mut jb) = (vec![0.0; 4], vec![0.0; 4]);
+        assert_eq!(m.jacobian(t, &y, &mut ja), Ok(true));
+        ev.jacobian(t, &y, &mut jb).unwrap();
+        assert!(close(&ja, &jb), "jacobian at t={t} y={y:?}");
+        let (mut oa, mut ob) = (vec![0.0; sys.outputs.len()], vec![0.0; sys.outputs.len()]);
+        m.outputs(t, &y, &mut oa).unwrap();
+        ev.outputs(t, &y, &mut ob).unwrap();
+        assert!(close(&oa, &ob), "outputs at t={t} y={y:?}");
+    }
+    m.set("rig.act.m", 4.0).unwrap();
+    let mut dy = [0.0; 2];
+    m.rhs(0.0, &[0.003, -0.4], &mut dy).unwrap();
+    assert_eq!(dy[0], -0.4 / 4.0);
 }
