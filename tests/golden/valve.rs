@@ -451,8 +451,8 @@ impl ::bg_runtime::Model for Model {
             return Ok(false);
         }
         jac.fill(0.0);
-        for (&(i, j), &v) in Self::JACOBIAN_PATTERN.iter().zip(&vals) {
-            jac[i as usize * 1 + j as usize] = v;
+        for (&(_, j), &v) in Self::JACOBIAN_PATTERN.iter().zip(&vals) {
+            jac[j as usize] = v;
         }
         Ok(true)
     }

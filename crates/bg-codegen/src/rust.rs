@@ -1030,6 +1030,11 @@ impl<'a> Emitter<'a> {
         } else {
             format!("[0.0_f64; {nnz}]")
         };
+        let (pat, at) = if n == 1 {
+            ("(_, j)", "j as usize".to_string())
+        } else {
+            ("(i, j)", format!("i as usize * {n} + j as usize"))
+        };
         let _ = writeln!(
             s,
             "fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, {rt}::RhsError> {{\n\
@@ -1037,7 +1042,7 @@ impl<'a> Emitter<'a> {
              let mut vals = {vals};\n\
              if !{rt}::Model::jacobian_values(self, t, y, &mut vals)? {{ return Ok(false); }}\n\
              jac.fill(0.0);\n\
-             for (&(i, j), &v) in Self::JACOBIAN_PATTERN.iter().zip(&vals) {{ jac[i as usize * {n} + j as usize] = v; }}\n\
+             for (&{pat}, &v) in Self::JACOBIAN_PATTERN.iter().zip(&vals) {{ jac[{at}] = v; }}\n\
              Ok(true)\n}}"
         );
         s
