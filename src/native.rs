@@ -102,7 +102,7 @@ pub fn run(
     let io = |e: std::io::Error| format!("cannot prepare {}: {e}", proj.display());
     std::fs::create_dir_all(proj.join("src")).map_err(io)?;
     let manifest = format!(
-        "[package]\nname = \"bgc-native\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\n\
+        "[package]\nname = \"bgc-native-{key:016x}\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\n\
          [dependencies]\nbg-runtime = {{ path = {RUNTIME_DIR:?} }}\nserde_json = \"1\"\n\n\
          [profile.release]\ncodegen-units = 1\n\n[workspace]\n"
     );
@@ -110,9 +110,13 @@ pub fn run(
     write_if_changed(&proj.join("src/model.rs"), &code).map_err(io)?;
     write_if_changed(&proj.join("src/main.rs"), DRIVER).map_err(io)?;
     let target = root.join("target");
-    let exe = target
-        .join("release")
-        .join(format!("bgc-native{}", std::env::consts::EXE_SUFFIX));
+    // The package (so the binary) is named after the key: every model's
+    // binary has a path of its own in the shared target directory, and a
+    // model whose build is fresh cannot pick up another model's binary.
+    let exe = target.join("release").join(format!(
+        "bgc-native-{key:016x}{}",
+        std::env::consts::EXE_SUFFIX
+    ));
     if !quiet {
         eprintln!("compiling the generated Rust in {}", proj.display());
     }
