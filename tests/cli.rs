@@ -466,7 +466,7 @@ fn sweep_validates_every_point() {
 #[test]
 fn sweep_is_interrupted_by_sigint() {
     let out = tmp("sweep_interrupted.csv");
-    let mut child = bgc()
+    let child = bgc()
         .args([
             "sweep",
             "models/scenarios/p1.bg",
