@@ -471,6 +471,8 @@ fn sweep_is_interrupted_by_sigint() {
             "sweep",
             "models/scenarios/p1.bg",
             "-q",
+            "--t-end",
+            "50",
             "--set",
             "joint.k=1e5..2e5:400",
             "-o",
@@ -479,7 +481,7 @@ fn sweep_is_interrupted_by_sigint() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // 400 runs of P1 take many seconds; interrupt once the handler is in
+    // 400 runs of P1 over 50 s take minutes; interrupt once the handler is in
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let st = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
