@@ -41,7 +41,8 @@
 //! them; `initial_state` and `discontinuities` (once per run) compute
 //! everything themselves.
 
-use std::collections::{BTreeSet, HashMap, HashSet};
+use bg_lang::fxhash::{FxHashMap, FxHashSet};
+use std::collections::{BTreeSet, HashSet};
 use std::fmt::Write as _;
 
 use crate::expr::{ExprId, Node, Sym, TableData, F1, F2};
@@ -352,19 +353,22 @@ struct Emitter<'a> {
     /// last Newton block whose unknown it depends on.
     level: Vec<u32>,
     /// Unknown index → position of its Newton block.
-    block_pos: HashMap<u32, usize>,
+    block_pos: FxHashMap<u32, usize>,
     helpers: BTreeSet<&'static str>,
     tables_used: BTreeSet<u32>,
     /// Field name per parameter index (base parameters only).
     fields: Vec<Option<String>>,
-    /// Hoisted parameter-only nodes: node → slot of the model's cache.
-    cache: HashMap<ExprId, usize>,
+    /// Per node: whether no symbol is reachable from it.
+    no_sym: Vec<bool>,
+    /// Hoisted parameter-only nodes: node → slot of the model's cache
+    /// (`NONE` if not hoisted), dense over the arena.
+    cache: Vec<u32>,
     /// The hoisted nodes, by slot.
     cache_nodes: Vec<ExprId>,
     /// Parameter-only divisors of per-call divisions: divisor → cache slot
     /// of its reciprocal (after the hoisted nodes), so that the division
     /// becomes a multiplication.
-    recip: HashMap<ExprId, usize>,
+    recip: FxHashMap<ExprId, usize>,
     /// The divisors, by slot minus `cache_nodes.len()`.
     recip_nodes: Vec<ExprId>,
     /// Whether hoisted nodes are read from the cache (the per-evaluation
@@ -389,8 +393,10 @@ struct Func<'e, 'a> {
     /// Parameter-only context (initial values): states, time and unknowns are 0.
     params_only: bool,
     fail: Fail,
-    main_bound: HashSet<ExprId>,
-    loop_bound: Vec<HashSet<ExprId>>,
+    /// Per node (dense over the arena): bound by a `let` in the main flow.
+    main_bound: Vec<bool>,
+    /// Per Newton block: its bound local nodes, sorted, and as a set.
+    loop_bound: Vec<(Vec<ExprId>, FxHashSet<ExprId>)>,
     /// Single-use comparisons that are printed as `bool` conditions.
     states: BTreeSet<u32>,
     params: BTreeSet<u32>,
@@ -398,32 +404,39 @@ struct Func<'e, 'a> {
     time: bool,
 }
 
-fn children(n: Node) -> Vec<ExprId> {
+/// No cache slot.
+const NONE: u32 = u32::MAX;
+
+/// Children of a node, in order, without allocating: `k[..m]`.
+#[inline]
+fn kids(n: Node) -> ([ExprId; 3], usize) {
     match n {
-        Node::Const(_) | Node::Sym(_) => vec![],
-        Node::F1(_, a) | Node::Table(_, a) | Node::TableSlope(_, a) => vec![a],
-        Node::F2(_, a, b) => vec![a, b],
-        Node::Select(c, a, b) => vec![c, a, b],
+        Node::Const(_) | Node::Sym(_) => ([ExprId(0); 3], 0),
+        Node::F1(_, a) | Node::Table(_, a) | Node::TableSlope(_, a) => ([a; 3], 1),
+        Node::F2(_, a, b) => ([a, b, b], 2),
+        Node::Select(c, a, b) => ([c, a, b], 3),
     }
 }
 
 impl<'a> Emitter<'a> {
     fn new(sys: &'a EquationSystem, opts: &'a EmitOptions) -> Self {
-        let mut block_pos = HashMap::new();
+        let mut block_pos = FxHashMap::default();
         for (j, b) in sys.newton.iter().enumerate() {
             block_pos.insert(b.unknown, j);
         }
         let nodes = sys.arena.nodes();
         let mut level = vec![0u32; nodes.len()];
+        let mut no_sym = vec![false; nodes.len()];
         // children always precede their parents in the arena
         for (i, &n) in nodes.iter().enumerate() {
+            let (k, m) = kids(n);
             level[i] = match n {
                 Node::Sym(Sym::Unknown(k)) => block_pos.get(&k).map_or(0, |&j| j as u32 + 1),
-                _ => children(n)
-                    .into_iter()
-                    .map(|c| level[c.idx()])
-                    .max()
-                    .unwrap_or(0),
+                _ => k[..m].iter().map(|c| level[c.idx()]).max().unwrap_or(0),
+            };
+            no_sym[i] = match n {
+                Node::Sym(_) => false,
+                _ => k[..m].iter().all(|c| no_sym[c.idx()]),
             };
         }
         let mut used = HashSet::new();
@@ -453,9 +466,10 @@ impl<'a> Emitter<'a> {
             helpers: BTreeSet::new(),
             tables_used: BTreeSet::new(),
             fields,
-            cache: HashMap::new(),
+            no_sym,
+            cache: vec![NONE; nodes.len()],
             cache_nodes: Vec::new(),
-            recip: HashMap::new(),
+            recip: FxHashMap::default(),
             recip_nodes: Vec::new(),
             use_cache: false,
         }
@@ -475,7 +489,10 @@ impl<'a> Emitter<'a> {
             stat[i] = match nd {
                 Node::Const(_) | Node::Sym(Sym::Param(_)) => true,
                 Node::Sym(_) => false,
-                _ => children(nd).into_iter().all(|c| stat[c.idx()]),
+                _ => {
+                    let (k, m) = kids(nd);
+                    k[..m].iter().all(|c| stat[c.idx()])
+                }
             };
         }
         let mut roots: Vec<ExprId> = sys.derivs.clone();
@@ -489,14 +506,15 @@ impl<'a> Emitter<'a> {
         for b in &sys.newton {
             roots.extend([b.guess, b.residual, b.dresidual]);
         }
-        let mut seen: HashSet<ExprId> = HashSet::new();
+        let mut seen = vec![false; nodes.len()];
         let mut hoisted: Vec<ExprId> = Vec::new();
         let mut divisors: BTreeSet<ExprId> = BTreeSet::new();
         let mut stack = roots;
         while let Some(id) = stack.pop() {
-            if self.is_leaf(id) || !seen.insert(id) {
+            if self.is_leaf(id) || seen[id.idx()] {
                 continue;
             }
+            seen[id.idx()] = true;
             if stat[id.idx()] {
                 hoisted.push(id);
             } else {
@@ -506,15 +524,19 @@ impl<'a> Emitter<'a> {
                         divisors.insert(b);
                     }
                 }
-                stack.extend(children(nd));
+                let (k, m) = kids(nd);
+                stack.extend_from_slice(&k[..m]);
             }
         }
         hoisted.sort();
-        self.cache = hoisted.iter().enumerate().map(|(k, &id)| (id, k)).collect();
+        self.cache = vec![NONE; nodes.len()];
+        for (k, &id) in hoisted.iter().enumerate() {
+            self.cache[id.idx()] = k as u32;
+        }
         self.cache_nodes = hoisted;
         // A divisor whose reciprocal `1 / b` is hoisted already uses it.
         let k0 = self.cache_nodes.len();
-        self.recip = HashMap::new();
+        self.recip = FxHashMap::default();
         self.recip_nodes = Vec::new();
         for (k, &id) in self.cache_nodes.iter().enumerate() {
             if let Node::F2(F2::Div, a, b) = self.node(id) {
@@ -537,7 +559,7 @@ impl<'a> Emitter<'a> {
     /// hoisted node.
     fn is_leaf(&self, id: ExprId) -> bool {
         matches!(self.node(id), Node::Const(_) | Node::Sym(_))
-            || (self.use_cache && self.cache.contains_key(&id))
+            || (self.use_cache && self.cache[id.idx()] != NONE)
     }
 
     /// The cache slot of the reciprocal of a divisor, in the per-evaluation
@@ -552,8 +574,8 @@ impl<'a> Emitter<'a> {
 
     /// The cache slot of a hoisted node, in the per-evaluation functions.
     fn cached(&self, id: ExprId) -> Option<usize> {
-        if self.use_cache {
-            self.cache.get(&id).copied()
+        if self.use_cache && self.cache[id.idx()] != NONE {
+            Some(self.cache[id.idx()] as usize)
         } else {
             None
         }
@@ -561,7 +583,7 @@ impl<'a> Emitter<'a> {
 
     /// References from a parent to its children, with multiplicity (an
     /// operand of `x^2` is read twice).
-    fn child_refs(&self, id: ExprId) -> Vec<(ExprId, u32)> {
+    fn child_refs(&self, id: ExprId) -> ([(ExprId, u32); 3], usize) {
         match self.node(id) {
             Node::F2(F2::Pow, a, b) => match self.sys.arena.as_const(b) {
                 Some(c) => {
@@ -572,11 +594,14 @@ impl<'a> Emitter<'a> {
                     } else {
                         1
                     };
-                    vec![(a, m)]
+                    ([(a, m); 3], 1)
                 }
-                None => vec![(a, 1), (b, 1)],
+                None => ([(a, 1), (b, 1), (b, 1)], 2),
             },
-            n => children(n).into_iter().map(|c| (c, 1)).collect(),
+            n => {
+                let (k, m) = kids(n);
+                (k.map(|c| (c, 1)), m)
+            }
         }
     }
 
@@ -1196,47 +1221,65 @@ impl<'a> Emitter<'a> {
 
         // Residual closures: local nodes (depending on the block's unknown)
         // and references out of the closure (those must be bound outside).
-        let mut external: HashSet<ExprId> = HashSet::new();
-        let mut loop_bound: Vec<HashSet<ExprId>> = vec![HashSet::new(); nb];
+        let na = sys.arena.nodes().len();
+        // Dense scratch over the arena, reset after each use (only the
+        // entries touched), so each function is O(arena + its nodes).
+        let mut uses = vec![0u32; na];
+        let mut seen = vec![false; na];
+        let mut height = vec![0u32; na];
+        let mut external: FxHashSet<ExprId> = FxHashSet::default();
+        let mut is_external = vec![false; na];
+        let mut loop_bound: Vec<(Vec<ExprId>, FxHashSet<ExprId>)> =
+            vec![(Vec::new(), FxHashSet::default()); nb];
+        let no_force = vec![false; 0];
         for j in 0..nb {
             if !needed[j] {
                 continue;
             }
             let lvl = j as u32 + 1;
             let b = &sys.newton[j];
-            let mut uses: HashMap<ExprId, u32> = HashMap::new();
-            let mut seen: HashSet<ExprId> = HashSet::new();
+            let mut local: Vec<ExprId> = Vec::new();
             let mut stack = Vec::new();
             for r in [b.residual, b.dresidual] {
                 if self.is_leaf(r) {
                     continue;
                 }
                 if self.level[r.idx()] == lvl {
-                    *uses.entry(r).or_default() += 1;
+                    uses[r.idx()] += 1;
                     stack.push(r);
-                } else {
+                } else if !is_external[r.idx()] {
+                    is_external[r.idx()] = true;
                     external.insert(r);
                 }
             }
             while let Some(n) = stack.pop() {
-                if !seen.insert(n) {
+                if seen[n.idx()] {
                     continue;
                 }
-                for (c, m) in self.child_refs(n) {
+                seen[n.idx()] = true;
+                local.push(n);
+                let (cr, m) = self.child_refs(n);
+                for &(c, m) in &cr[..m] {
                     if self.is_leaf(c) {
                         continue;
                     }
                     if self.level[c.idx()] == lvl {
-                        *uses.entry(c).or_default() += m;
+                        uses[c.idx()] += m;
                         stack.push(c);
-                    } else {
+                    } else if !is_external[c.idx()] {
+                        is_external[c.idx()] = true;
                         external.insert(c);
                     }
                 }
             }
-            let mut local: Vec<ExprId> = seen.into_iter().collect();
             local.sort();
-            loop_bound[j] = self.bind_set(&local, &uses, &HashSet::new());
+            let bound = self.bind_set(&local, &uses, &no_force, &mut height);
+            for &n in &local {
+                uses[n.idx()] = 0;
+                seen[n.idx()] = false;
+            }
+            let set: FxHashSet<ExprId> = bound.iter().copied().collect();
+            loop_bound[j] = (bound, set);
         }
 
         // Main flow.
@@ -1247,30 +1290,36 @@ impl<'a> Emitter<'a> {
         let mut ext_sorted: Vec<ExprId> = external.iter().copied().collect();
         ext_sorted.sort();
         main_roots.extend(ext_sorted.iter().copied());
-        let mut uses: HashMap<ExprId, u32> = HashMap::new();
-        let mut seen: HashSet<ExprId> = HashSet::new();
+        let mut main_nodes: Vec<ExprId> = Vec::new();
         let mut stack = Vec::new();
         for &r in &main_roots {
             if self.is_leaf(r) {
                 continue;
             }
-            *uses.entry(r).or_default() += 1;
+            uses[r.idx()] += 1;
             stack.push(r);
         }
         while let Some(n) = stack.pop() {
-            if !seen.insert(n) {
+            if seen[n.idx()] {
                 continue;
             }
-            for (c, m) in self.child_refs(n) {
+            seen[n.idx()] = true;
+            main_nodes.push(n);
+            let (cr, m) = self.child_refs(n);
+            for &(c, m) in &cr[..m] {
                 if !self.is_leaf(c) {
-                    *uses.entry(c).or_default() += m;
+                    uses[c.idx()] += m;
                     stack.push(c);
                 }
             }
         }
-        let mut main_nodes: Vec<ExprId> = seen.into_iter().collect();
         main_nodes.sort();
-        let main_bound = self.bind_set(&main_nodes, &uses, &external);
+        let bound = self.bind_set(&main_nodes, &uses, &is_external, &mut height);
+        let mut main_bound = seen;
+        main_bound.iter_mut().for_each(|b| *b = false);
+        for &n in &bound {
+            main_bound[n.idx()] = true;
+        }
 
         let mut f = Func {
             em: self,
@@ -1284,11 +1333,7 @@ impl<'a> Emitter<'a> {
             time: false,
         };
         let mut stmts = String::new();
-        let mut order: Vec<ExprId> = main_nodes
-            .iter()
-            .copied()
-            .filter(|n| f.main_bound.contains(n))
-            .collect();
+        let mut order: Vec<ExprId> = bound;
         order.sort_by_key(|&n| (f.em.level[n.idx()], n));
         let mut k = 0;
         for lvl in 0..=nb as u32 {
@@ -1314,33 +1359,39 @@ impl<'a> Emitter<'a> {
         }
     }
 
-    /// Which of `nodes` (sorted, children first) get a `let`.
+    /// Which of `nodes` (sorted, children first) get a `let`, in the order
+    /// of `nodes`. `uses` and `forced` are dense over the arena (`forced`
+    /// may be shorter: missing entries are false); `height` is dense zeroed
+    /// scratch, left zeroed.
     fn bind_set(
         &self,
         nodes: &[ExprId],
-        uses: &HashMap<ExprId, u32>,
-        forced: &HashSet<ExprId>,
-    ) -> HashSet<ExprId> {
-        let mut bound = HashSet::new();
-        let mut height: HashMap<ExprId, u32> = HashMap::new();
+        uses: &[u32],
+        forced: &[bool],
+        height: &mut [u32],
+    ) -> Vec<ExprId> {
+        let mut bound = Vec::new();
         for &n in nodes {
-            let u = uses.get(&n).copied().unwrap_or(0);
-            let h = 1 + self
-                .child_refs(n)
+            let u = uses[n.idx()];
+            let (cr, m) = self.child_refs(n);
+            let h = 1 + cr[..m]
                 .iter()
-                .map(|&(c, _)| height.get(&c).copied().unwrap_or(0))
+                .map(|&(c, _)| height[c.idx()])
                 .max()
                 .unwrap_or(0);
             let b = u > 1
-                || forced.contains(&n)
+                || forced.get(n.idx()).copied().unwrap_or(false)
                 || matches!(self.node(n), Node::Select(..))
                 || h > MAX_INLINE_DEPTH;
             if b {
-                bound.insert(n);
-                height.insert(n, 0);
+                bound.push(n);
+                height[n.idx()] = 0;
             } else {
-                height.insert(n, h);
+                height[n.idx()] = h;
             }
+        }
+        for &n in nodes {
+            height[n.idx()] = 0;
         }
         bound
     }
@@ -1391,9 +1442,9 @@ impl Func<'_, '_> {
     fn is_bound(&self, id: ExprId, scope: Scope) -> bool {
         match scope {
             Scope::Loop(j) if self.em.level[id.idx()] == j as u32 + 1 => {
-                self.loop_bound[j].contains(&id)
+                self.loop_bound[j].1.contains(&id)
             }
-            _ => self.main_bound.contains(&id),
+            _ => self.main_bound[id.idx()],
         }
     }
 
@@ -1424,7 +1475,7 @@ impl Func<'_, '_> {
                 format!("{}_f64", f64_lit(v))
             };
         }
-        let constant = self.em.sys.arena.symbols(&[id]).is_empty();
+        let constant = self.em.no_sym[id.idx()];
         let (s, p) = self.expr(id, scope);
         if constant && !self.is_bound(id, scope) {
             // unfolded constant arithmetic (`1.0 / 0.0`): give it a type
@@ -1608,8 +1659,7 @@ impl Func<'_, '_> {
         let k = b.unknown;
         let lvl = j as u32 + 1;
         // the residual closure: local lets (children first), then (R, R')
-        let mut local: Vec<ExprId> = self.loop_bound[j].iter().copied().collect();
-        local.sort();
+        let local = self.loop_bound[j].0.clone();
         let mut body = String::new();
         for n in local {
             debug_assert_eq!(self.em.level[n.idx()], lvl);
