@@ -1494,9 +1494,27 @@ impl Func<'_, '_> {
     }
 
     fn bin_str(op: &str, prec: Prec, sa: String, pa: Prec, sb: String, pb: Prec) -> String {
-        let l = if pa < prec { format!("({sa})") } else { sa };
-        let r = if pb <= prec { format!("({sb})") } else { sb };
-        format!("{l} {op} {r}")
+        // one allocation: `l op r`, operands parenthesised as needed
+        let (pl, pr) = (pa < prec, pb <= prec);
+        let mut o = String::with_capacity(sa.len() + sb.len() + op.len() + 6);
+        if pl {
+            o.push('(');
+        }
+        o.push_str(&sa);
+        if pl {
+            o.push(')');
+        }
+        o.push(' ');
+        o.push_str(op);
+        o.push(' ');
+        if pr {
+            o.push('(');
+        }
+        o.push_str(&sb);
+        if pr {
+            o.push(')');
+        }
+        o
     }
 
     fn call(&mut self, name: &'static str, args: &[ExprId], scope: Scope) -> (String, Prec) {
