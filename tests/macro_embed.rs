@@ -1,3 +1,5 @@
+//! (In the root package, so that the compile-fail cases of bg-macros, which
+//! trybuild builds as a crate of their own, need not build the runtime.)
 //! `bond_graph!` with an inline model and with a model file, checked against
 //! hand-written equations.
 
@@ -17,7 +19,7 @@ mod msd_inline {
 }
 
 mod msd_file {
-    bg_macros::bond_graph!("tests/models/msd.bg");
+    bg_macros::bond_graph!("crates/bg-macros/tests/models/msd.bg");
 }
 
 fn state_index(names: &[&str], suffix: &str) -> usize {
