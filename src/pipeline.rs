@@ -99,6 +99,18 @@ fn code(r: Result<u8, Failed>) -> u8 {
     }
 }
 
+/// Create the folder a results file goes into (`bgc run -o`, `--plot`,
+/// `bgc plot -o`), so that commands write where asked on a fresh clone.
+pub fn create_parent_dir(path: &Path) -> Result<(), Failed> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            eprintln!("error: cannot create the folder {}: {e}", dir.display());
+            return Err(Failed(EXIT_IO));
+        }
+    }
+    Ok(())
+}
+
 /// Write `text` to `path` atomically, or to stdout when `path` is `None`.
 pub fn write_out(path: Option<&Path>, text: &str) -> Result<(), Failed> {
     match path {

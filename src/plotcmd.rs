@@ -124,12 +124,7 @@ fn plot(args: &PlotArgs) -> Result<(), Failed> {
         spec.x_name = x.clone();
         spec.time_unit = unit(x);
     }
-    if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            eprintln!("error: cannot create the folder {}: {e}", dir.display());
-            return Err(Failed(EXIT_IO));
-        }
-    }
+    pipeline::create_parent_dir(&args.output)?;
     let refs: Vec<(&str, &Trajectory)> = runs.iter().map(|(l, t)| (l.as_str(), t)).collect();
     bg_runtime::plot_runs(&args.output, &refs, &spec).map_err(|e| {
         eprintln!("error: cannot plot to {}: {}", args.output.display(), e.0);

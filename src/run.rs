@@ -205,12 +205,7 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
     }
     // results go where asked: create the folders of -o and --plot
     for p in [&args.output, &args.plot].into_iter().flatten() {
-        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            if let Err(e) = std::fs::create_dir_all(dir) {
-                eprintln!("error: cannot create the folder {}: {e}", dir.display());
-                return Err(Failed(EXIT_IO));
-            }
-        }
+        pipeline::create_parent_dir(p)?;
     }
     let (model, sys) = pipeline::compile(&args.file, &args.set)?;
     let mut opts = solver_options(args, &sys).map_err(|m| {

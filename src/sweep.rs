@@ -204,13 +204,13 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
                     if interrupted.is_cancelled() {
                         return Err("not run: interrupted by Ctrl-C".into());
                     }
+                    let mut m = model.clone();
+                    for (a, ax) in axes.iter().enumerate() {
+                        bg_lang::set_param(&mut m, &ax.name, p[a])?;
+                    }
                     let compiled = if idx.iter().all(|i| i.is_some()) {
                         // the values of this point must not make the model
                         // singular either (zero volume, negative mass, ...)
-                        let mut m = model.clone();
-                        for (a, ax) in axes.iter().enumerate() {
-                            bg_lang::set_param(&mut m, &ax.name, p[a])?;
-                        }
                         let bad = bg_codegen::validate::validate(&m, &causal);
                         if let Some(d) = bad.iter().find(|d| d.is_error()) {
                             return Err(match &d.help {
@@ -224,10 +224,6 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
                         }
                         bg_codegen::eval::with_params(&sys, &values)
                     } else {
-                        let mut m = model.clone();
-                        for (a, ax) in axes.iter().enumerate() {
-                            bg_lang::set_param(&mut m, &ax.name, p[a])?;
-                        }
                         let c = bg_causality::assign(&m).map_err(|d| {
                             d.first().map(|d| d.message.clone()).unwrap_or_default()
                         })?;
