@@ -140,12 +140,14 @@ struct Row {
 }
 
 /// Time the contenders of one model.
+#[allow(clippy::too_many_arguments)]
 fn bench_model<const N: usize, G: Model>(
     name: &str,
     names: &[&str],
     gen: &G,
     sys: &bg_codegen::EquationSystem,
     hand: impl Fn(f64, &[f64; N], &mut [f64; N]),
+    hand_rt: impl Fn(f64, &[f64; N], &mut [f64; N]),
     s: &Samples<N>,
     budget: Budget,
 ) -> Row {
@@ -199,6 +201,13 @@ fn bench_model<const N: usize, G: Model>(
             black_box(&dy);
         }
     };
+    let mut f_hand_rt = || {
+        for (t, y) in s.t.iter().zip(&s.reference) {
+            let mut dy = [0.0; N];
+            hand_rt(*t, black_box(y), &mut dy);
+            black_box(&dy);
+        }
+    };
     let mut f_gen = || {
         for (t, y) in s.t.iter().zip(&s.gen) {
             let mut dy = [0.0; N];
@@ -213,14 +222,19 @@ fn bench_model<const N: usize, G: Model>(
             black_box(&dy);
         }
     };
-    let tm = compare(budget, &mut [&mut f_hand, &mut f_gen, &mut f_eval]);
-    let (th, tg, te) = (tm[0] / k, tm[1] / k, tm[2] / k);
+    let tm = compare(
+        budget,
+        &mut [&mut f_hand, &mut f_hand_rt, &mut f_gen, &mut f_eval],
+    );
+    let (th, thr, tg, te) = (tm[0] / k, tm[1] / k, tm[2] / k, tm[3] / k);
     let rhs = vec![
         name.to_string(),
         fmt_time(th),
+        fmt_time(thr),
         fmt_time(tg),
         fmt_time(te),
         format!("{:.2}×", tg / th),
+        format!("{:.2}×", tg / thr),
         format!("{:.2}×", te / tg),
         format!("{worst:.0e}"),
     ];
@@ -342,10 +356,36 @@ fn bench_model<const N: usize, G: Model>(
     Row { rhs, jac }
 }
 
+/// One pass of a hand-written rhs over the samples (the sum of the
+/// derivatives, so nothing is optimised away).
+fn run_hand<const N: usize>(s: &Samples<N>, hand: impl Fn(f64, &[f64; N], &mut [f64; N])) -> f64 {
+    let mut acc = 0.0;
+    for (t, y) in s.t.iter().zip(&s.reference) {
+        let mut dy = [0.0; N];
+        hand(*t, black_box(y), &mut dy);
+        acc += black_box(dy).iter().sum::<f64>();
+    }
+    acc
+}
+
+/// One pass of a model's rhs over the samples.
+fn run_model<const N: usize, M: Model>(s: &Samples<N>, m: &M) -> f64 {
+    let mut acc = 0.0;
+    for (t, y) in s.t.iter().zip(&s.gen) {
+        let mut dy = [0.0; N];
+        let _ = m.rhs(*t, black_box(y), &mut dy);
+        acc += black_box(dy).iter().sum::<f64>();
+    }
+    acc
+}
+
 fn main() {
     let budget = Budget::default_for_mode();
     let k = if common::bench_mode() { 64 } else { 8 };
     let p = Params::SHEET;
+    // The same parameters as a value the compiler cannot see through, as in
+    // a model whose parameters are set at run time (the generated `Model`).
+    let p_rt = black_box(Params::SHEET);
 
     let sys_p1 = common::load_system("models/scenarios/p1.bg");
     let sys_h1 = common::load_system("models/scenarios/h1.bg");
@@ -354,12 +394,55 @@ fn main() {
     let g_p1 = gen_p1::Model::default();
     let g_h1 = gen_h1::Model::default();
 
+    // `--loop WHO:MODEL:REPS` (WHO = hand, hand-rt, gen or eval; MODEL = p1 or h1):
+    // only that contender's loop over the samples, REPS times, for a cycle
+    // counter (`perf stat -e cycles:u`; subtract a run with REPS = 0).
+    if let Some(spec) = common::arg("--loop") {
+        let parts: Vec<&str> = spec.split(':').collect();
+        let reps: usize = parts.get(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+        let (ev1, ev2) = (
+            bg_codegen::eval::compile(&sys_p1),
+            bg_codegen::eval::compile(&sys_h1),
+        );
+        let mut acc = 0.0;
+        for _ in 0..reps {
+            match (parts[0], parts.get(1).copied()) {
+                ("hand", Some("p1")) => {
+                    acc += run_hand(&s_p1, |t, y, dy| {
+                        reference::pendulum::rhs(&p, Scenario::P1, t, y, dy)
+                    })
+                }
+                ("hand", Some("h1")) => {
+                    acc += run_hand(&s_h1, |t, y, dy| reference::hydraulic::rhs(&p, t, y, dy))
+                }
+                ("hand-rt", Some("p1")) => {
+                    acc += run_hand(&s_p1, |t, y, dy| {
+                        reference::pendulum::rhs(black_box(&p_rt), Scenario::P1, t, y, dy)
+                    })
+                }
+                ("hand-rt", Some("h1")) => {
+                    acc += run_hand(&s_h1, |t, y, dy| {
+                        reference::hydraulic::rhs(black_box(&p_rt), t, y, dy)
+                    })
+                }
+                ("gen", Some("p1")) => acc += run_model(&s_p1, &g_p1),
+                ("gen", Some("h1")) => acc += run_model(&s_h1, &g_h1),
+                ("eval", Some("p1")) => acc += run_model(&s_p1, &ev1),
+                ("eval", Some("h1")) => acc += run_model(&s_h1, &ev2),
+                _ => panic!("--loop hand|hand-rt|gen|eval:p1|h1:REPS, not `{spec}`"),
+            }
+        }
+        println!("{acc}");
+        return;
+    }
+
     let r1 = bench_model(
         "P1",
         &reference::pendulum::STATE_NAMES,
         &g_p1,
         &sys_p1,
         |t, y, dy| reference::pendulum::rhs(&p, Scenario::P1, t, y, dy),
+        |t, y, dy| reference::pendulum::rhs(black_box(&p_rt), Scenario::P1, t, y, dy),
         &s_p1,
         budget,
     );
@@ -369,6 +452,7 @@ fn main() {
         &g_h1,
         &sys_h1,
         |t, y, dy| reference::hydraulic::rhs(&p, t, y, dy),
+        |t, y, dy| reference::hydraulic::rhs(black_box(&p_rt), t, y, dy),
         &s_h1,
         budget,
     );
@@ -378,9 +462,11 @@ fn main() {
         &[
             "model",
             "hand-written",
+            "hand-written, parameters at run time",
             "generated",
             "direct eval",
             "generated / hand (goal ≤ 1.10)",
+            "generated / hand, parameters at run time",
             "eval / generated (goal ≤ 5)",
             "max rel. diff. of derivatives",
         ],
