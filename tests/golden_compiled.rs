@@ -1,7 +1,7 @@
 //! The golden generated Rust of every runnable model (tests/golden/*.rs,
 //! written by tests/golden.rs) compiles warning-free, and computes the same
 //! right side, Jacobian and outputs as the direct evaluator of the same
-//! model, at states along a simulated run.
+//! model, bit for bit, at states along a simulated run.
 #![deny(warnings)]
 
 use std::path::Path;
@@ -17,7 +17,7 @@ fn direct(path: &str) -> bg_codegen::eval::Compiled {
     bg_codegen::eval::compile(&sys)
 }
 
-/// Same numbers from both, at 20 states sampled along a short run.
+/// Bit-identical numbers from both, at 20 states sampled along a short run.
 fn agree(generated: &dyn Model, direct: &dyn Model, t_end: f64) {
     assert_eq!(generated.n_states(), direct.n_states());
     assert_eq!(generated.state_names(), direct.state_names());
@@ -34,7 +34,7 @@ fn agree(generated: &dyn Model, direct: &dyn Model, t_end: f64) {
         direct.rhs(t, y, &mut b).unwrap();
         for i in 0..n {
             assert!(
-                (a[i] - b[i]).abs() <= 1e-12 * b[i].abs().max(1e-300),
+                a[i].to_bits() == b[i].to_bits(),
                 "rhs[{i}] at t={t}: {} vs {}",
                 a[i],
                 b[i]
@@ -45,8 +45,10 @@ fn agree(generated: &dyn Model, direct: &dyn Model, t_end: f64) {
         assert!(direct.jacobian(t, y, &mut jb).unwrap());
         for i in 0..n * n {
             assert!(
-                (ja[i] - jb[i]).abs() <= 1e-12 * jb[i].abs().max(1e-300),
-                "jac[{i}] at t={t}"
+                ja[i].to_bits() == jb[i].to_bits(),
+                "jac[{i}] at t={t}: {} vs {}",
+                ja[i],
+                jb[i]
             );
         }
         // the sparse form holds exactly the dense matrix's entries

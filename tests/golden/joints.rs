@@ -353,10 +353,10 @@ impl Model {
         let p12 = params.stop__phi_s;
         c[0] = p1 / p0;
         c[1] = -p0;
-        c[2] = 1.0 / p2;
-        c[3] = -p6;
-        c[4] = -p9;
-        c[5] = -p12;
+        c[2] = -p6;
+        c[3] = -p9;
+        c[4] = -p12;
+        c[5] = p2 * 0.5;
     }
 }
 #[allow(
@@ -488,7 +488,7 @@ impl ::bg_runtime::Model for Model {
         let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
-        let c5 = self.c[5];
+        let p2 = self.params.ideal__k;
         let p4 = self.params.dead__k;
         let p6 = self.params.dead__delta;
         let p7 = self.params.sat__k;
@@ -496,14 +496,14 @@ impl ::bg_runtime::Model for Model {
         let p10 = self.params.stop__k;
         let p12 = self.params.stop__phi_s;
         let p13 = self.params.stop__k_s;
-        let v21: f64 = if s1 < c3 { s1 + p6 } else { 0.0 };
+        let v21: f64 = if s1 < c2 { s1 + p6 } else { 0.0 };
         let v22: f64 = if p6 < s1 { s1 - p6 } else { v21 };
-        let v41: f64 = if s3 < c5 { s3 + p12 } else { 0.0 };
+        let v41: f64 = if s3 < c4 { s3 + p12 } else { 0.0 };
         let v42: f64 = if p12 < s3 { s3 - p12 } else { v41 };
         out[0] = s0;
-        out[1] = s0 / c2;
+        out[1] = s0 * p2;
         out[2] = p4 * v22;
-        out[3] = p9.min((s2 * p7).max(c4));
+        out[3] = p9.min((s2 * p7).max(c3));
         out[4] = s3 * p10 + p13 * v42;
         Ok(())
     }
@@ -529,6 +529,7 @@ impl ::bg_runtime::Model for Model {
         let c4 = self.c[4];
         let c5 = self.c[5];
         let p0 = self.params.rate;
+        let p2 = self.params.ideal__k;
         let p3 = self.params.ideal__c;
         let p4 = self.params.dead__k;
         let p5 = self.params.dead__c;
@@ -542,9 +543,9 @@ impl ::bg_runtime::Model for Model {
         let p13 = self.params.stop__k_s;
         let p14 = self.params.stop__c_s;
         let v7: f64 = if t < c0 { p0 } else { c1 };
-        let v21: f64 = if s1 < c3 { s1 + p6 } else { 0.0 };
+        let v21: f64 = if s1 < c2 { s1 + p6 } else { 0.0 };
         let v22: f64 = if p6 < s1 { s1 - p6 } else { v21 };
-        let v41: f64 = if s3 < c5 { s3 + p12 } else { 0.0 };
+        let v41: f64 = if s3 < c4 { s3 + p12 } else { 0.0 };
         let v42: f64 = if p12 < s3 { s3 - p12 } else { v41 };
         let v50: f64 = v7 * p3;
         let v53: f64 = v7 * p5;
@@ -552,10 +553,10 @@ impl ::bg_runtime::Model for Model {
         let v61: f64 = v7 * p11;
         let v68: f64 = if p12 < s3.abs() { v7 * p14 } else { 0.0 };
         Some(::bg_runtime::Energy {
-            stored: 0.5 * (s0 * s0 / c2),
-            supplied: v7 * (s0 / c2 + v50) + v7 * (p4 * v22 + v53)
-                + v7 * (p9.min((s2 * p7).max(c4)) + v57)
-                + v7 * (v68 + (s3 * p10 + p13 * v42 + v61)),
+            stored: s0 * s0 * c5,
+            supplied: v7 * (v68 + (s3 * p10 + p13 * v42 + v61))
+                + (v7 * (p9.min((s2 * p7).max(c3)) + v57)
+                    + (v7 * (p4 * v22 + v53) + v7 * (v50 + s0 * p2))),
             dissipated: v7 * v50 + v7 * v53 + v7 * v57 + v7 * v61 + v7 * v68,
         })
     }

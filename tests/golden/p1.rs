@@ -288,7 +288,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 19],
+    c: [f64; 35],
 }
 #[allow(
     clippy::approx_constant,
@@ -423,7 +423,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 19];
+        let mut c = [0.0_f64; 35];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -447,8 +447,10 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 19]) {
+    fn hoist(params: &Params, c: &mut [f64; 35]) {
         let p1 = params.rig__K_phi;
+        let p4 = params.rig__valve__C_d;
+        let p5 = params.rig__valve__w;
         let p6 = params.rig__valve__rho;
         let p7 = params.rig__valve__p_tr;
         let p8 = params.rig__valve__xv_max;
@@ -457,39 +459,58 @@ impl Model {
         let p11 = params.rig__act__V1;
         let p12 = params.rig__act__V2;
         let p13 = params.rig__act__beta;
+        let p14 = params.rig__act__m;
+        let p15 = params.rig__act__b_v;
+        let p17 = params.rig__act__v_s;
         let p21 = params.rig__nozzle__J_C;
         let p22 = params.rig__nozzle__m_N;
+        let p23 = params.rig__nozzle__l_C;
+        let p24 = params.rig__nozzle__l_HC;
         let p25 = params.rig__nozzle__g;
         let p27 = params.joint__k;
         let p28 = params.joint__c;
         let v5: f64 = p11 / p13;
         let v56: f64 = p12 / p13;
-        let v76: f64 = 1.0 / p10;
-        let v80: f64 = 1.0 / p27;
+        let v107: f64 = p22 * p25;
         let v199: f64 = 1.0 / p21;
-        let v279: f64 = 1.0 / v5;
-        let v334: f64 = 1.0 / v56;
-        let v429: f64 = p28 * v199;
-        let v490: f64 = 1.0 / v80;
-        c[0] = v5;
-        c[1] = (2.0 / p6).sqrt();
-        c[2] = p7 * p7;
-        c[3] = v56;
-        c[4] = v76;
-        c[5] = v80;
-        c[6] = p22 * p25;
-        c[7] = -p8;
-        c[8] = v199;
-        c[9] = v279;
-        c[10] = v334;
-        c[11] = p10 * v279;
-        c[12] = v334 / v76;
-        c[13] = v429;
-        c[14] = -v429;
-        c[15] = v490;
-        c[16] = -v490;
-        c[17] = -p1;
-        c[18] = -1.0 / p9;
+        let v459: f64 = (2.0 / p6).sqrt() * (p4 * p5);
+        let v510: f64 = p13 * p10;
+        let v539: f64 = p13 * 0.5;
+        c[0] = p7 * p7;
+        c[1] = v107;
+        c[2] = -p8;
+        c[3] = v199;
+        c[4] = 1.0 + v199 * (p22 * (p23 * p23));
+        c[5] = p23 * v107;
+        c[6] = p28 * v199;
+        c[7] = -(1.0 / (1.0 / p27));
+        c[8] = -p1;
+        c[9] = -1.0 / p9;
+        c[10] = p13 / p11;
+        c[11] = v459;
+        c[12] = p13 / p12;
+        c[13] = p28 / p21;
+        c[14] = v510 / p11;
+        c[15] = v510 / p12;
+        c[16] = 1.0 / p17;
+        c[17] = 1.0 / p9;
+        c[18] = v539 / p11;
+        c[19] = v539 / p12;
+        c[20] = 0.5 / p14;
+        c[21] = 0.5 / p21;
+        c[22] = 0.5 / p22;
+        c[23] = p27 * 0.5;
+        c[24] = p24 * p14 / p21;
+        c[25] = 2.0 / v5;
+        c[26] = v459 / v5;
+        c[27] = p10 * p24 / p21;
+        c[28] = 2.0 / v56;
+        c[29] = v459 / v56;
+        c[30] = p24 * (p10 * (1.0 / v5));
+        c[31] = p24 * (1.0 / v56) / (1.0 / p10);
+        c[32] = p24 / (p21 * p17);
+        c[33] = p24 * p15 / p21;
+        c[34] = p14 / p21;
     }
 }
 #[allow(
@@ -564,68 +585,56 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
-        let c1 = self.c[1];
         let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
-        let c6 = self.c[6];
-        let c7 = self.c[7];
-        let c8 = self.c[8];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
+        let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c24 = self.c[24];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p8 = self.params.rig__valve__xv_max;
-        let p9 = self.params.rig__valve__tau_v;
         let p10 = self.params.rig__act__A;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
-        let p22 = self.params.rig__nozzle__m_N;
-        let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let p28 = self.params.joint__c;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v30: f64 = v6 - p3;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(-s4)));
+        let p27 = self.params.joint__k;
         let v46: f64 = s3.cos();
         let v47: f64 = p24 * v46;
-        let v50: f64 = s2 / p21;
-        let v51: f64 = v47 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v66: f64 = v57 - p3;
-        let v84: f64 = s3 / c5 + v50 * p28;
-        let v87: f64 = v46 * p23;
         let v97: f64 = s3.sin();
-        let v98: f64 = p23 * v97;
-        let v114: f64 = v6 * p10 - v57 / c4;
-        let v126: f64 = v51 * p15 + p16 * (v51 / p17).tanh();
         let v134: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v201: f64 = p22 * (v87 * c8);
-        let v204: f64 = p22 * (v98 * c8);
-        let v208: f64 = p14 * (v47 * c8);
-        let v217: f64 = v50 * (p22 * (v50 * v98));
-        let v222: f64 = v50 * (v50 * v87 * p22);
-        let v226: f64 = v50 * (p14 * (v50 * (p24 * v97)));
-        let v259: f64 = (v87 * v217 - v84 - v98 * (c6 + v222)
-            + v47 * (v114 + v226 - v126))
-            / (1.0 - (-(v87 * v201) - v98 * v204 - v47 * v208));
-        dy[0] = v7 * v19 / (v7 * v7 + c2).sqrt().sqrt()
-            - v30 * v35 / (c2 + v30 * v30).sqrt().sqrt() - p10 * v51;
-        dy[1] = v35 * v58 / (c2 + v58 * v58).sqrt().sqrt()
-            - v19 * v66 / (c2 + v66 * v66).sqrt().sqrt() + v51 / c4;
-        dy[2] = v47 * (v114 - (v208 * v259 - v226) - v126)
-            + (-v84 - v87 * (v201 * v259 - v217) - v98 * (c6 - (-(v204 * v259) - v222)));
-        dy[3] = v50;
-        dy[4] = (p8.min((p1 * (v134 - s3)).max(c7)) - s4) / p9;
+        let v455: f64 = s0 * c10;
+        let v456: f64 = p2 - v455;
+        let v460: f64 = 0.0_f64.max(s4) * c11;
+        let v467: f64 = v455 - p3;
+        let v469: f64 = 0.0_f64.max(-s4) * c11;
+        let v477: f64 = s2 * c3;
+        let v478: f64 = v47 * v477;
+        let v479: f64 = p10 * v478;
+        let v482: f64 = s1 * c12;
+        let v483: f64 = p2 - v482;
+        let v490: f64 = v482 - p3;
+        dy[0] = v456 * v460 / (c0 + v456 * v456).sqrt().sqrt()
+            - v467 * v469 / (c0 + v467 * v467).sqrt().sqrt() - v479;
+        dy[1] = v479
+            + (v469 * v483 / (c0 + v483 * v483).sqrt().sqrt()
+                - v460 * v490 / (c0 + v490 * v490).sqrt().sqrt());
+        dy[2] = (v47
+            * (s0 * c14 - s1 * c15 + v477 * (p14 * (p24 * v97 * v477))
+                - (p15 * v478 + p16 * (v478 * c16).tanh()))
+            + (-(s3 * p27) - s2 * c13 - v97 * c5)) / (c4 + v47 * (v46 * c24));
+        dy[3] = v477;
+        dy[4] = (p8.min((p1 * (v134 - s3)).max(c2)) - s4) * c17;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -662,7 +671,6 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
-        let c1 = self.c[1];
         let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
@@ -679,122 +687,101 @@ impl ::bg_runtime::Model for Model {
         let c15 = self.c[15];
         let c16 = self.c[16];
         let c17 = self.c[17];
-        let c18 = self.c[18];
+        let c24 = self.c[24];
+        let c25 = self.c[25];
+        let c26 = self.c[26];
+        let c27 = self.c[27];
+        let c28 = self.c[28];
+        let c29 = self.c[29];
+        let c30 = self.c[30];
+        let c31 = self.c[31];
+        let c32 = self.c[32];
+        let c33 = self.c[33];
+        let c34 = self.c[34];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p8 = self.params.rig__valve__xv_max;
-        let p9 = self.params.rig__valve__tau_v;
         let p10 = self.params.rig__act__A;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
-        let p22 = self.params.rig__nozzle__m_N;
-        let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let p28 = self.params.joint__c;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v26: f64 = (v7 * v7 + c2).sqrt();
-        let v27: f64 = v26.sqrt();
-        let v30: f64 = v6 - p3;
+        let p27 = self.params.joint__k;
+        let v12: f64 = 0.0_f64.max(s4);
         let v31: f64 = -s4;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(v31)));
-        let v39: f64 = (c2 + v30 * v30).sqrt();
-        let v40: f64 = v39.sqrt();
+        let v32: f64 = 0.0_f64.max(v31);
         let v46: f64 = s3.cos();
         let v47: f64 = p24 * v46;
-        let v50: f64 = s2 / p21;
-        let v51: f64 = v47 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v62: f64 = (c2 + v58 * v58).sqrt();
-        let v63: f64 = v62.sqrt();
-        let v66: f64 = v57 - p3;
-        let v70: f64 = (c2 + v66 * v66).sqrt();
-        let v71: f64 = v70.sqrt();
-        let v87: f64 = v46 * p23;
-        let v90: f64 = v50 * v87 * p22;
         let v97: f64 = s3.sin();
-        let v98: f64 = p23 * v97;
-        let v102: f64 = p22 * (v50 * v98);
-        let v114: f64 = v6 * p10 - v57 / c4;
-        let v124: f64 = (v51 / p17).tanh();
-        let v126: f64 = v51 * p15 + p16 * v124;
         let v134: f64 = if 0.02 <= t { p0 } else { 0.0 };
         let v136: f64 = p1 * (v134 - s3);
-        let v201: f64 = p22 * (v87 * c8);
-        let v204: f64 = p22 * (v98 * c8);
-        let v207: f64 = v47 * c8;
-        let v208: f64 = p14 * v207;
         let v209: f64 = p24 * v97;
-        let v211: f64 = v50 * v209;
-        let v213: f64 = p14 * v211;
-        let v217: f64 = v50 * v102;
-        let v222: f64 = v50 * v90;
-        let v226: f64 = v50 * v213;
-        let v247: f64 = 1.0 - (-(v87 * v201) - v98 * v204 - v47 * v208);
-        let v248: f64 = c6 + v222;
-        let v255: f64 = v114 + v226 - v126;
-        let v259: f64 = (v87 * v217 - (s3 / c5 + v50 * p28) - v98 * v248 + v47 * v255)
-            / v247;
-        let v260: f64 = v201 * v259;
-        let v262: f64 = v204 * v259;
-        let v320: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v323: f64 = c1 * (p4 * (p5 * v320));
-        let v327: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v330: f64 = c1 * (p4 * (p5 * v327));
-        let v379: f64 = v47 * c11 / v247;
-        let v395: f64 = v47 * c12 / v247;
-        let v413: f64 = v90 * c8 + v50 * v201;
-        let v416: f64 = 1.0 - v124 * v124;
-        let v420: f64 = p16 * (v207 / p17 * v416) + p15 * v207;
-        let v422: f64 = p14 * (c8 * v209);
-        let v425: f64 = c8 * v213 + v50 * v422;
-        let v432: f64 = v102 * c8 + v50 * v204;
-        let v437: f64 = (v47 * (v425 - v420) + (v87 * v432 - c13 - v98 * v413)) / v247;
-        let v479: f64 = -(p15 * v211) - p16 * (v416 * (v211 / p17));
-        let v480: f64 = v50 * (v51 * p14);
-        let v487: f64 = v98 * v217;
-        let v500: f64 = (v47 * (v480 - v479) - v209 * v255
-            + (v87 * v222 - v487 - c15 - (v87 * v248 - v487))) / v247
-            + (v208 * v209 + v47 * v422) * (v259 / v247);
-        let v533: f64 = if c7 <= v136 { c17 } else { 0.0 };
-        let v535: f64 = if p8 <= v136.max(c7) { 0.0 } else { v533 };
-        vals[0] = c9 * (v7 * 2.0) * (1.0 / (2.0 * v26)) * (1.0 / (2.0 * v27))
-            * (v7 * v19 / v27 / v27) - v19 * c9 / v27
-            - (v35 * c9 / v40
-                - c9 * (2.0 * v30) * (1.0 / (2.0 * v39)) * (1.0 / (2.0 * v40))
-                    * (v30 * v35 / v40 / v40));
-        vals[1] = -(p10 * v207);
-        vals[2] = p10 * v211;
-        vals[3] = v7 * v330 / v27 - v30 * v323 / v40;
-        vals[4] = c10 * (2.0 * v58) * (1.0 / (2.0 * v62)) * (1.0 / (2.0 * v63))
-            * (v35 * v58 / v63 / v63) - v35 * c10 / v63
-            - (v19 * c10 / v71
-                - c10 * (2.0 * v66) * (1.0 / (2.0 * v70)) * (1.0 / (2.0 * v71))
-                    * (v19 * v66 / v71 / v71));
-        vals[5] = v207 / c4;
-        vals[6] = -(v211 / c4);
-        vals[7] = v58 * v323 / v63 - v66 * v330 / v71;
-        vals[8] = -(v87 * (v201 * v379)) - v98 * (v204 * v379)
-            + v47 * (c11 - v208 * v379);
-        vals[9] = v98 * (v204 * v395) + v87 * (v201 * v395) + v47 * (v208 * v395 - c12);
-        vals[10] = c14 - v87 * (v201 * v437 - v432) - v98 * (v413 + v204 * v437)
-            + v47 * (v425 - v208 * v437 - v420);
-        vals[11] = c16 - (v87 * (v201 * v500 - v262 - v222) - v98 * (v260 - v217))
-            - (v87 * (c6 - (-v262 - v222)) + v98 * (v260 + v204 * v500 - v217))
-            + (v47 * (v480 - (v208 * v500 - v259 * v422) - v479)
-                - v209 * (v114 - (v208 * v259 - v226) - v126));
-        vals[12] = c8;
-        vals[13] = v535 / p9;
-        vals[14] = c18;
+        let v334: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
+        let v341: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v449: f64 = if c2 <= v136 { c8 } else { 0.0 };
+        let v451: f64 = if p8 <= v136.max(c2) { 0.0 } else { v449 };
+        let v455: f64 = s0 * c10;
+        let v456: f64 = p2 - v455;
+        let v460: f64 = v12 * c11;
+        let v464: f64 = (c0 + v456 * v456).sqrt();
+        let v465: f64 = v464.sqrt();
+        let v467: f64 = v455 - p3;
+        let v469: f64 = v32 * c11;
+        let v473: f64 = (c0 + v467 * v467).sqrt();
+        let v474: f64 = v473.sqrt();
+        let v477: f64 = s2 * c3;
+        let v478: f64 = v47 * v477;
+        let v482: f64 = s1 * c12;
+        let v483: f64 = p2 - v482;
+        let v487: f64 = (c0 + v483 * v483).sqrt();
+        let v488: f64 = v487.sqrt();
+        let v490: f64 = v482 - p3;
+        let v494: f64 = (c0 + v490 * v490).sqrt();
+        let v495: f64 = v494.sqrt();
+        let v520: f64 = (v478 * c16).tanh();
+        let v587: f64 = v46 * c24;
+        let v588: f64 = v209 * v477;
+        let v595: f64 = s0 * c14 - s1 * c15 + v477 * (p14 * v588)
+            - (p15 * v478 + p16 * v520);
+        let v597: f64 = c4 + v47 * v587;
+        let v653: f64 = v46 * c27;
+        let v655: f64 = p10 * v588;
+        let v657: f64 = v334 * c11;
+        let v661: f64 = v341 * c11;
+        let v712: f64 = 1.0 - v520 * v520;
+        let v720: f64 = v97 * c24;
+        vals[0] = v456 * c25 * (1.0 / (2.0 * v464)) * (1.0 / (2.0 * v465))
+            * (v456 * v460 / v465 / v465) - v12 * c26 / v465
+            - (v32 * c26 / v474
+                - v467 * c25 * (1.0 / (2.0 * v473)) * (1.0 / (2.0 * v474))
+                    * (v467 * v469 / v474 / v474));
+        vals[1] = -v653;
+        vals[2] = v655;
+        vals[3] = v456 * v661 / v465 - v467 * v657 / v474;
+        vals[4] = v483 * c28 * (1.0 / (2.0 * v487)) * (1.0 / (2.0 * v488))
+            * (v469 * v483 / v488 / v488) - v32 * c29 / v488
+            - (v12 * c29 / v495
+                - v490 * c28 * (1.0 / (2.0 * v494)) * (1.0 / (2.0 * v495))
+                    * (v460 * v490 / v495 / v495));
+        vals[5] = v653;
+        vals[6] = -v655;
+        vals[7] = v483 * v657 / v488 - v490 * v661 / v495;
+        vals[8] = v46 * c30 / v597;
+        vals[9] = -(v46 * c31 / v597);
+        vals[10] = (v47
+            * (v588 * c34 + v477 * v720 - (p16 * (v46 * c32 * v712) + v46 * c33)) - c6)
+            / v597;
+        vals[11] = (c7 - v46 * c5
+            + (v47
+                * (v477 * (p14 * v478) - (-(p15 * v588) - p16 * (v712 * (c16 * v588))))
+                - v209 * v595)) / v597
+            - (-(v209 * v587) - v47 * v720)
+                * ((v47 * v595 + (-(s3 * p27) - s2 * c13 - v97 * c5)) / v597 / v597);
+        vals[12] = c3;
+        vals[13] = v451 * c17;
+        vals[14] = c9;
         Ok(true)
     }
     fn jacobian(
@@ -845,20 +832,20 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
-        let c0 = self.c[0];
         let c3 = self.c[3];
+        let c10 = self.c[10];
+        let c12 = self.c[12];
         let p0 = self.params.phi_step;
-        let p21 = self.params.rig__nozzle__J_C;
-        let v6: f64 = s0 / c0;
-        let v57: f64 = s1 / c3;
         let v134: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        let v455: f64 = s0 * c10;
+        let v482: f64 = s1 * c12;
         out[0] = s3;
-        out[1] = s2 / p21;
-        out[2] = v6;
-        out[3] = v57;
+        out[1] = s2 * c3;
+        out[2] = v455;
+        out[3] = v482;
         out[4] = s4;
         out[5] = v134;
-        out[6] = v6 - v57;
+        out[6] = v455 - v482;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -877,50 +864,51 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
-        let c5 = self.c[5];
-        let c6 = self.c[6];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c16 = self.c[16];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
+        let c23 = self.c[23];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
         let p22 = self.params.rig__nozzle__m_N;
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let p28 = self.params.joint__c;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v28: f64 = v7 * v19 / (v7 * v7 + c2).sqrt().sqrt();
-        let v30: f64 = v6 - p3;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(-s4)));
-        let v41: f64 = v30 * v35 / (c2 + v30 * v30).sqrt().sqrt();
         let v46: f64 = s3.cos();
-        let v50: f64 = s2 / p21;
-        let v51: f64 = p24 * v46 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v64: f64 = v35 * v58 / (c2 + v58 * v58).sqrt().sqrt();
-        let v66: f64 = v57 - p3;
-        let v72: f64 = v19 * v66 / (c2 + v66 * v66).sqrt().sqrt();
-        let v90: f64 = v50 * (v46 * p23) * p22;
-        let v100: f64 = v50 * (p23 * s3.sin());
-        let v102: f64 = p22 * v100;
-        let v116: f64 = v51 * p14;
+        let v455: f64 = s0 * c10;
+        let v456: f64 = p2 - v455;
+        let v460: f64 = 0.0_f64.max(s4) * c11;
+        let v466: f64 = v456 * v460 / (c0 + v456 * v456).sqrt().sqrt();
+        let v467: f64 = v455 - p3;
+        let v469: f64 = 0.0_f64.max(-s4) * c11;
+        let v475: f64 = v467 * v469 / (c0 + v467 * v467).sqrt().sqrt();
+        let v477: f64 = s2 * c3;
+        let v478: f64 = p24 * v46 * v477;
+        let v482: f64 = s1 * c12;
+        let v483: f64 = p2 - v482;
+        let v489: f64 = v469 * v483 / (c0 + v483 * v483).sqrt().sqrt();
+        let v490: f64 = v482 - p3;
+        let v496: f64 = v460 * v490 / (c0 + v490 * v490).sqrt().sqrt();
+        let v506: f64 = p22 * (v46 * p23 * v477);
+        let v507: f64 = p23 * s3.sin() * v477;
+        let v509: f64 = p22 * v507;
+        let v516: f64 = p14 * v478;
         Some(::bg_runtime::Energy {
-            stored: 0.5 * (s0 * s0 / c0) + 0.5 * (s1 * s1 / c3)
-                + 0.5 * (v116 * v116 / p14) + 0.5 * (s2 * s2 / p21)
-                + 0.5 * (v90 * v90 / p22) + 0.5 * (v102 * v102 / p22)
-                + 0.5 * (s3 * s3 / c5),
-            supplied: p2 * (v28 + v64) - p3 * (v41 + v72) - v100 * c6,
-            dissipated: v7 * v28 + v30 * v41 + v58 * v64 + v66 * v72
-                + v51 * (v51 * p15 + p16 * (v51 / p17).tanh()) + v50 * (v50 * p28),
+            stored: s0 * s0 * c18 + s1 * s1 * c19 + v516 * v516 * c20 + s2 * s2 * c21
+                + v506 * v506 * c22 + c22 * (v509 * v509) + s3 * s3 * c23,
+            supplied: p2 * (v466 + v489) - p3 * (v475 + v496) - c1 * v507,
+            dissipated: v456 * v466 + v467 * v475 + v483 * v489 + v490 * v496
+                + v478 * (p15 * v478 + p16 * (v478 * c16).tanh()) + v477 * (s2 * c13),
         })
     }
 }

@@ -294,7 +294,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 17],
+    c: [f64; 34],
 }
 #[allow(
     clippy::approx_constant,
@@ -429,7 +429,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 17];
+        let mut c = [0.0_f64; 34];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -453,8 +453,10 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 17]) {
+    fn hoist(params: &Params, c: &mut [f64; 34]) {
         let p1 = params.rig__K_phi;
+        let p4 = params.rig__valve__C_d;
+        let p5 = params.rig__valve__w;
         let p6 = params.rig__valve__rho;
         let p7 = params.rig__valve__p_tr;
         let p8 = params.rig__valve__xv_max;
@@ -463,35 +465,57 @@ impl Model {
         let p11 = params.rig__act__V1;
         let p12 = params.rig__act__V2;
         let p13 = params.rig__act__beta;
+        let p14 = params.rig__act__m;
+        let p15 = params.rig__act__b_v;
+        let p17 = params.rig__act__v_s;
         let p21 = params.rig__nozzle__J_C;
         let p22 = params.rig__nozzle__m_N;
+        let p23 = params.rig__nozzle__l_C;
+        let p24 = params.rig__nozzle__l_HC;
         let p25 = params.rig__nozzle__g;
         let p28 = params.joint__c;
         let p29 = params.joint__delta;
         let v5: f64 = p11 / p13;
         let v56: f64 = p12 / p13;
-        let v76: f64 = 1.0 / p10;
+        let v114: f64 = p22 * p25;
         let v202: f64 = 1.0 / p21;
-        let v282: f64 = 1.0 / v5;
-        let v337: f64 = 1.0 / v56;
-        let v432: f64 = p28 * v202;
-        c[0] = v5;
-        c[1] = (2.0 / p6).sqrt();
-        c[2] = p7 * p7;
-        c[3] = v56;
-        c[4] = v76;
-        c[5] = -p29;
-        c[6] = p22 * p25;
-        c[7] = -p8;
-        c[8] = v202;
-        c[9] = v282;
-        c[10] = v337;
-        c[11] = p10 * v282;
-        c[12] = v337 / v76;
-        c[13] = v432;
-        c[14] = -v432;
-        c[15] = -p1;
-        c[16] = -1.0 / p9;
+        let v464: f64 = (2.0 / p6).sqrt() * (p4 * p5);
+        let v514: f64 = p13 * p10;
+        let v543: f64 = p13 * 0.5;
+        c[0] = p7 * p7;
+        c[1] = -p29;
+        c[2] = v114;
+        c[3] = -p8;
+        c[4] = v202;
+        c[5] = 1.0 + v202 * (p22 * (p23 * p23));
+        c[6] = p23 * v114;
+        c[7] = p28 * v202;
+        c[8] = -p1;
+        c[9] = -1.0 / p9;
+        c[10] = p13 / p11;
+        c[11] = v464;
+        c[12] = p13 / p12;
+        c[13] = p28 / p21;
+        c[14] = v514 / p11;
+        c[15] = v514 / p12;
+        c[16] = 1.0 / p17;
+        c[17] = 1.0 / p9;
+        c[18] = v543 / p11;
+        c[19] = v543 / p12;
+        c[20] = 0.5 / p14;
+        c[21] = 0.5 / p21;
+        c[22] = 0.5 / p22;
+        c[23] = p24 * p14 / p21;
+        c[24] = 2.0 / v5;
+        c[25] = v464 / v5;
+        c[26] = p10 * p24 / p21;
+        c[27] = 2.0 / v56;
+        c[28] = v464 / v56;
+        c[29] = p24 * (p10 * (1.0 / v5));
+        c[30] = p24 * (1.0 / v56) / (1.0 / p10);
+        c[31] = p24 / (p21 * p17);
+        c[32] = p24 * p15 / p21;
+        c[33] = p14 / p21;
     }
 }
 #[allow(
@@ -567,72 +591,59 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
-        let c7 = self.c[7];
-        let c8 = self.c[8];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
+        let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c23 = self.c[23];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p8 = self.params.rig__valve__xv_max;
-        let p9 = self.params.rig__valve__tau_v;
         let p10 = self.params.rig__act__A;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
-        let p22 = self.params.rig__nozzle__m_N;
-        let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let p28 = self.params.joint__c;
         let p29 = self.params.joint__delta;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v30: f64 = v6 - p3;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(-s4)));
         let v46: f64 = s3.cos();
         let v47: f64 = p24 * v46;
-        let v50: f64 = s2 / p21;
-        let v51: f64 = v47 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v66: f64 = v57 - p3;
-        let v86: f64 = if s3 < c5 { s3 + p29 } else { 0.0 };
+        let v86: f64 = if s3 < c1 { s3 + p29 } else { 0.0 };
         let v87: f64 = if p29 < s3 { s3 - p29 } else { v86 };
-        let v91: f64 = p27 * v87 + v50 * p28;
-        let v94: f64 = v46 * p23;
         let v104: f64 = s3.sin();
-        let v105: f64 = p23 * v104;
-        let v121: f64 = v6 * p10 - v57 / c4;
-        let v133: f64 = v51 * p15 + p16 * (v51 / p17).tanh();
         let v141: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v204: f64 = p22 * (v94 * c8);
-        let v207: f64 = p22 * (v105 * c8);
-        let v211: f64 = p14 * (v47 * c8);
-        let v220: f64 = v50 * (p22 * (v50 * v105));
-        let v225: f64 = v50 * (v50 * v94 * p22);
-        let v229: f64 = v50 * (p14 * (v50 * (p24 * v104)));
-        let v262: f64 = (v94 * v220 - v91 - v105 * (c6 + v225)
-            + v47 * (v121 + v229 - v133))
-            / (1.0 - (-(v94 * v204) - v105 * v207 - v47 * v211));
-        dy[0] = v7 * v19 / (v7 * v7 + c2).sqrt().sqrt()
-            - v30 * v35 / (c2 + v30 * v30).sqrt().sqrt() - p10 * v51;
-        dy[1] = v35 * v58 / (c2 + v58 * v58).sqrt().sqrt()
-            - v19 * v66 / (c2 + v66 * v66).sqrt().sqrt() + v51 / c4;
-        dy[2] = v47 * (v121 - (v211 * v262 - v229) - v133)
-            + (-v91 - v94 * (v204 * v262 - v220)
-                - v105 * (c6 - (-(v207 * v262) - v225)));
-        dy[3] = v50;
-        dy[4] = (p8.min((p1 * (v141 - s3)).max(c7)) - s4) / p9;
+        let v460: f64 = s0 * c10;
+        let v461: f64 = p2 - v460;
+        let v465: f64 = 0.0_f64.max(s4) * c11;
+        let v472: f64 = v460 - p3;
+        let v474: f64 = 0.0_f64.max(-s4) * c11;
+        let v482: f64 = s2 * c4;
+        let v483: f64 = v47 * v482;
+        let v484: f64 = p10 * v483;
+        let v487: f64 = s1 * c12;
+        let v488: f64 = p2 - v487;
+        let v495: f64 = v487 - p3;
+        dy[0] = v461 * v465 / (c0 + v461 * v461).sqrt().sqrt()
+            - v472 * v474 / (c0 + v472 * v472).sqrt().sqrt() - v484;
+        dy[1] = v484
+            + (v474 * v488 / (c0 + v488 * v488).sqrt().sqrt()
+                - v465 * v495 / (c0 + v495 * v495).sqrt().sqrt());
+        dy[2] = (v47
+            * (s0 * c14 - s1 * c15 + v482 * (p14 * (p24 * v104 * v482))
+                - (p15 * v483 + p16 * (v483 * c16).tanh()))
+            + (-(p27 * v87) - s2 * c13 - v104 * c6)) / (c5 + v47 * (v46 * c23));
+        dy[3] = v482;
+        dy[4] = (p8.min((p1 * (v141 - s3)).max(c3)) - s4) * c17;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -670,7 +681,6 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
@@ -685,130 +695,109 @@ impl ::bg_runtime::Model for Model {
         let c14 = self.c[14];
         let c15 = self.c[15];
         let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c23 = self.c[23];
+        let c24 = self.c[24];
+        let c25 = self.c[25];
+        let c26 = self.c[26];
+        let c27 = self.c[27];
+        let c28 = self.c[28];
+        let c29 = self.c[29];
+        let c30 = self.c[30];
+        let c31 = self.c[31];
+        let c32 = self.c[32];
+        let c33 = self.c[33];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p8 = self.params.rig__valve__xv_max;
-        let p9 = self.params.rig__valve__tau_v;
         let p10 = self.params.rig__act__A;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
-        let p22 = self.params.rig__nozzle__m_N;
-        let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let p28 = self.params.joint__c;
         let p29 = self.params.joint__delta;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v26: f64 = (v7 * v7 + c2).sqrt();
-        let v27: f64 = v26.sqrt();
-        let v30: f64 = v6 - p3;
+        let v12: f64 = 0.0_f64.max(s4);
         let v31: f64 = -s4;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(v31)));
-        let v39: f64 = (c2 + v30 * v30).sqrt();
-        let v40: f64 = v39.sqrt();
+        let v32: f64 = 0.0_f64.max(v31);
         let v46: f64 = s3.cos();
         let v47: f64 = p24 * v46;
-        let v50: f64 = s2 / p21;
-        let v51: f64 = v47 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v62: f64 = (c2 + v58 * v58).sqrt();
-        let v63: f64 = v62.sqrt();
-        let v66: f64 = v57 - p3;
-        let v70: f64 = (c2 + v66 * v66).sqrt();
-        let v71: f64 = v70.sqrt();
         let v82: f64 = bg_lt(p29, s3);
-        let v83: f64 = bg_lt(s3, c5);
+        let v83: f64 = bg_lt(s3, c1);
         let v86: f64 = if v83 != 0.0 { s3 + p29 } else { 0.0 };
         let v87: f64 = if v82 != 0.0 { s3 - p29 } else { v86 };
-        let v94: f64 = v46 * p23;
-        let v97: f64 = v50 * v94 * p22;
         let v104: f64 = s3.sin();
-        let v105: f64 = p23 * v104;
-        let v109: f64 = p22 * (v50 * v105);
-        let v121: f64 = v6 * p10 - v57 / c4;
-        let v131: f64 = (v51 / p17).tanh();
-        let v133: f64 = v51 * p15 + p16 * v131;
         let v141: f64 = if 0.02 <= t { p0 } else { 0.0 };
         let v143: f64 = p1 * (v141 - s3);
-        let v204: f64 = p22 * (v94 * c8);
-        let v207: f64 = p22 * (v105 * c8);
-        let v210: f64 = v47 * c8;
-        let v211: f64 = p14 * v210;
         let v212: f64 = p24 * v104;
-        let v214: f64 = v50 * v212;
-        let v216: f64 = p14 * v214;
-        let v220: f64 = v50 * v109;
-        let v225: f64 = v50 * v97;
-        let v229: f64 = v50 * v216;
-        let v250: f64 = 1.0 - (-(v94 * v204) - v105 * v207 - v47 * v211);
-        let v251: f64 = c6 + v225;
-        let v258: f64 = v121 + v229 - v133;
-        let v262: f64 = (v94 * v220 - (p27 * v87 + v50 * p28) - v105 * v251 + v47 * v258)
-            / v250;
-        let v263: f64 = v204 * v262;
-        let v265: f64 = v207 * v262;
-        let v323: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v326: f64 = c1 * (p4 * (p5 * v323));
-        let v330: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v333: f64 = c1 * (p4 * (p5 * v330));
-        let v382: f64 = v47 * c11 / v250;
-        let v398: f64 = v47 * c12 / v250;
-        let v416: f64 = v97 * c8 + v50 * v204;
-        let v419: f64 = 1.0 - v131 * v131;
-        let v423: f64 = p16 * (v210 / p17 * v419) + p15 * v210;
-        let v425: f64 = p14 * (c8 * v212);
-        let v428: f64 = c8 * v216 + v50 * v425;
-        let v435: f64 = v109 * c8 + v50 * v207;
-        let v440: f64 = (v47 * (v428 - v423) + (v94 * v435 - c13 - v105 * v416)) / v250;
-        let v482: f64 = -(p15 * v214) - p16 * (v419 * (v214 / p17));
-        let v483: f64 = v50 * (v51 * p14);
-        let v490: f64 = v105 * v220;
-        let v493: f64 = if v83 != 0.0 { 1.0 } else { 0.0 };
-        let v494: f64 = if v82 != 0.0 { 1.0 } else { v493 };
-        let v495: f64 = p27 * v494;
-        let v505: f64 = (v47 * (v483 - v482) - v212 * v258
-            + (v94 * v225 - v490 - v495 - (v94 * v251 - v490))) / v250
-            + (v211 * v212 + v47 * v425) * (v262 / v250);
-        let v538: f64 = if c7 <= v143 { c15 } else { 0.0 };
-        let v540: f64 = if p8 <= v143.max(c7) { 0.0 } else { v538 };
-        vals[0] = c9 * (v7 * 2.0) * (1.0 / (2.0 * v26)) * (1.0 / (2.0 * v27))
-            * (v7 * v19 / v27 / v27) - v19 * c9 / v27
-            - (v35 * c9 / v40
-                - c9 * (2.0 * v30) * (1.0 / (2.0 * v39)) * (1.0 / (2.0 * v40))
-                    * (v30 * v35 / v40 / v40));
-        vals[1] = -(p10 * v210);
-        vals[2] = p10 * v214;
-        vals[3] = v7 * v333 / v27 - v30 * v326 / v40;
-        vals[4] = c10 * (2.0 * v58) * (1.0 / (2.0 * v62)) * (1.0 / (2.0 * v63))
-            * (v35 * v58 / v63 / v63) - v35 * c10 / v63
-            - (v19 * c10 / v71
-                - c10 * (2.0 * v66) * (1.0 / (2.0 * v70)) * (1.0 / (2.0 * v71))
-                    * (v19 * v66 / v71 / v71));
-        vals[5] = v210 / c4;
-        vals[6] = -(v214 / c4);
-        vals[7] = v58 * v326 / v63 - v66 * v333 / v71;
-        vals[8] = -(v94 * (v204 * v382)) - v105 * (v207 * v382)
-            + v47 * (c11 - v211 * v382);
-        vals[9] = v105 * (v207 * v398) + v94 * (v204 * v398) + v47 * (v211 * v398 - c12);
-        vals[10] = c14 - v94 * (v204 * v440 - v435) - v105 * (v416 + v207 * v440)
-            + v47 * (v428 - v211 * v440 - v423);
-        vals[11] = -v495 - (v94 * (v204 * v505 - v265 - v225) - v105 * (v263 - v220))
-            - (v94 * (c6 - (-v265 - v225)) + v105 * (v263 + v207 * v505 - v220))
-            + (v47 * (v483 - (v211 * v505 - v262 * v425) - v482)
-                - v212 * (v121 - (v211 * v262 - v229) - v133));
-        vals[12] = c8;
-        vals[13] = v540 / p9;
-        vals[14] = c16;
+        let v336: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
+        let v343: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v427: f64 = if v83 != 0.0 { 1.0 } else { 0.0 };
+        let v428: f64 = if v82 != 0.0 { 1.0 } else { v427 };
+        let v454: f64 = if c3 <= v143 { c8 } else { 0.0 };
+        let v456: f64 = if p8 <= v143.max(c3) { 0.0 } else { v454 };
+        let v460: f64 = s0 * c10;
+        let v461: f64 = p2 - v460;
+        let v465: f64 = v12 * c11;
+        let v469: f64 = (c0 + v461 * v461).sqrt();
+        let v470: f64 = v469.sqrt();
+        let v472: f64 = v460 - p3;
+        let v474: f64 = v32 * c11;
+        let v478: f64 = (c0 + v472 * v472).sqrt();
+        let v479: f64 = v478.sqrt();
+        let v482: f64 = s2 * c4;
+        let v483: f64 = v47 * v482;
+        let v487: f64 = s1 * c12;
+        let v488: f64 = p2 - v487;
+        let v492: f64 = (c0 + v488 * v488).sqrt();
+        let v493: f64 = v492.sqrt();
+        let v495: f64 = v487 - p3;
+        let v499: f64 = (c0 + v495 * v495).sqrt();
+        let v500: f64 = v499.sqrt();
+        let v524: f64 = (v483 * c16).tanh();
+        let v587: f64 = v46 * c23;
+        let v588: f64 = v212 * v482;
+        let v595: f64 = s0 * c14 - s1 * c15 + v482 * (p14 * v588)
+            - (p15 * v483 + p16 * v524);
+        let v597: f64 = c5 + v47 * v587;
+        let v652: f64 = v46 * c26;
+        let v654: f64 = p10 * v588;
+        let v656: f64 = v336 * c11;
+        let v660: f64 = v343 * c11;
+        let v711: f64 = 1.0 - v524 * v524;
+        let v719: f64 = v104 * c23;
+        vals[0] = v461 * c24 * (1.0 / (2.0 * v469)) * (1.0 / (2.0 * v470))
+            * (v461 * v465 / v470 / v470) - v12 * c25 / v470
+            - (v32 * c25 / v479
+                - v472 * c24 * (1.0 / (2.0 * v478)) * (1.0 / (2.0 * v479))
+                    * (v472 * v474 / v479 / v479));
+        vals[1] = -v652;
+        vals[2] = v654;
+        vals[3] = v461 * v660 / v470 - v472 * v656 / v479;
+        vals[4] = v488 * c27 * (1.0 / (2.0 * v492)) * (1.0 / (2.0 * v493))
+            * (v474 * v488 / v493 / v493) - v32 * c28 / v493
+            - (v12 * c28 / v500
+                - v495 * c27 * (1.0 / (2.0 * v499)) * (1.0 / (2.0 * v500))
+                    * (v465 * v495 / v500 / v500));
+        vals[5] = v652;
+        vals[6] = -v654;
+        vals[7] = v488 * v656 / v493 - v495 * v660 / v500;
+        vals[8] = v46 * c29 / v597;
+        vals[9] = -(v46 * c30 / v597);
+        vals[10] = (v47
+            * (v588 * c33 + v482 * v719 - (p16 * (v46 * c31 * v711) + v46 * c32)) - c7)
+            / v597;
+        vals[11] = (-(p27 * v428) - v46 * c6
+            + (v47
+                * (v482 * (p14 * v483) - (-(p15 * v588) - p16 * (v711 * (c16 * v588))))
+                - v212 * v595)) / v597
+            - (-(v212 * v587) - v47 * v719)
+                * ((v47 * v595 + (-(p27 * v87) - s2 * c13 - v104 * c6)) / v597 / v597);
+        vals[12] = c4;
+        vals[13] = v456 * c17;
+        vals[14] = c9;
         Ok(true)
     }
     fn jacobian(
@@ -859,20 +848,20 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
-        let c0 = self.c[0];
-        let c3 = self.c[3];
+        let c4 = self.c[4];
+        let c10 = self.c[10];
+        let c12 = self.c[12];
         let p0 = self.params.phi_step;
-        let p21 = self.params.rig__nozzle__J_C;
-        let v6: f64 = s0 / c0;
-        let v57: f64 = s1 / c3;
         let v141: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        let v460: f64 = s0 * c10;
+        let v487: f64 = s1 * c12;
         out[0] = s3;
-        out[1] = s2 / p21;
-        out[2] = v6;
-        out[3] = v57;
+        out[1] = s2 * c4;
+        out[2] = v460;
+        out[3] = v487;
         out[4] = s4;
         out[5] = v141;
-        out[6] = v6 - v57;
+        out[6] = v460 - v487;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -890,49 +879,51 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
-        let c1 = self.c[1];
         let c2 = self.c[2];
-        let c3 = self.c[3];
-        let c6 = self.c[6];
+        let c4 = self.c[4];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c16 = self.c[16];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
         let p22 = self.params.rig__nozzle__m_N;
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let p28 = self.params.joint__c;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v28: f64 = v7 * v19 / (v7 * v7 + c2).sqrt().sqrt();
-        let v30: f64 = v6 - p3;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(-s4)));
-        let v41: f64 = v30 * v35 / (c2 + v30 * v30).sqrt().sqrt();
         let v46: f64 = s3.cos();
-        let v50: f64 = s2 / p21;
-        let v51: f64 = p24 * v46 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v64: f64 = v35 * v58 / (c2 + v58 * v58).sqrt().sqrt();
-        let v66: f64 = v57 - p3;
-        let v72: f64 = v19 * v66 / (c2 + v66 * v66).sqrt().sqrt();
-        let v97: f64 = v50 * (v46 * p23) * p22;
-        let v107: f64 = v50 * (p23 * s3.sin());
-        let v109: f64 = p22 * v107;
-        let v123: f64 = v51 * p14;
+        let v460: f64 = s0 * c10;
+        let v461: f64 = p2 - v460;
+        let v465: f64 = 0.0_f64.max(s4) * c11;
+        let v471: f64 = v461 * v465 / (c0 + v461 * v461).sqrt().sqrt();
+        let v472: f64 = v460 - p3;
+        let v474: f64 = 0.0_f64.max(-s4) * c11;
+        let v480: f64 = v472 * v474 / (c0 + v472 * v472).sqrt().sqrt();
+        let v482: f64 = s2 * c4;
+        let v483: f64 = p24 * v46 * v482;
+        let v487: f64 = s1 * c12;
+        let v488: f64 = p2 - v487;
+        let v494: f64 = v474 * v488 / (c0 + v488 * v488).sqrt().sqrt();
+        let v495: f64 = v487 - p3;
+        let v501: f64 = v465 * v495 / (c0 + v495 * v495).sqrt().sqrt();
+        let v510: f64 = p22 * (v46 * p23 * v482);
+        let v511: f64 = p23 * s3.sin() * v482;
+        let v513: f64 = p22 * v511;
+        let v520: f64 = p14 * v483;
         Some(::bg_runtime::Energy {
-            stored: 0.5 * (s0 * s0 / c0) + 0.5 * (s1 * s1 / c3)
-                + 0.5 * (v123 * v123 / p14) + 0.5 * (s2 * s2 / p21)
-                + 0.5 * (v97 * v97 / p22) + 0.5 * (v109 * v109 / p22),
-            supplied: p2 * (v28 + v64) - p3 * (v41 + v72) - v107 * c6,
-            dissipated: v7 * v28 + v30 * v41 + v58 * v64 + v66 * v72
-                + v51 * (v51 * p15 + p16 * (v51 / p17).tanh()) + v50 * (v50 * p28),
+            stored: s0 * s0 * c18 + s1 * s1 * c19 + v520 * v520 * c20 + s2 * s2 * c21
+                + v510 * v510 * c22 + c22 * (v513 * v513),
+            supplied: p2 * (v471 + v494) - p3 * (v480 + v501) - c2 * v511,
+            dissipated: v461 * v471 + v472 * v480 + v488 * v494 + v495 * v501
+                + v483 * (p15 * v483 + p16 * (v483 * c16).tanh()) + v482 * (s2 * c13),
         })
     }
 }

@@ -294,7 +294,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 17],
+    c: [f64; 34],
 }
 #[allow(
     clippy::approx_constant,
@@ -429,7 +429,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 17];
+        let mut c = [0.0_f64; 34];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -453,8 +453,10 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 17]) {
+    fn hoist(params: &Params, c: &mut [f64; 34]) {
         let p1 = params.rig__K_phi;
+        let p4 = params.rig__valve__C_d;
+        let p5 = params.rig__valve__w;
         let p6 = params.rig__valve__rho;
         let p7 = params.rig__valve__p_tr;
         let p8 = params.rig__valve__xv_max;
@@ -463,35 +465,57 @@ impl Model {
         let p11 = params.rig__act__V1;
         let p12 = params.rig__act__V2;
         let p13 = params.rig__act__beta;
+        let p14 = params.rig__act__m;
+        let p15 = params.rig__act__b_v;
+        let p17 = params.rig__act__v_s;
         let p21 = params.rig__nozzle__J_C;
         let p22 = params.rig__nozzle__m_N;
+        let p23 = params.rig__nozzle__l_C;
+        let p24 = params.rig__nozzle__l_HC;
         let p25 = params.rig__nozzle__g;
         let p28 = params.joint__c;
         let p29 = params.joint__tau_max;
         let v5: f64 = p11 / p13;
         let v56: f64 = p12 / p13;
-        let v76: f64 = 1.0 / p10;
+        let v110: f64 = p22 * p25;
         let v198: f64 = 1.0 / p21;
-        let v278: f64 = 1.0 / v5;
-        let v333: f64 = 1.0 / v56;
-        let v428: f64 = p28 * v198;
-        c[0] = v5;
-        c[1] = (2.0 / p6).sqrt();
-        c[2] = p7 * p7;
-        c[3] = v56;
-        c[4] = v76;
-        c[5] = -p29;
-        c[6] = p22 * p25;
-        c[7] = -p8;
-        c[8] = v198;
-        c[9] = v278;
-        c[10] = v333;
-        c[11] = p10 * v278;
-        c[12] = v333 / v76;
-        c[13] = v428;
-        c[14] = -v428;
-        c[15] = -p1;
-        c[16] = -1.0 / p9;
+        let v461: f64 = (2.0 / p6).sqrt() * (p4 * p5);
+        let v511: f64 = p13 * p10;
+        let v540: f64 = p13 * 0.5;
+        c[0] = p7 * p7;
+        c[1] = -p29;
+        c[2] = v110;
+        c[3] = -p8;
+        c[4] = v198;
+        c[5] = 1.0 + v198 * (p22 * (p23 * p23));
+        c[6] = p23 * v110;
+        c[7] = p28 * v198;
+        c[8] = -p1;
+        c[9] = -1.0 / p9;
+        c[10] = p13 / p11;
+        c[11] = v461;
+        c[12] = p13 / p12;
+        c[13] = p28 / p21;
+        c[14] = v511 / p11;
+        c[15] = v511 / p12;
+        c[16] = 1.0 / p17;
+        c[17] = 1.0 / p9;
+        c[18] = v540 / p11;
+        c[19] = v540 / p12;
+        c[20] = 0.5 / p14;
+        c[21] = 0.5 / p21;
+        c[22] = 0.5 / p22;
+        c[23] = p24 * p14 / p21;
+        c[24] = 2.0 / v5;
+        c[25] = v461 / v5;
+        c[26] = p10 * p24 / p21;
+        c[27] = 2.0 / v56;
+        c[28] = v461 / v56;
+        c[29] = p24 * (p10 * (1.0 / v5));
+        c[30] = p24 * (1.0 / v56) / (1.0 / p10);
+        c[31] = p24 / (p21 * p17);
+        c[32] = p24 * p15 / p21;
+        c[33] = p14 / p21;
     }
 }
 #[allow(
@@ -567,70 +591,58 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
-        let c7 = self.c[7];
-        let c8 = self.c[8];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
+        let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c23 = self.c[23];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p8 = self.params.rig__valve__xv_max;
-        let p9 = self.params.rig__valve__tau_v;
         let p10 = self.params.rig__act__A;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
-        let p22 = self.params.rig__nozzle__m_N;
-        let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let p28 = self.params.joint__c;
         let p29 = self.params.joint__tau_max;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v30: f64 = v6 - p3;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(-s4)));
         let v46: f64 = s3.cos();
         let v47: f64 = p24 * v46;
-        let v50: f64 = s2 / p21;
-        let v51: f64 = v47 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v66: f64 = v57 - p3;
-        let v87: f64 = p29.min((s3 * p27).max(c5)) + v50 * p28;
-        let v90: f64 = v46 * p23;
         let v100: f64 = s3.sin();
-        let v101: f64 = p23 * v100;
-        let v117: f64 = v6 * p10 - v57 / c4;
-        let v129: f64 = v51 * p15 + p16 * (v51 / p17).tanh();
         let v137: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v200: f64 = p22 * (v90 * c8);
-        let v203: f64 = p22 * (v101 * c8);
-        let v207: f64 = p14 * (v47 * c8);
-        let v216: f64 = v50 * (p22 * (v50 * v101));
-        let v221: f64 = v50 * (v50 * v90 * p22);
-        let v225: f64 = v50 * (p14 * (v50 * (p24 * v100)));
-        let v258: f64 = (v90 * v216 - v87 - v101 * (c6 + v221)
-            + v47 * (v117 + v225 - v129))
-            / (1.0 - (-(v90 * v200) - v101 * v203 - v47 * v207));
-        dy[0] = v7 * v19 / (v7 * v7 + c2).sqrt().sqrt()
-            - v30 * v35 / (c2 + v30 * v30).sqrt().sqrt() - p10 * v51;
-        dy[1] = v35 * v58 / (c2 + v58 * v58).sqrt().sqrt()
-            - v19 * v66 / (c2 + v66 * v66).sqrt().sqrt() + v51 / c4;
-        dy[2] = v47 * (v117 - (v207 * v258 - v225) - v129)
-            + (-v87 - v90 * (v200 * v258 - v216)
-                - v101 * (c6 - (-(v203 * v258) - v221)));
-        dy[3] = v50;
-        dy[4] = (p8.min((p1 * (v137 - s3)).max(c7)) - s4) / p9;
+        let v457: f64 = s0 * c10;
+        let v458: f64 = p2 - v457;
+        let v462: f64 = 0.0_f64.max(s4) * c11;
+        let v469: f64 = v457 - p3;
+        let v471: f64 = 0.0_f64.max(-s4) * c11;
+        let v479: f64 = s2 * c4;
+        let v480: f64 = v47 * v479;
+        let v481: f64 = p10 * v480;
+        let v484: f64 = s1 * c12;
+        let v485: f64 = p2 - v484;
+        let v492: f64 = v484 - p3;
+        dy[0] = v458 * v462 / (c0 + v458 * v458).sqrt().sqrt()
+            - v469 * v471 / (c0 + v469 * v469).sqrt().sqrt() - v481;
+        dy[1] = v481
+            + (v471 * v485 / (c0 + v485 * v485).sqrt().sqrt()
+                - v462 * v492 / (c0 + v492 * v492).sqrt().sqrt());
+        dy[2] = (v47
+            * (s0 * c14 - s1 * c15 + v479 * (p14 * (p24 * v100 * v479))
+                - (p15 * v480 + p16 * (v480 * c16).tanh()))
+            + (-p29.min((s3 * p27).max(c1)) - s2 * c13 - v100 * c6))
+            / (c5 + v47 * (v46 * c23));
+        dy[3] = v479;
+        dy[4] = (p8.min((p1 * (v137 - s3)).max(c3)) - s4) * c17;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -668,7 +680,6 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
@@ -683,127 +694,107 @@ impl ::bg_runtime::Model for Model {
         let c14 = self.c[14];
         let c15 = self.c[15];
         let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c23 = self.c[23];
+        let c24 = self.c[24];
+        let c25 = self.c[25];
+        let c26 = self.c[26];
+        let c27 = self.c[27];
+        let c28 = self.c[28];
+        let c29 = self.c[29];
+        let c30 = self.c[30];
+        let c31 = self.c[31];
+        let c32 = self.c[32];
+        let c33 = self.c[33];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p8 = self.params.rig__valve__xv_max;
-        let p9 = self.params.rig__valve__tau_v;
         let p10 = self.params.rig__act__A;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
-        let p22 = self.params.rig__nozzle__m_N;
-        let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let p28 = self.params.joint__c;
         let p29 = self.params.joint__tau_max;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v26: f64 = (v7 * v7 + c2).sqrt();
-        let v27: f64 = v26.sqrt();
-        let v30: f64 = v6 - p3;
+        let v12: f64 = 0.0_f64.max(s4);
         let v31: f64 = -s4;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(v31)));
-        let v39: f64 = (c2 + v30 * v30).sqrt();
-        let v40: f64 = v39.sqrt();
+        let v32: f64 = 0.0_f64.max(v31);
         let v46: f64 = s3.cos();
         let v47: f64 = p24 * v46;
-        let v50: f64 = s2 / p21;
-        let v51: f64 = v47 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v62: f64 = (c2 + v58 * v58).sqrt();
-        let v63: f64 = v62.sqrt();
-        let v66: f64 = v57 - p3;
-        let v70: f64 = (c2 + v66 * v66).sqrt();
-        let v71: f64 = v70.sqrt();
         let v80: f64 = s3 * p27;
-        let v83: f64 = v80.max(c5);
-        let v90: f64 = v46 * p23;
-        let v93: f64 = v50 * v90 * p22;
+        let v83: f64 = v80.max(c1);
         let v100: f64 = s3.sin();
-        let v101: f64 = p23 * v100;
-        let v105: f64 = p22 * (v50 * v101);
-        let v117: f64 = v6 * p10 - v57 / c4;
-        let v127: f64 = (v51 / p17).tanh();
-        let v129: f64 = v51 * p15 + p16 * v127;
         let v137: f64 = if 0.02 <= t { p0 } else { 0.0 };
         let v139: f64 = p1 * (v137 - s3);
-        let v200: f64 = p22 * (v90 * c8);
-        let v203: f64 = p22 * (v101 * c8);
-        let v206: f64 = v47 * c8;
-        let v207: f64 = p14 * v206;
         let v208: f64 = p24 * v100;
-        let v210: f64 = v50 * v208;
-        let v212: f64 = p14 * v210;
-        let v216: f64 = v50 * v105;
-        let v221: f64 = v50 * v93;
-        let v225: f64 = v50 * v212;
-        let v246: f64 = 1.0 - (-(v90 * v200) - v101 * v203 - v47 * v207);
-        let v247: f64 = c6 + v221;
-        let v254: f64 = v117 + v225 - v129;
-        let v258: f64 = (v90 * v216 - (p29.min(v83) + v50 * p28) - v101 * v247
-            + v47 * v254) / v246;
-        let v259: f64 = v200 * v258;
-        let v261: f64 = v203 * v258;
-        let v319: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v322: f64 = c1 * (p4 * (p5 * v319));
-        let v326: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v329: f64 = c1 * (p4 * (p5 * v326));
-        let v378: f64 = v47 * c11 / v246;
-        let v394: f64 = v47 * c12 / v246;
-        let v412: f64 = v93 * c8 + v50 * v200;
-        let v415: f64 = 1.0 - v127 * v127;
-        let v419: f64 = p16 * (v206 / p17 * v415) + p15 * v206;
-        let v421: f64 = p14 * (c8 * v208);
-        let v424: f64 = c8 * v212 + v50 * v421;
-        let v431: f64 = v105 * c8 + v50 * v203;
-        let v436: f64 = (v47 * (v424 - v419) + (v90 * v431 - c13 - v101 * v412)) / v246;
-        let v478: f64 = -(p15 * v210) - p16 * (v415 * (v210 / p17));
-        let v479: f64 = v50 * (v51 * p14);
-        let v486: f64 = v101 * v216;
-        let v490: f64 = if c5 <= v80 { p27 } else { 0.0 };
-        let v492: f64 = if p29 <= v83 { 0.0 } else { v490 };
-        let v502: f64 = (v47 * (v479 - v478) - v208 * v254
-            + (v90 * v221 - v486 - v492 - (v90 * v247 - v486))) / v246
-            + (v207 * v208 + v47 * v421) * (v258 / v246);
-        let v535: f64 = if c7 <= v139 { c15 } else { 0.0 };
-        let v537: f64 = if p8 <= v139.max(c7) { 0.0 } else { v535 };
-        vals[0] = c9 * (v7 * 2.0) * (1.0 / (2.0 * v26)) * (1.0 / (2.0 * v27))
-            * (v7 * v19 / v27 / v27) - v19 * c9 / v27
-            - (v35 * c9 / v40
-                - c9 * (2.0 * v30) * (1.0 / (2.0 * v39)) * (1.0 / (2.0 * v40))
-                    * (v30 * v35 / v40 / v40));
-        vals[1] = -(p10 * v206);
-        vals[2] = p10 * v210;
-        vals[3] = v7 * v329 / v27 - v30 * v322 / v40;
-        vals[4] = c10 * (2.0 * v58) * (1.0 / (2.0 * v62)) * (1.0 / (2.0 * v63))
-            * (v35 * v58 / v63 / v63) - v35 * c10 / v63
-            - (v19 * c10 / v71
-                - c10 * (2.0 * v66) * (1.0 / (2.0 * v70)) * (1.0 / (2.0 * v71))
-                    * (v19 * v66 / v71 / v71));
-        vals[5] = v206 / c4;
-        vals[6] = -(v210 / c4);
-        vals[7] = v58 * v322 / v63 - v66 * v329 / v71;
-        vals[8] = -(v90 * (v200 * v378)) - v101 * (v203 * v378)
-            + v47 * (c11 - v207 * v378);
-        vals[9] = v101 * (v203 * v394) + v90 * (v200 * v394) + v47 * (v207 * v394 - c12);
-        vals[10] = c14 - v90 * (v200 * v436 - v431) - v101 * (v412 + v203 * v436)
-            + v47 * (v424 - v207 * v436 - v419);
-        vals[11] = -v492 - (v90 * (v200 * v502 - v261 - v221) - v101 * (v259 - v216))
-            - (v90 * (c6 - (-v261 - v221)) + v101 * (v259 + v203 * v502 - v216))
-            + (v47 * (v479 - (v207 * v502 - v258 * v421) - v478)
-                - v208 * (v117 - (v207 * v258 - v225) - v129));
-        vals[12] = c8;
-        vals[13] = v537 / p9;
-        vals[14] = c16;
+        let v332: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
+        let v339: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v424: f64 = if c1 <= v80 { p27 } else { 0.0 };
+        let v426: f64 = if p29 <= v83 { 0.0 } else { v424 };
+        let v451: f64 = if c3 <= v139 { c8 } else { 0.0 };
+        let v453: f64 = if p8 <= v139.max(c3) { 0.0 } else { v451 };
+        let v457: f64 = s0 * c10;
+        let v458: f64 = p2 - v457;
+        let v462: f64 = v12 * c11;
+        let v466: f64 = (c0 + v458 * v458).sqrt();
+        let v467: f64 = v466.sqrt();
+        let v469: f64 = v457 - p3;
+        let v471: f64 = v32 * c11;
+        let v475: f64 = (c0 + v469 * v469).sqrt();
+        let v476: f64 = v475.sqrt();
+        let v479: f64 = s2 * c4;
+        let v480: f64 = v47 * v479;
+        let v484: f64 = s1 * c12;
+        let v485: f64 = p2 - v484;
+        let v489: f64 = (c0 + v485 * v485).sqrt();
+        let v490: f64 = v489.sqrt();
+        let v492: f64 = v484 - p3;
+        let v496: f64 = (c0 + v492 * v492).sqrt();
+        let v497: f64 = v496.sqrt();
+        let v521: f64 = (v480 * c16).tanh();
+        let v584: f64 = v46 * c23;
+        let v585: f64 = v208 * v479;
+        let v592: f64 = s0 * c14 - s1 * c15 + v479 * (p14 * v585)
+            - (p15 * v480 + p16 * v521);
+        let v594: f64 = c5 + v47 * v584;
+        let v649: f64 = v46 * c26;
+        let v651: f64 = p10 * v585;
+        let v653: f64 = v332 * c11;
+        let v657: f64 = v339 * c11;
+        let v708: f64 = 1.0 - v521 * v521;
+        let v716: f64 = v100 * c23;
+        vals[0] = v458 * c24 * (1.0 / (2.0 * v466)) * (1.0 / (2.0 * v467))
+            * (v458 * v462 / v467 / v467) - v12 * c25 / v467
+            - (v32 * c25 / v476
+                - v469 * c24 * (1.0 / (2.0 * v475)) * (1.0 / (2.0 * v476))
+                    * (v469 * v471 / v476 / v476));
+        vals[1] = -v649;
+        vals[2] = v651;
+        vals[3] = v458 * v657 / v467 - v469 * v653 / v476;
+        vals[4] = v485 * c27 * (1.0 / (2.0 * v489)) * (1.0 / (2.0 * v490))
+            * (v471 * v485 / v490 / v490) - v32 * c28 / v490
+            - (v12 * c28 / v497
+                - v492 * c27 * (1.0 / (2.0 * v496)) * (1.0 / (2.0 * v497))
+                    * (v462 * v492 / v497 / v497));
+        vals[5] = v649;
+        vals[6] = -v651;
+        vals[7] = v485 * v653 / v490 - v492 * v657 / v497;
+        vals[8] = v46 * c29 / v594;
+        vals[9] = -(v46 * c30 / v594);
+        vals[10] = (v47
+            * (v585 * c33 + v479 * v716 - (p16 * (v46 * c31 * v708) + v46 * c32)) - c7)
+            / v594;
+        vals[11] = (-v426 - v46 * c6
+            + (v47
+                * (v479 * (p14 * v480) - (-(p15 * v585) - p16 * (v708 * (c16 * v585))))
+                - v208 * v592)) / v594
+            - (-(v208 * v584) - v47 * v716)
+                * ((v47 * v592 + (-p29.min(v83) - s2 * c13 - v100 * c6)) / v594 / v594);
+        vals[12] = c4;
+        vals[13] = v453 * c17;
+        vals[14] = c9;
         Ok(true)
     }
     fn jacobian(
@@ -854,20 +845,20 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
-        let c0 = self.c[0];
-        let c3 = self.c[3];
+        let c4 = self.c[4];
+        let c10 = self.c[10];
+        let c12 = self.c[12];
         let p0 = self.params.phi_step;
-        let p21 = self.params.rig__nozzle__J_C;
-        let v6: f64 = s0 / c0;
-        let v57: f64 = s1 / c3;
         let v137: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        let v457: f64 = s0 * c10;
+        let v484: f64 = s1 * c12;
         out[0] = s3;
-        out[1] = s2 / p21;
-        out[2] = v6;
-        out[3] = v57;
+        out[1] = s2 * c4;
+        out[2] = v457;
+        out[3] = v484;
         out[4] = s4;
         out[5] = v137;
-        out[6] = v6 - v57;
+        out[6] = v457 - v484;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -885,49 +876,51 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
-        let c1 = self.c[1];
         let c2 = self.c[2];
-        let c3 = self.c[3];
-        let c6 = self.c[6];
+        let c4 = self.c[4];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c16 = self.c[16];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
         let p22 = self.params.rig__nozzle__m_N;
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let p28 = self.params.joint__c;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v28: f64 = v7 * v19 / (v7 * v7 + c2).sqrt().sqrt();
-        let v30: f64 = v6 - p3;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(-s4)));
-        let v41: f64 = v30 * v35 / (c2 + v30 * v30).sqrt().sqrt();
         let v46: f64 = s3.cos();
-        let v50: f64 = s2 / p21;
-        let v51: f64 = p24 * v46 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v64: f64 = v35 * v58 / (c2 + v58 * v58).sqrt().sqrt();
-        let v66: f64 = v57 - p3;
-        let v72: f64 = v19 * v66 / (c2 + v66 * v66).sqrt().sqrt();
-        let v93: f64 = v50 * (v46 * p23) * p22;
-        let v103: f64 = v50 * (p23 * s3.sin());
-        let v105: f64 = p22 * v103;
-        let v119: f64 = v51 * p14;
+        let v457: f64 = s0 * c10;
+        let v458: f64 = p2 - v457;
+        let v462: f64 = 0.0_f64.max(s4) * c11;
+        let v468: f64 = v458 * v462 / (c0 + v458 * v458).sqrt().sqrt();
+        let v469: f64 = v457 - p3;
+        let v471: f64 = 0.0_f64.max(-s4) * c11;
+        let v477: f64 = v469 * v471 / (c0 + v469 * v469).sqrt().sqrt();
+        let v479: f64 = s2 * c4;
+        let v480: f64 = p24 * v46 * v479;
+        let v484: f64 = s1 * c12;
+        let v485: f64 = p2 - v484;
+        let v491: f64 = v471 * v485 / (c0 + v485 * v485).sqrt().sqrt();
+        let v492: f64 = v484 - p3;
+        let v498: f64 = v462 * v492 / (c0 + v492 * v492).sqrt().sqrt();
+        let v507: f64 = p22 * (v46 * p23 * v479);
+        let v508: f64 = p23 * s3.sin() * v479;
+        let v510: f64 = p22 * v508;
+        let v517: f64 = p14 * v480;
         Some(::bg_runtime::Energy {
-            stored: 0.5 * (s0 * s0 / c0) + 0.5 * (s1 * s1 / c3)
-                + 0.5 * (v119 * v119 / p14) + 0.5 * (s2 * s2 / p21)
-                + 0.5 * (v93 * v93 / p22) + 0.5 * (v105 * v105 / p22),
-            supplied: p2 * (v28 + v64) - p3 * (v41 + v72) - v103 * c6,
-            dissipated: v7 * v28 + v30 * v41 + v58 * v64 + v66 * v72
-                + v51 * (v51 * p15 + p16 * (v51 / p17).tanh()) + v50 * (v50 * p28),
+            stored: s0 * s0 * c18 + s1 * s1 * c19 + v517 * v517 * c20 + s2 * s2 * c21
+                + v507 * v507 * c22 + c22 * (v510 * v510),
+            supplied: p2 * (v468 + v491) - p3 * (v477 + v498) - c2 * v508,
+            dissipated: v458 * v468 + v469 * v477 + v485 * v491 + v492 * v498
+                + v480 * (p15 * v480 + p16 * (v480 * c16).tanh()) + v479 * (s2 * c13),
         })
     }
 }

@@ -306,7 +306,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 17],
+    c: [f64; 37],
 }
 #[allow(
     clippy::approx_constant,
@@ -441,7 +441,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 17];
+        let mut c = [0.0_f64; 37];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -465,8 +465,10 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 17]) {
+    fn hoist(params: &Params, c: &mut [f64; 37]) {
         let p1 = params.rig__K_phi;
+        let p4 = params.rig__valve__C_d;
+        let p5 = params.rig__valve__w;
         let p6 = params.rig__valve__rho;
         let p7 = params.rig__valve__p_tr;
         let p8 = params.rig__valve__xv_max;
@@ -475,35 +477,62 @@ impl Model {
         let p11 = params.rig__act__V1;
         let p12 = params.rig__act__V2;
         let p13 = params.rig__act__beta;
+        let p14 = params.rig__act__m;
+        let p15 = params.rig__act__b_v;
+        let p17 = params.rig__act__v_s;
         let p21 = params.rig__nozzle__J_C;
         let p22 = params.rig__nozzle__m_N;
+        let p23 = params.rig__nozzle__l_C;
+        let p24 = params.rig__nozzle__l_HC;
         let p25 = params.rig__nozzle__g;
+        let p27 = params.joint__k;
         let p28 = params.joint__c;
         let p29 = params.joint__phi_s;
         let p31 = params.joint__c_s;
         let v5: f64 = p11 / p13;
         let v56: f64 = p12 / p13;
-        let v76: f64 = 1.0 / p10;
+        let v123: f64 = p22 * p25;
         let v213: f64 = 1.0 / p21;
-        let v293: f64 = 1.0 / v5;
-        let v348: f64 = 1.0 / v56;
-        c[0] = v5;
-        c[1] = (2.0 / p6).sqrt();
-        c[2] = p7 * p7;
-        c[3] = v56;
-        c[4] = v76;
-        c[5] = -p29;
-        c[6] = p22 * p25;
-        c[7] = -p8;
-        c[8] = v213;
-        c[9] = v293;
-        c[10] = v348;
-        c[11] = p10 * v293;
-        c[12] = v348 / v76;
-        c[13] = p31 * v213;
-        c[14] = p28 * v213;
-        c[15] = -p1;
-        c[16] = -1.0 / p9;
+        let v482: f64 = (2.0 / p6).sqrt() * (p4 * p5);
+        let v536: f64 = p13 * p10;
+        let v565: f64 = p13 * 0.5;
+        c[0] = p7 * p7;
+        c[1] = -p29;
+        c[2] = v123;
+        c[3] = -p8;
+        c[4] = v213;
+        c[5] = 1.0 + v213 * (p22 * (p23 * p23));
+        c[6] = p23 * v123;
+        c[7] = p31 * v213;
+        c[8] = -(p28 * v213);
+        c[9] = -p27;
+        c[10] = -p1;
+        c[11] = -1.0 / p9;
+        c[12] = p13 / p11;
+        c[13] = v482;
+        c[14] = p13 / p12;
+        c[15] = p28 / p21;
+        c[16] = p31 / p21;
+        c[17] = v536 / p11;
+        c[18] = v536 / p12;
+        c[19] = 1.0 / p17;
+        c[20] = 1.0 / p9;
+        c[21] = v565 / p11;
+        c[22] = v565 / p12;
+        c[23] = 0.5 / p14;
+        c[24] = 0.5 / p21;
+        c[25] = 0.5 / p22;
+        c[26] = p24 * p14 / p21;
+        c[27] = 2.0 / v5;
+        c[28] = v482 / v5;
+        c[29] = p10 * p24 / p21;
+        c[30] = 2.0 / v56;
+        c[31] = v482 / v56;
+        c[32] = p24 * (p10 * (1.0 / v5));
+        c[33] = p24 * (1.0 / v56) / (1.0 / p10);
+        c[34] = p24 / (p21 * p17);
+        c[35] = p24 * p15 / p21;
+        c[36] = p14 / p21;
     }
 }
 #[allow(
@@ -579,75 +608,63 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
-        let c7 = self.c[7];
-        let c8 = self.c[8];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
+        let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c26 = self.c[26];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p8 = self.params.rig__valve__xv_max;
-        let p9 = self.params.rig__valve__tau_v;
         let p10 = self.params.rig__act__A;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
-        let p22 = self.params.rig__nozzle__m_N;
-        let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let p28 = self.params.joint__c;
         let p29 = self.params.joint__phi_s;
         let p30 = self.params.joint__k_s;
-        let p31 = self.params.joint__c_s;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v30: f64 = v6 - p3;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(-s4)));
         let v46: f64 = s3.cos();
         let v47: f64 = p24 * v46;
-        let v50: f64 = s2 / p21;
-        let v51: f64 = v47 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v66: f64 = v57 - p3;
-        let v88: f64 = if s3 < c5 { s3 + p29 } else { 0.0 };
+        let v88: f64 = if s3 < c1 { s3 + p29 } else { 0.0 };
         let v89: f64 = if p29 < s3 { s3 - p29 } else { v88 };
-        let v99: f64 = if p29 < s3.abs() { v50 * p31 } else { 0.0 };
-        let v100: f64 = s3 * p27 + p30 * v89 + v50 * p28 + v99;
-        let v103: f64 = v46 * p23;
         let v113: f64 = s3.sin();
-        let v114: f64 = p23 * v113;
-        let v130: f64 = v6 * p10 - v57 / c4;
-        let v142: f64 = v51 * p15 + p16 * (v51 / p17).tanh();
         let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v215: f64 = p22 * (v103 * c8);
-        let v218: f64 = p22 * (v114 * c8);
-        let v222: f64 = p14 * (v47 * c8);
-        let v231: f64 = v50 * (p22 * (v50 * v114));
-        let v236: f64 = v50 * (v50 * v103 * p22);
-        let v240: f64 = v50 * (p14 * (v50 * (p24 * v113)));
-        let v273: f64 = (v103 * v231 - v100 - v114 * (c6 + v236)
-            + v47 * (v130 + v240 - v142))
-            / (1.0 - (-(v103 * v215) - v114 * v218 - v47 * v222));
-        dy[0] = v7 * v19 / (v7 * v7 + c2).sqrt().sqrt()
-            - v30 * v35 / (c2 + v30 * v30).sqrt().sqrt() - p10 * v51;
-        dy[1] = v35 * v58 / (c2 + v58 * v58).sqrt().sqrt()
-            - v19 * v66 / (c2 + v66 * v66).sqrt().sqrt() + v51 / c4;
-        dy[2] = v47 * (v130 - (v222 * v273 - v240) - v142)
-            + (-v100 - v103 * (v215 * v273 - v231)
-                - v114 * (c6 - (-(v218 * v273) - v236)));
-        dy[3] = v50;
-        dy[4] = (p8.min((p1 * (v150 - s3)).max(c7)) - s4) / p9;
+        let v478: f64 = s0 * c12;
+        let v479: f64 = p2 - v478;
+        let v483: f64 = 0.0_f64.max(s4) * c13;
+        let v490: f64 = v478 - p3;
+        let v492: f64 = 0.0_f64.max(-s4) * c13;
+        let v500: f64 = s2 * c4;
+        let v501: f64 = v47 * v500;
+        let v502: f64 = p10 * v501;
+        let v505: f64 = s1 * c14;
+        let v506: f64 = p2 - v505;
+        let v513: f64 = v505 - p3;
+        let v528: f64 = if p29 < s3.abs() { s2 * c16 } else { 0.0 };
+        dy[0] = v479 * v483 / (c0 + v479 * v479).sqrt().sqrt()
+            - v490 * v492 / (c0 + v490 * v490).sqrt().sqrt() - v502;
+        dy[1] = v502
+            + (v492 * v506 / (c0 + v506 * v506).sqrt().sqrt()
+                - v483 * v513 / (c0 + v513 * v513).sqrt().sqrt());
+        dy[2] = (v47
+            * (s0 * c17 - s1 * c18 + v500 * (p14 * (p24 * v113 * v500))
+                - (p15 * v501 + p16 * (v501 * c19).tanh()))
+            + (-(s3 * p27) - p30 * v89 - s2 * c15 - v528 - v113 * c6))
+            / (c5 + v47 * (v46 * c26));
+        dy[3] = v500;
+        dy[4] = (p8.min((p1 * (v150 - s3)).max(c3)) - s4) * c20;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -685,7 +702,6 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
@@ -700,138 +716,117 @@ impl ::bg_runtime::Model for Model {
         let c14 = self.c[14];
         let c15 = self.c[15];
         let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c26 = self.c[26];
+        let c27 = self.c[27];
+        let c28 = self.c[28];
+        let c29 = self.c[29];
+        let c30 = self.c[30];
+        let c31 = self.c[31];
+        let c32 = self.c[32];
+        let c33 = self.c[33];
+        let c34 = self.c[34];
+        let c35 = self.c[35];
+        let c36 = self.c[36];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p8 = self.params.rig__valve__xv_max;
-        let p9 = self.params.rig__valve__tau_v;
         let p10 = self.params.rig__act__A;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
-        let p22 = self.params.rig__nozzle__m_N;
-        let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let p28 = self.params.joint__c;
         let p29 = self.params.joint__phi_s;
         let p30 = self.params.joint__k_s;
-        let p31 = self.params.joint__c_s;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v26: f64 = (v7 * v7 + c2).sqrt();
-        let v27: f64 = v26.sqrt();
-        let v30: f64 = v6 - p3;
+        let v12: f64 = 0.0_f64.max(s4);
         let v31: f64 = -s4;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(v31)));
-        let v39: f64 = (c2 + v30 * v30).sqrt();
-        let v40: f64 = v39.sqrt();
+        let v32: f64 = 0.0_f64.max(v31);
         let v46: f64 = s3.cos();
         let v47: f64 = p24 * v46;
-        let v50: f64 = s2 / p21;
-        let v51: f64 = v47 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v62: f64 = (c2 + v58 * v58).sqrt();
-        let v63: f64 = v62.sqrt();
-        let v66: f64 = v57 - p3;
-        let v70: f64 = (c2 + v66 * v66).sqrt();
-        let v71: f64 = v70.sqrt();
         let v84: f64 = bg_lt(p29, s3);
-        let v85: f64 = bg_lt(s3, c5);
+        let v85: f64 = bg_lt(s3, c1);
         let v88: f64 = if v85 != 0.0 { s3 + p29 } else { 0.0 };
         let v89: f64 = if v84 != 0.0 { s3 - p29 } else { v88 };
         let v96: f64 = bg_lt(p29, s3.abs());
-        let v99: f64 = if v96 != 0.0 { v50 * p31 } else { 0.0 };
-        let v103: f64 = v46 * p23;
-        let v106: f64 = v50 * v103 * p22;
         let v113: f64 = s3.sin();
-        let v114: f64 = p23 * v113;
-        let v118: f64 = p22 * (v50 * v114);
-        let v130: f64 = v6 * p10 - v57 / c4;
-        let v140: f64 = (v51 / p17).tanh();
-        let v142: f64 = v51 * p15 + p16 * v140;
         let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
         let v152: f64 = p1 * (v150 - s3);
-        let v215: f64 = p22 * (v103 * c8);
-        let v218: f64 = p22 * (v114 * c8);
-        let v221: f64 = v47 * c8;
-        let v222: f64 = p14 * v221;
         let v223: f64 = p24 * v113;
-        let v225: f64 = v50 * v223;
-        let v227: f64 = p14 * v225;
-        let v231: f64 = v50 * v118;
-        let v236: f64 = v50 * v106;
-        let v240: f64 = v50 * v227;
-        let v261: f64 = 1.0 - (-(v103 * v215) - v114 * v218 - v47 * v222);
-        let v262: f64 = c6 + v236;
-        let v269: f64 = v130 + v240 - v142;
-        let v273: f64 = (v103 * v231 - (s3 * p27 + p30 * v89 + v50 * p28 + v99)
-            - v114 * v262 + v47 * v269) / v261;
-        let v274: f64 = v215 * v273;
-        let v276: f64 = v218 * v273;
-        let v334: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v337: f64 = c1 * (p4 * (p5 * v334));
-        let v341: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v344: f64 = c1 * (p4 * (p5 * v341));
-        let v393: f64 = v47 * c11 / v261;
-        let v409: f64 = v47 * c12 / v261;
-        let v427: f64 = v106 * c8 + v50 * v215;
-        let v430: f64 = 1.0 - v140 * v140;
-        let v434: f64 = p16 * (v221 / p17 * v430) + p15 * v221;
-        let v436: f64 = p14 * (c8 * v223);
-        let v439: f64 = c8 * v227 + v50 * v436;
-        let v444: f64 = if v96 != 0.0 { c13 } else { 0.0 };
-        let v446: f64 = v444 + c14;
-        let v449: f64 = v118 * c8 + v50 * v218;
-        let v454: f64 = (v47 * (v439 - v434) + (v103 * v449 - v446 - v114 * v427))
-            / v261;
-        let v496: f64 = -(p15 * v225) - p16 * (v430 * (v225 / p17));
-        let v497: f64 = v50 * (v51 * p14);
-        let v504: f64 = v114 * v231;
-        let v508: f64 = if v85 != 0.0 { 1.0 } else { 0.0 };
-        let v509: f64 = if v84 != 0.0 { 1.0 } else { v508 };
-        let v511: f64 = p27 + p30 * v509;
-        let v521: f64 = (v47 * (v497 - v496) - v223 * v269
-            + (v103 * v236 - v504 - v511 - (v103 * v262 - v504))) / v261
-            + (v222 * v223 + v47 * v436) * (v273 / v261);
-        let v554: f64 = if c7 <= v152 { c15 } else { 0.0 };
-        let v556: f64 = if p8 <= v152.max(c7) { 0.0 } else { v554 };
-        vals[0] = c9 * (v7 * 2.0) * (1.0 / (2.0 * v26)) * (1.0 / (2.0 * v27))
-            * (v7 * v19 / v27 / v27) - v19 * c9 / v27
-            - (v35 * c9 / v40
-                - c9 * (2.0 * v30) * (1.0 / (2.0 * v39)) * (1.0 / (2.0 * v40))
-                    * (v30 * v35 / v40 / v40));
-        vals[1] = -(p10 * v221);
-        vals[2] = p10 * v225;
-        vals[3] = v7 * v344 / v27 - v30 * v337 / v40;
-        vals[4] = c10 * (2.0 * v58) * (1.0 / (2.0 * v62)) * (1.0 / (2.0 * v63))
-            * (v35 * v58 / v63 / v63) - v35 * c10 / v63
-            - (v19 * c10 / v71
-                - c10 * (2.0 * v66) * (1.0 / (2.0 * v70)) * (1.0 / (2.0 * v71))
-                    * (v19 * v66 / v71 / v71));
-        vals[5] = v221 / c4;
-        vals[6] = -(v225 / c4);
-        vals[7] = v58 * v337 / v63 - v66 * v344 / v71;
-        vals[8] = -(v103 * (v215 * v393)) - v114 * (v218 * v393)
-            + v47 * (c11 - v222 * v393);
-        vals[9] = v114 * (v218 * v409) + v103 * (v215 * v409)
-            + v47 * (v222 * v409 - c12);
-        vals[10] = -v446 - v103 * (v215 * v454 - v449) - v114 * (v427 + v218 * v454)
-            + v47 * (v439 - v222 * v454 - v434);
-        vals[11] = -v511 - (v103 * (v215 * v521 - v276 - v236) - v114 * (v274 - v231))
-            - (v103 * (c6 - (-v276 - v236)) + v114 * (v274 + v218 * v521 - v231))
-            + (v47 * (v497 - (v222 * v521 - v273 * v436) - v496)
-                - v223 * (v130 - (v222 * v273 - v240) - v142));
-        vals[12] = c8;
-        vals[13] = v556 / p9;
-        vals[14] = c16;
+        let v349: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
+        let v356: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v415: f64 = if v96 != 0.0 { c7 } else { 0.0 };
+        let v444: f64 = if v85 != 0.0 { 1.0 } else { 0.0 };
+        let v445: f64 = if v84 != 0.0 { 1.0 } else { v444 };
+        let v472: f64 = if c3 <= v152 { c10 } else { 0.0 };
+        let v474: f64 = if p8 <= v152.max(c3) { 0.0 } else { v472 };
+        let v478: f64 = s0 * c12;
+        let v479: f64 = p2 - v478;
+        let v483: f64 = v12 * c13;
+        let v487: f64 = (c0 + v479 * v479).sqrt();
+        let v488: f64 = v487.sqrt();
+        let v490: f64 = v478 - p3;
+        let v492: f64 = v32 * c13;
+        let v496: f64 = (c0 + v490 * v490).sqrt();
+        let v497: f64 = v496.sqrt();
+        let v500: f64 = s2 * c4;
+        let v501: f64 = v47 * v500;
+        let v505: f64 = s1 * c14;
+        let v506: f64 = p2 - v505;
+        let v510: f64 = (c0 + v506 * v506).sqrt();
+        let v511: f64 = v510.sqrt();
+        let v513: f64 = v505 - p3;
+        let v517: f64 = (c0 + v513 * v513).sqrt();
+        let v518: f64 = v517.sqrt();
+        let v528: f64 = if v96 != 0.0 { s2 * c16 } else { 0.0 };
+        let v546: f64 = (v501 * c19).tanh();
+        let v611: f64 = v46 * c26;
+        let v612: f64 = v223 * v500;
+        let v619: f64 = s0 * c17 - s1 * c18 + v500 * (p14 * v612)
+            - (p15 * v501 + p16 * v546);
+        let v621: f64 = c5 + v47 * v611;
+        let v677: f64 = v46 * c29;
+        let v679: f64 = p10 * v612;
+        let v681: f64 = v349 * c13;
+        let v685: f64 = v356 * c13;
+        let v736: f64 = 1.0 - v546 * v546;
+        let v744: f64 = v113 * c26;
+        vals[0] = v479 * c27 * (1.0 / (2.0 * v487)) * (1.0 / (2.0 * v488))
+            * (v479 * v483 / v488 / v488) - v12 * c28 / v488
+            - (v32 * c28 / v497
+                - v490 * c27 * (1.0 / (2.0 * v496)) * (1.0 / (2.0 * v497))
+                    * (v490 * v492 / v497 / v497));
+        vals[1] = -v677;
+        vals[2] = v679;
+        vals[3] = v479 * v685 / v488 - v490 * v681 / v497;
+        vals[4] = v506 * c30 * (1.0 / (2.0 * v510)) * (1.0 / (2.0 * v511))
+            * (v492 * v506 / v511 / v511) - v32 * c31 / v511
+            - (v12 * c31 / v518
+                - v513 * c30 * (1.0 / (2.0 * v517)) * (1.0 / (2.0 * v518))
+                    * (v483 * v513 / v518 / v518));
+        vals[5] = v677;
+        vals[6] = -v679;
+        vals[7] = v506 * v681 / v511 - v513 * v685 / v518;
+        vals[8] = v46 * c32 / v621;
+        vals[9] = -(v46 * c33 / v621);
+        vals[10] = (c8 - v415
+            + v47 * (v612 * c36 + v500 * v744 - (p16 * (v46 * c34 * v736) + v46 * c35)))
+            / v621;
+        vals[11] = (c9 - p30 * v445 - v46 * c6
+            + (v47
+                * (v500 * (p14 * v501) - (-(p15 * v612) - p16 * (v736 * (c19 * v612))))
+                - v223 * v619)) / v621
+            - (-(v223 * v611) - v47 * v744)
+                * ((v47 * v619 + (-(s3 * p27) - p30 * v89 - s2 * c15 - v528 - v113 * c6))
+                    / v621 / v621);
+        vals[12] = c4;
+        vals[13] = v474 * c20;
+        vals[14] = c11;
         Ok(true)
     }
     fn jacobian(
@@ -882,20 +877,20 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
-        let c0 = self.c[0];
-        let c3 = self.c[3];
+        let c4 = self.c[4];
+        let c12 = self.c[12];
+        let c14 = self.c[14];
         let p0 = self.params.phi_step;
-        let p21 = self.params.rig__nozzle__J_C;
-        let v6: f64 = s0 / c0;
-        let v57: f64 = s1 / c3;
         let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        let v478: f64 = s0 * c12;
+        let v505: f64 = s1 * c14;
         out[0] = s3;
-        out[1] = s2 / p21;
-        out[2] = v6;
-        out[3] = v57;
+        out[1] = s2 * c4;
+        out[2] = v478;
+        out[3] = v505;
         out[4] = s4;
         out[5] = v150;
-        out[6] = v6 - v57;
+        out[6] = v478 - v505;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -913,53 +908,55 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
-        let c1 = self.c[1];
         let c2 = self.c[2];
-        let c3 = self.c[3];
-        let c6 = self.c[6];
+        let c4 = self.c[4];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
+        let c16 = self.c[16];
+        let c19 = self.c[19];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
+        let c23 = self.c[23];
+        let c24 = self.c[24];
+        let c25 = self.c[25];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
-        let p4 = self.params.rig__valve__C_d;
-        let p5 = self.params.rig__valve__w;
         let p14 = self.params.rig__act__m;
         let p15 = self.params.rig__act__b_v;
         let p16 = self.params.rig__act__F_c;
-        let p17 = self.params.rig__act__v_s;
-        let p21 = self.params.rig__nozzle__J_C;
         let p22 = self.params.rig__nozzle__m_N;
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let p28 = self.params.joint__c;
         let p29 = self.params.joint__phi_s;
-        let p31 = self.params.joint__c_s;
-        let v6: f64 = s0 / c0;
-        let v7: f64 = p2 - v6;
-        let v19: f64 = p4 * (p5 * 0.0_f64.max(s4)) * c1;
-        let v28: f64 = v7 * v19 / (v7 * v7 + c2).sqrt().sqrt();
-        let v30: f64 = v6 - p3;
-        let v35: f64 = c1 * (p4 * (p5 * 0.0_f64.max(-s4)));
-        let v41: f64 = v30 * v35 / (c2 + v30 * v30).sqrt().sqrt();
         let v46: f64 = s3.cos();
-        let v50: f64 = s2 / p21;
-        let v51: f64 = p24 * v46 * v50;
-        let v57: f64 = s1 / c3;
-        let v58: f64 = p2 - v57;
-        let v64: f64 = v35 * v58 / (c2 + v58 * v58).sqrt().sqrt();
-        let v66: f64 = v57 - p3;
-        let v72: f64 = v19 * v66 / (c2 + v66 * v66).sqrt().sqrt();
-        let v99: f64 = if p29 < s3.abs() { v50 * p31 } else { 0.0 };
-        let v106: f64 = v50 * (v46 * p23) * p22;
-        let v116: f64 = v50 * (p23 * s3.sin());
-        let v118: f64 = p22 * v116;
-        let v132: f64 = v51 * p14;
+        let v478: f64 = s0 * c12;
+        let v479: f64 = p2 - v478;
+        let v483: f64 = 0.0_f64.max(s4) * c13;
+        let v489: f64 = v479 * v483 / (c0 + v479 * v479).sqrt().sqrt();
+        let v490: f64 = v478 - p3;
+        let v492: f64 = 0.0_f64.max(-s4) * c13;
+        let v498: f64 = v490 * v492 / (c0 + v490 * v490).sqrt().sqrt();
+        let v500: f64 = s2 * c4;
+        let v501: f64 = p24 * v46 * v500;
+        let v505: f64 = s1 * c14;
+        let v506: f64 = p2 - v505;
+        let v512: f64 = v492 * v506 / (c0 + v506 * v506).sqrt().sqrt();
+        let v513: f64 = v505 - p3;
+        let v519: f64 = v483 * v513 / (c0 + v513 * v513).sqrt().sqrt();
+        let v528: f64 = if p29 < s3.abs() { s2 * c16 } else { 0.0 };
+        let v532: f64 = p22 * (v46 * p23 * v500);
+        let v533: f64 = p23 * s3.sin() * v500;
+        let v535: f64 = p22 * v533;
+        let v542: f64 = p14 * v501;
         Some(::bg_runtime::Energy {
-            stored: 0.5 * (s0 * s0 / c0) + 0.5 * (s1 * s1 / c3)
-                + 0.5 * (v132 * v132 / p14) + 0.5 * (s2 * s2 / p21)
-                + 0.5 * (v106 * v106 / p22) + 0.5 * (v118 * v118 / p22),
-            supplied: p2 * (v28 + v64) - p3 * (v41 + v72) - v116 * c6,
-            dissipated: v7 * v28 + v30 * v41 + v58 * v64 + v66 * v72
-                + v51 * (v51 * p15 + p16 * (v51 / p17).tanh()) + v50 * (v50 * p28)
-                + v50 * v99,
+            stored: s0 * s0 * c21 + s1 * s1 * c22 + v542 * v542 * c23 + s2 * s2 * c24
+                + v532 * v532 * c25 + c25 * (v535 * v535),
+            supplied: p2 * (v489 + v512) - p3 * (v498 + v519) - c2 * v533,
+            dissipated: v479 * v489 + v490 * v498 + v506 * v512 + v513 * v519
+                + v501 * (p15 * v501 + p16 * (v501 * c19).tanh()) + v500 * (s2 * c15)
+                + v500 * v528,
         })
     }
 }

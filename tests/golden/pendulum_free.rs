@@ -228,7 +228,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 12],
+    c: [f64; 23],
 }
 #[allow(
     clippy::approx_constant,
@@ -348,7 +348,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 12];
+        let mut c = [0.0_f64; 23];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -372,9 +372,11 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 12]) {
+    fn hoist(params: &Params, c: &mut [f64; 23]) {
         let p0 = params.nozzle__J_C;
         let p1 = params.nozzle__m_N;
+        let p2 = params.nozzle__l_C;
+        let p3 = params.nozzle__l_HC;
         let p4 = params.nozzle__g;
         let p6 = params.joint__k;
         let p7 = params.joint__c;
@@ -382,25 +384,36 @@ impl Model {
         let p9 = params.act__V1;
         let p10 = params.act__V2;
         let p11 = params.act__beta;
-        let v4: f64 = 1.0 / p6;
-        let v47: f64 = p9 / p11;
-        let v50: f64 = 1.0 / p8;
-        let v53: f64 = p10 / p11;
+        let p12 = params.act__m;
+        let p13 = params.act__b_v;
+        let p15 = params.act__v_s;
+        let v36: f64 = p1 * p4;
         let v116: f64 = 1.0 / p0;
-        let v214: f64 = p7 * v116;
-        let v275: f64 = 1.0 / v4;
-        c[0] = v4;
-        c[1] = p1 * p4;
-        c[2] = v47;
-        c[3] = v50;
-        c[4] = v53;
-        c[5] = v116;
-        c[6] = v214;
-        c[7] = -v214;
-        c[8] = v275;
-        c[9] = -v275;
-        c[10] = p8 * (1.0 / v47);
-        c[11] = 1.0 / v53 / v50;
+        let v288: f64 = p8 * p11;
+        let v327: f64 = p11 * 0.5;
+        c[0] = v36;
+        c[1] = v116;
+        c[2] = 1.0 + v116 * (p1 * (p2 * p2));
+        c[3] = p2 * v36;
+        c[4] = p7 * v116;
+        c[5] = -(1.0 / (1.0 / p6));
+        c[6] = p7 / p0;
+        c[7] = v288 / p9;
+        c[8] = v288 / p10;
+        c[9] = 1.0 / p15;
+        c[10] = 0.5 / p0;
+        c[11] = 0.5 / p1;
+        c[12] = p6 * 0.5;
+        c[13] = v327 / p9;
+        c[14] = v327 / p10;
+        c[15] = 0.5 / p12;
+        c[16] = p3 * p12 / p0;
+        c[17] = p3 / (p0 * p15);
+        c[18] = p3 * p13 / p0;
+        c[19] = p12 / p0;
+        c[20] = p3 * (p8 * (1.0 / (p9 / p11)));
+        c[21] = p3 * (1.0 / (p10 / p11)) / (1.0 / p8);
+        c[22] = p3 * p8 / p0;
     }
 }
 #[allow(
@@ -472,45 +485,33 @@ impl ::bg_runtime::Model for Model {
         let s1 = y[1];
         let s2 = y[2];
         let s3 = y[3];
-        let c0 = self.c[0];
         let c1 = self.c[1];
         let c2 = self.c[2];
         let c3 = self.c[3];
-        let c4 = self.c[4];
-        let c5 = self.c[5];
-        let p0 = self.params.nozzle__J_C;
-        let p1 = self.params.nozzle__m_N;
-        let p2 = self.params.nozzle__l_C;
+        let c6 = self.c[6];
+        let c7 = self.c[7];
+        let c8 = self.c[8];
+        let c9 = self.c[9];
+        let c16 = self.c[16];
         let p3 = self.params.nozzle__l_HC;
-        let p7 = self.params.joint__c;
+        let p6 = self.params.joint__k;
         let p8 = self.params.act__A;
         let p12 = self.params.act__m;
         let p13 = self.params.act__b_v;
         let p14 = self.params.act__F_c;
-        let p15 = self.params.act__v_s;
-        let v8: f64 = s0 / p0;
-        let v11: f64 = s1 / c0 + v8 * p7;
         let v15: f64 = s1.cos();
-        let v16: f64 = p2 * v15;
         let v26: f64 = s1.sin();
-        let v27: f64 = p2 * v26;
         let v42: f64 = v15 * p3;
-        let v56: f64 = p8 * (s2 / c2) - s3 / c4 / c3;
-        let v57: f64 = v8 * v42;
-        let v69: f64 = v57 * p13 + p14 * (v57 / p15).tanh();
-        let v118: f64 = p1 * (v16 * c5);
-        let v121: f64 = p1 * (v27 * c5);
-        let v125: f64 = p12 * (v42 * c5);
-        let v134: f64 = v8 * (p1 * (v8 * v27));
-        let v139: f64 = v8 * (v8 * v16 * p1);
-        let v143: f64 = v8 * (p12 * (v8 * (v26 * p3)));
-        let v176: f64 = (v16 * v134 - v11 - v27 * (c1 + v139) + v42 * (v56 + v143 - v69))
-            / (1.0 - (-(v16 * v118) - v27 * v121 - v42 * v125));
-        dy[0] = v42 * (v56 - (v125 * v176 - v143) - v69)
-            + (-v11 - v16 * (v118 * v176 - v134) - v27 * (c1 - (-(v121 * v176) - v139)));
-        dy[1] = v8;
-        dy[2] = -(p8 * v57);
-        dy[3] = v57 / c3;
+        let v276: f64 = s0 * c1;
+        let v296: f64 = v42 * v276;
+        let v304: f64 = p8 * v296;
+        dy[0] = (v42
+            * (s2 * c7 - s3 * c8 + v276 * (p12 * (v26 * p3 * v276))
+                - (p13 * v296 + p14 * (v296 * c9).tanh()))
+            + (-(s1 * p6) - s0 * c6 - v26 * c3)) / (c2 + v42 * (v15 * c16));
+        dy[1] = v276;
+        dy[2] = -v304;
+        dy[3] = v304;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -545,7 +546,6 @@ impl ::bg_runtime::Model for Model {
         let s1 = y[1];
         let s2 = y[2];
         let s3 = y[3];
-        let c0 = self.c[0];
         let c1 = self.c[1];
         let c2 = self.c[2];
         let c3 = self.c[3];
@@ -555,76 +555,50 @@ impl ::bg_runtime::Model for Model {
         let c7 = self.c[7];
         let c8 = self.c[8];
         let c9 = self.c[9];
-        let c10 = self.c[10];
-        let c11 = self.c[11];
-        let p0 = self.params.nozzle__J_C;
-        let p1 = self.params.nozzle__m_N;
-        let p2 = self.params.nozzle__l_C;
+        let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
         let p3 = self.params.nozzle__l_HC;
-        let p7 = self.params.joint__c;
+        let p6 = self.params.joint__k;
         let p8 = self.params.act__A;
         let p12 = self.params.act__m;
         let p13 = self.params.act__b_v;
         let p14 = self.params.act__F_c;
-        let p15 = self.params.act__v_s;
-        let v8: f64 = s0 / p0;
         let v15: f64 = s1.cos();
-        let v16: f64 = p2 * v15;
-        let v19: f64 = v8 * v16 * p1;
         let v26: f64 = s1.sin();
-        let v27: f64 = p2 * v26;
-        let v31: f64 = p1 * (v8 * v27);
         let v42: f64 = v15 * p3;
-        let v56: f64 = p8 * (s2 / c2) - s3 / c4 / c3;
-        let v57: f64 = v8 * v42;
-        let v67: f64 = (v57 / p15).tanh();
-        let v69: f64 = v57 * p13 + p14 * v67;
-        let v118: f64 = p1 * (v16 * c5);
-        let v121: f64 = p1 * (v27 * c5);
-        let v124: f64 = v42 * c5;
-        let v125: f64 = p12 * v124;
         let v126: f64 = v26 * p3;
-        let v128: f64 = v8 * v126;
-        let v130: f64 = p12 * v128;
-        let v134: f64 = v8 * v31;
-        let v139: f64 = v8 * v19;
-        let v143: f64 = v8 * v130;
-        let v164: f64 = 1.0 - (-(v16 * v118) - v27 * v121 - v42 * v125);
-        let v165: f64 = c1 + v139;
-        let v172: f64 = v56 + v143 - v69;
-        let v176: f64 = (v16 * v134 - (s1 / c0 + v8 * p7) - v27 * v165 + v42 * v172)
-            / v164;
-        let v177: f64 = v118 * v176;
-        let v179: f64 = v121 * v176;
-        let v198: f64 = v19 * c5 + v8 * v118;
-        let v201: f64 = 1.0 - v67 * v67;
-        let v205: f64 = p14 * (v124 / p15 * v201) + p13 * v124;
-        let v207: f64 = p12 * (c5 * v126);
-        let v210: f64 = c5 * v130 + v8 * v207;
-        let v217: f64 = v31 * c5 + v8 * v121;
-        let v222: f64 = (v42 * (v210 - v205) + (v16 * v217 - c6 - v27 * v198)) / v164;
-        let v264: f64 = -(p13 * v128) - p14 * (v201 * (v128 / p15));
-        let v265: f64 = v8 * (v57 * p12);
-        let v272: f64 = v27 * v134;
-        let v285: f64 = (v42 * (v265 - v264) - v126 * v172
-            + (v16 * v139 - v272 - c8 - (v16 * v165 - v272))) / v164
-            + (v125 * v126 + v42 * v207) * (v176 / v164);
-        let v319: f64 = v42 * c10 / v164;
-        let v336: f64 = v42 * c11 / v164;
-        vals[0] = c7 - v16 * (v118 * v222 - v217) - v27 * (v198 + v121 * v222)
-            + v42 * (v210 - v125 * v222 - v205);
-        vals[1] = c9 - (v16 * (v118 * v285 - v179 - v139) - v27 * (v177 - v134))
-            - (v16 * (c1 - (-v179 - v139)) + v27 * (v177 + v121 * v285 - v134))
-            + (v42 * (v265 - (v125 * v285 - v176 * v207) - v264)
-                - v126 * (v56 - (v125 * v176 - v143) - v69));
-        vals[2] = -(v16 * (v118 * v319)) - v27 * (v121 * v319)
-            + v42 * (c10 - v125 * v319);
-        vals[3] = v27 * (v121 * v336) + v16 * (v118 * v336) + v42 * (v125 * v336 - c11);
-        vals[4] = c5;
-        vals[5] = -(p8 * v124);
-        vals[6] = p8 * v128;
-        vals[7] = v124 / c3;
-        vals[8] = -(v128 / c3);
+        let v276: f64 = s0 * c1;
+        let v296: f64 = v42 * v276;
+        let v301: f64 = (v296 * c9).tanh();
+        let v354: f64 = v15 * c16;
+        let v355: f64 = v126 * v276;
+        let v362: f64 = s2 * c7 - s3 * c8 + v276 * (p12 * v355)
+            - (p13 * v296 + p14 * v301);
+        let v364: f64 = c2 + v42 * v354;
+        let v393: f64 = 1.0 - v301 * v301;
+        let v401: f64 = v26 * c16;
+        let v440: f64 = v15 * c22;
+        let v442: f64 = p8 * v355;
+        vals[0] = (v42
+            * (v355 * c19 + v276 * v401 - (p14 * (v15 * c17 * v393) + v15 * c18)) - c4)
+            / v364;
+        vals[1] = (c5 - v15 * c3
+            + (v42 * (v276 * (p12 * v296) - (-(p13 * v355) - p14 * (v393 * (c9 * v355))))
+                - v126 * v362)) / v364
+            - (-(v126 * v354) - v42 * v401)
+                * ((v42 * v362 + (-(s1 * p6) - s0 * c6 - v26 * c3)) / v364 / v364);
+        vals[2] = v15 * c20 / v364;
+        vals[3] = -(v15 * c21 / v364);
+        vals[4] = c1;
+        vals[5] = -v440;
+        vals[6] = v442;
+        vals[7] = v440;
+        vals[8] = -v442;
         Ok(true)
     }
     fn jacobian(
@@ -672,9 +646,9 @@ impl ::bg_runtime::Model for Model {
         };
         let s0 = y[0];
         let s1 = y[1];
-        let p0 = self.params.nozzle__J_C;
+        let c1 = self.c[1];
         out[0] = s1;
-        out[1] = s0 / p0;
+        out[1] = s0 * c1;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -688,30 +662,32 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
-        let c4 = self.c[4];
-        let p0 = self.params.nozzle__J_C;
+        let c6 = self.c[6];
+        let c9 = self.c[9];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
         let p1 = self.params.nozzle__m_N;
         let p2 = self.params.nozzle__l_C;
         let p3 = self.params.nozzle__l_HC;
-        let p7 = self.params.joint__c;
         let p12 = self.params.act__m;
         let p13 = self.params.act__b_v;
         let p14 = self.params.act__F_c;
-        let p15 = self.params.act__v_s;
-        let v8: f64 = s0 / p0;
         let v15: f64 = s1.cos();
-        let v19: f64 = v8 * (p2 * v15) * p1;
-        let v29: f64 = v8 * (p2 * s1.sin());
-        let v31: f64 = p1 * v29;
-        let v57: f64 = v8 * (v15 * p3);
-        let v59: f64 = v57 * p12;
+        let v276: f64 = s0 * c1;
+        let v282: f64 = p1 * (p2 * v15 * v276);
+        let v283: f64 = p2 * s1.sin() * v276;
+        let v285: f64 = p1 * v283;
+        let v296: f64 = v15 * p3 * v276;
+        let v297: f64 = p12 * v296;
         Some(::bg_runtime::Energy {
-            stored: 0.5 * (s0 * s0 / p0) + 0.5 * (v19 * v19 / p1)
-                + 0.5 * (v31 * v31 / p1) + 0.5 * (s1 * s1 / c0) + 0.5 * (s2 * s2 / c2)
-                + 0.5 * (s3 * s3 / c4) + 0.5 * (v59 * v59 / p12),
-            supplied: -(v29 * c1),
-            dissipated: v8 * (v8 * p7) + v57 * (v57 * p13 + p14 * (v57 / p15).tanh()),
+            stored: s0 * s0 * c10 + v282 * v282 * c11 + c11 * (v285 * v285)
+                + s1 * s1 * c12 + s2 * s2 * c13 + s3 * s3 * c14 + v297 * v297 * c15,
+            supplied: -(c0 * v283),
+            dissipated: v276 * (s0 * c6) + v296 * (p13 * v296 + p14 * (v296 * c9).tanh()),
         })
     }
 }

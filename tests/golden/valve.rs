@@ -186,7 +186,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 12],
+    c: [f64; 13],
 }
 #[allow(
     clippy::approx_constant,
@@ -291,7 +291,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 12];
+        let mut c = [0.0_f64; 13];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -315,33 +315,46 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 12]) {
+    fn hoist(params: &Params, c: &mut [f64; 13]) {
         let p0 = params.p_A;
         let p1 = params.p_B;
         let p2 = params.xv_max;
+        let p3 = params.T;
         let p4 = params.valve__p_s;
         let p5 = params.valve__p_t;
+        let p6 = params.valve__C_d;
+        let p7 = params.valve__w;
         let p8 = params.valve__rho;
         let p9 = params.valve__p_tr;
         let p10 = params.valve__xv_max;
         let p11 = params.valve__tau_v;
         let v22: f64 = p4 - p0;
         let v35: f64 = p9 * p9;
+        let v39: f64 = (v22 * v22 + v35).sqrt().sqrt();
         let v42: f64 = p0 - p5;
+        let v52: f64 = (v35 + v42 * v42).sqrt().sqrt();
         let v56: f64 = p4 - p1;
+        let v61: f64 = (v35 + v56 * v56).sqrt().sqrt();
         let v64: f64 = p1 - p5;
+        let v69: f64 = (v35 + v64 * v64).sqrt().sqrt();
+        let v109: f64 = (2.0 / p8).sqrt() * (p6 * p7);
+        let v111: f64 = v22 * v109;
+        let v118: f64 = v42 * v109;
+        let v124: f64 = v56 * v109;
+        let v129: f64 = v64 * v109;
         c[0] = 1.1 * p2;
         c[1] = -p10;
-        c[2] = v22;
-        c[3] = (2.0 / p8).sqrt();
-        c[4] = (v22 * v22 + v35).sqrt().sqrt();
-        c[5] = v42;
-        c[6] = (v35 + v42 * v42).sqrt().sqrt();
-        c[7] = v56;
-        c[8] = (v35 + v56 * v56).sqrt().sqrt();
-        c[9] = v64;
-        c[10] = (v35 + v64 * v64).sqrt().sqrt();
-        c[11] = -1.0 / p11;
+        c[2] = -1.0 / p11;
+        c[3] = 2.0 / p3;
+        c[4] = 1.0 / p11;
+        c[5] = v111 / v39;
+        c[6] = v118 / v52;
+        c[7] = v124 / v61;
+        c[8] = v129 / v69;
+        c[9] = v22 * v111 / v39;
+        c[10] = v42 * v118 / v52;
+        c[11] = v56 * v124 / v61;
+        c[12] = v64 * v129 / v69;
     }
 }
 #[allow(
@@ -402,10 +415,10 @@ impl ::bg_runtime::Model for Model {
         let s0 = y[0];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let p3 = self.params.T;
+        let c3 = self.c[3];
+        let c4 = self.c[4];
         let p10 = self.params.valve__xv_max;
-        let p11 = self.params.valve__tau_v;
-        dy[0] = (p10.min((c0 * (2.0 * t / p3 - 1.0)).max(c1)) - s0) / p11;
+        dy[0] = (p10.min(c1.max(c0 * (t * c3 - 1.0))) - s0) * c4;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -429,8 +442,8 @@ impl ::bg_runtime::Model for Model {
                 ),
             );
         };
-        let c11 = self.c[11];
-        vals[0] = c11;
+        let c2 = self.c[2];
+        vals[0] = c2;
         Ok(true)
     }
     fn jacobian(
@@ -477,22 +490,15 @@ impl ::bg_runtime::Model for Model {
             );
         };
         let s0 = y[0];
-        let c2 = self.c[2];
-        let c3 = self.c[3];
-        let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
         let c7 = self.c[7];
         let c8 = self.c[8];
-        let c9 = self.c[9];
-        let c10 = self.c[10];
-        let p6 = self.params.valve__C_d;
-        let p7 = self.params.valve__w;
-        let v31: f64 = p6 * (p7 * 0.0_f64.max(s0)) * c3;
-        let v47: f64 = c3 * (p6 * (p7 * 0.0_f64.max(-s0)));
+        let v25: f64 = 0.0_f64.max(s0);
+        let v44: f64 = 0.0_f64.max(-s0);
         out[0] = s0;
-        out[1] = c2 * v31 / c4 - c5 * v47 / c6;
-        out[2] = v31 * c9 / c10 - v47 * c7 / c8;
+        out[1] = v25 * c5 - v44 * c6;
+        out[2] = v25 * c8 - v44 * c7;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -501,32 +507,29 @@ impl ::bg_runtime::Model for Model {
     fn energy(&self, _t: f64, y: &[f64]) -> Option<::bg_runtime::Energy> {
         let y = <&[f64; 1]>::try_from(y).ok()?;
         let s0 = y[0];
-        let c2 = self.c[2];
-        let c3 = self.c[3];
-        let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
         let c7 = self.c[7];
         let c8 = self.c[8];
         let c9 = self.c[9];
         let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
         let p0 = self.params.p_A;
         let p1 = self.params.p_B;
         let p4 = self.params.valve__p_s;
         let p5 = self.params.valve__p_t;
-        let p6 = self.params.valve__C_d;
-        let p7 = self.params.valve__w;
-        let v31: f64 = p6 * (p7 * 0.0_f64.max(s0)) * c3;
-        let v40: f64 = c2 * v31 / c4;
-        let v47: f64 = c3 * (p6 * (p7 * 0.0_f64.max(-s0)));
-        let v53: f64 = c5 * v47 / c6;
-        let v62: f64 = v47 * c7 / c8;
-        let v70: f64 = v31 * c9 / c10;
+        let v25: f64 = 0.0_f64.max(s0);
+        let v44: f64 = 0.0_f64.max(-s0);
+        let v115: f64 = v25 * c5;
+        let v122: f64 = v44 * c6;
+        let v128: f64 = v44 * c7;
+        let v133: f64 = v25 * c8;
         Some(::bg_runtime::Energy {
             stored: 0.0,
-            supplied: p4 * (v40 + v62) - p5 * (v53 + v70) - p0 * (v40 - v53)
-                + p1 * (v70 - v62),
-            dissipated: c2 * v40 + c5 * v53 + c7 * v62 + c9 * v70,
+            supplied: p4 * (v115 + v128) - p5 * (v122 + v133) - p0 * (v115 - v122)
+                + p1 * (v133 - v128),
+            dissipated: v25 * c9 + v44 * c10 + v44 * c11 + v25 * c12,
         })
     }
 }

@@ -71,8 +71,9 @@ fn derive_here(model: &FlatModel, causal: &CausalModel) -> Result<EquationSystem
         return Err(d.errors);
     }
     // resolution (loops, derivative causality) reports problems of its own
-    let (sys, errors) = d.finish();
+    let (mut sys, errors) = d.finish();
     if errors.is_empty() {
+        crate::lower::lower(&mut sys);
         Ok(sys)
     } else {
         Err(errors)
@@ -1568,6 +1569,11 @@ impl Deriver<'_> {
                         node.span,
                     ));
                 } else {
+                    // like terms, as a hand derivation collects them (the
+                    // pendulum's centripetal terms cancel, sin² + cos² = 1)
+                    for x in amat.iter_mut().chain(bvec.iter_mut()) {
+                        *x = crate::collect::collect_terms(&mut self.a, *x);
+                    }
                     let sol = solve_small(&mut self.a, &amat, &bvec, u.len());
                     let mut wmap = HashMap::default();
                     for (i, &(k, _)) in wsym.iter().enumerate() {
@@ -1580,6 +1586,12 @@ impl Deriver<'_> {
                     }
                     for d in derivs.iter_mut() {
                         *d = self.a.subst(*d, &lfinal);
+                    }
+                    // The coupled states' derivatives are the solution itself
+                    // (r_i = W_i − ẋ_i = 0 there): the same value as ẋ_i with
+                    // λ substituted, without computing the balance again.
+                    for (i, &j) in u.iter().enumerate() {
+                        derivs[j] = sol[i];
                     }
                     for o in outputs.iter_mut() {
                         o.expr = self.a.subst(o.expr, &lfinal);

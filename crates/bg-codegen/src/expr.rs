@@ -277,6 +277,11 @@ impl Arena {
             (F1::Neg, Node::F2(F2::Sub, x, y)) => return self.f2(F2::Sub, y, x),
             (F1::Abs, Node::F1(F1::Abs, _)) => return a,
             (F1::Abs, Node::F1(F1::Neg, inner)) => return self.f1(F1::Abs, inner),
+            // odd functions: f(-x) = -f(x), so that f(x) and f(-x) share a node
+            (F1::Tanh | F1::Sin | F1::Tan | F1::Atan, Node::F1(F1::Neg, inner)) => {
+                let fx = self.f1(f, inner);
+                return self.f1(F1::Neg, fx);
+            }
             _ => {}
         }
         self.intern(Node::F1(f, a))
@@ -419,6 +424,11 @@ impl Arena {
             }
         }
         self.intern(Node::Table(t, a))
+    }
+
+    /// Slope of table `t` at `a` (the derivative of [`Arena::table`]).
+    pub fn table_slope(&mut self, t: u32, a: ExprId) -> ExprId {
+        self.intern(Node::TableSlope(t, a))
     }
 
     // Convenience builders.

@@ -10,10 +10,12 @@
 //! the only part that depends on `bg-runtime`).
 
 pub mod build;
+pub mod collect;
 pub mod derive;
 #[cfg(feature = "eval")]
 pub mod eval;
 pub mod expr;
+pub mod lower;
 pub mod print;
 pub mod rust;
 pub mod system;

@@ -394,6 +394,23 @@ impl<'a> Printer<'a> {
             }
             // a leading minus reads fine: (-a) * b = -(a * b)
             F2::Mul => {
+                // x * (1 / b), the numeric lowering's form of x / b, reads x / b
+                let recip = |e: ExprId| -> Option<ExprId> {
+                    if self.is_temp[e.idx()] && self.var[e.idx()].is_some() {
+                        return None;
+                    }
+                    match self.sys.arena.node(e) {
+                        Node::F2(F2::Div, one, d) if self.sys.arena.as_const(one) == Some(1.0) => {
+                            Some(d)
+                        }
+                        _ => None,
+                    }
+                };
+                match (recip(x), recip(y)) {
+                    (None, Some(d)) => return self.binary(F2::Div, x, d),
+                    (Some(d), None) => return self.binary(F2::Div, y, d),
+                    _ => {}
+                }
                 // constants first, then parameters: `2 * k * x` (exact: a * b = b * a)
                 let rank = |e: ExprId| match self.sys.arena.node(e) {
                     Node::Const(_) => 0,

@@ -25,8 +25,9 @@
 //! and [`TableData`]: every DAG node becomes the same IEEE operation, so the
 //! emitted code agrees with [`Arena::eval`](crate::expr::Arena::eval) and the
 //! direct evaluator bit for bit (Newton blocks iterate exactly as
-//! `eval::Compiled` does), unless [`EmitOptions::reciprocals`] trades that
-//! for speed.
+//! `eval::Compiled` does). Divisions by parameter-only divisors arrive as
+//! products with their reciprocals (the [numeric lowering](crate::lower)),
+//! so they are hoisted like any other parameter-only term.
 //!
 //! Code shape: states and used parameters are read into locals; a DAG node
 //! gets a `let` when it is used more than once (or is a `Select`, or an
@@ -56,12 +57,6 @@ pub struct EmitOptions {
     /// Source file named in the `@generated` header (display form; keep it
     /// relative for reproducible output). `None` names the model instead.
     pub source: Option<String>,
-    /// Divide by a parameter-only divisor as a multiplication by its cached
-    /// reciprocal (`x * c` for `x / b`). Faster (a division costs several
-    /// multiplications), but no longer bit for bit the reference semantics:
-    /// each such quotient is rounded twice, and a sum that cancels (a force
-    /// balance) can then differ by more than 1e-12 relative. Off by default.
-    pub reciprocals: bool,
 }
 
 impl Default for EmitOptions {
@@ -69,7 +64,6 @@ impl Default for EmitOptions {
         EmitOptions {
             runtime: "::bg_runtime".to_string(),
             source: None,
-            reciprocals: false,
         }
     }
 }
@@ -347,8 +341,6 @@ enum Scope {
 struct Emitter<'a> {
     sys: &'a EquationSystem,
     rt: String,
-    /// [`EmitOptions::reciprocals`].
-    reciprocals: bool,
     /// Per node: 0 if it depends on no unknown, else 1 + the position of the
     /// last Newton block whose unknown it depends on.
     level: Vec<u32>,
@@ -365,12 +357,6 @@ struct Emitter<'a> {
     cache: Vec<u32>,
     /// The hoisted nodes, by slot.
     cache_nodes: Vec<ExprId>,
-    /// Parameter-only divisors of per-call divisions: divisor → cache slot
-    /// of its reciprocal (after the hoisted nodes), so that the division
-    /// becomes a multiplication.
-    recip: FxHashMap<ExprId, usize>,
-    /// The divisors, by slot minus `cache_nodes.len()`.
-    recip_nodes: Vec<ExprId>,
     /// Whether hoisted nodes are read from the cache (the per-evaluation
     /// functions) or computed (everything run once per parameter set).
     use_cache: bool,
@@ -460,7 +446,6 @@ impl<'a> Emitter<'a> {
         Emitter {
             sys,
             rt: opts.runtime.clone(),
-            reciprocals: opts.reciprocals,
             level,
             block_pos,
             helpers: BTreeSet::new(),
@@ -469,8 +454,6 @@ impl<'a> Emitter<'a> {
             no_sym,
             cache: vec![NONE; nodes.len()],
             cache_nodes: Vec::new(),
-            recip: FxHashMap::default(),
-            recip_nodes: Vec::new(),
             use_cache: false,
         }
     }
@@ -508,7 +491,6 @@ impl<'a> Emitter<'a> {
         }
         let mut seen = vec![false; nodes.len()];
         let mut hoisted: Vec<ExprId> = Vec::new();
-        let mut divisors: BTreeSet<ExprId> = BTreeSet::new();
         let mut stack = roots;
         while let Some(id) = stack.pop() {
             if self.is_leaf(id) || seen[id.idx()] {
@@ -519,11 +501,6 @@ impl<'a> Emitter<'a> {
                 hoisted.push(id);
             } else {
                 let nd = self.node(id);
-                if let Node::F2(F2::Div, _, b) = nd {
-                    if self.reciprocals && stat[b.idx()] {
-                        divisors.insert(b);
-                    }
-                }
                 let (k, m) = kids(nd);
                 stack.extend_from_slice(&k[..m]);
             }
@@ -534,21 +511,6 @@ impl<'a> Emitter<'a> {
             self.cache[id.idx()] = k as u32;
         }
         self.cache_nodes = hoisted;
-        // A divisor whose reciprocal `1 / b` is hoisted already uses it.
-        let k0 = self.cache_nodes.len();
-        self.recip = FxHashMap::default();
-        self.recip_nodes = Vec::new();
-        for (k, &id) in self.cache_nodes.iter().enumerate() {
-            if let Node::F2(F2::Div, a, b) = self.node(id) {
-                if self.sys.arena.as_const(a) == Some(1.0) && divisors.remove(&b) {
-                    self.recip.insert(b, k);
-                }
-            }
-        }
-        for b in divisors {
-            self.recip.insert(b, k0 + self.recip_nodes.len());
-            self.recip_nodes.push(b);
-        }
     }
 
     fn node(&self, id: ExprId) -> Node {
@@ -560,16 +522,6 @@ impl<'a> Emitter<'a> {
     fn is_leaf(&self, id: ExprId) -> bool {
         matches!(self.node(id), Node::Const(_) | Node::Sym(_))
             || (self.use_cache && self.cache[id.idx()] != NONE)
-    }
-
-    /// The cache slot of the reciprocal of a divisor, in the per-evaluation
-    /// functions.
-    fn recip_slot(&self, id: ExprId) -> Option<usize> {
-        if self.use_cache {
-            self.recip.get(&id).copied()
-        } else {
-            None
-        }
     }
 
     /// The cache slot of a hoisted node, in the per-evaluation functions.
@@ -704,7 +656,7 @@ impl<'a> Emitter<'a> {
 
         // ---- Model
         self.plan_cache();
-        let k = self.cache_nodes.len() + self.recip_nodes.len();
+        let k = self.cache_nodes.len();
         // The cache lives in the model; beyond a couple of kilobytes on the
         // heap (a model is often built on a small thread stack).
         let boxed = k > MAX_INLINE_CACHE;
@@ -990,10 +942,8 @@ impl<'a> Emitter<'a> {
 
     /// `hoist`: the cache of parameter-only subexpressions from `params`.
     fn fn_hoist(&mut self) -> String {
-        let k0 = self.cache_nodes.len();
-        let k = k0 + self.recip_nodes.len();
-        let mut roots = self.cache_nodes.clone();
-        roots.extend(self.recip_nodes.iter().copied());
+        let k = self.cache_nodes.len();
+        let roots = self.cache_nodes.clone();
         let saved = std::mem::replace(&mut self.use_cache, false);
         let body = self.body(&roots, Fail::None, true);
         self.use_cache = saved;
@@ -1009,16 +959,7 @@ impl<'a> Emitter<'a> {
         s.push_str(&self.param_reads(&body, "params"));
         s.push_str(&body.stmts);
         for (i, r) in body.roots.iter().enumerate() {
-            if i < k0 {
-                let _ = writeln!(s, "c[{i}] = {r};");
-            } else if r
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')
-            {
-                let _ = writeln!(s, "c[{i}] = 1.0 / {r};");
-            } else {
-                let _ = writeln!(s, "c[{i}] = 1.0 / ({r});");
-            }
+            let _ = writeln!(s, "c[{i}] = {r};");
         }
         s.push_str("}\n");
         s
@@ -1588,19 +1529,7 @@ impl Func<'_, '_> {
                 F2::Add => self.bin("+", Prec::Add, a, b, scope),
                 F2::Sub => self.bin("-", Prec::Add, a, b, scope),
                 F2::Mul => self.bin("*", Prec::Mul, a, b, scope),
-                F2::Div => match self.em.recip_slot(b) {
-                    // a parameter-only divisor: times its cached reciprocal
-                    Some(k) => {
-                        self.cached.insert(k);
-                        let (sa, pa) = self.expr(a, scope);
-                        let sb = format!("c{k}");
-                        (
-                            Self::bin_str("*", Prec::Mul, sa, pa, sb, Prec::Atom),
-                            Prec::Mul,
-                        )
-                    }
-                    None => self.bin("/", Prec::Mul, a, b, scope),
-                },
+                F2::Div => self.bin("/", Prec::Mul, a, b, scope),
                 F2::Pow => self.pow(a, b, scope),
                 F2::Min => self.method("min", a, &[b], scope),
                 F2::Max => self.method("max", a, &[b], scope),
