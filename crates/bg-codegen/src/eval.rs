@@ -65,6 +65,14 @@ enum Instr {
     SubMul(u32, u32, u32, u32),
     /// `d = -(a * b)`
     NegMul(u32, u32, u32),
+    /// `d = a * b / c`
+    MulDiv(u32, u32, u32, u32),
+    /// `d = -a`
+    Neg(u32, u32),
+    /// `d = sqrt(a)`
+    Sqrt(u32, u32),
+    /// `d = sqrt(sqrt(a))` (the orifice law's fourth root)
+    Sqrt2(u32, u32),
     /// `d = a * a`
     Sq(u32, u32),
     /// `d = a * a * a`
@@ -106,6 +114,12 @@ fn run(prog: &[Instr], r: &mut [f64], tables: &[TableData]) {
                 r[d as usize] = r[c as usize] - r[a as usize] * r[b as usize]
             }
             Instr::NegMul(d, a, b) => r[d as usize] = -(r[a as usize] * r[b as usize]),
+            Instr::MulDiv(d, a, b, c) => {
+                r[d as usize] = r[a as usize] * r[b as usize] / r[c as usize]
+            }
+            Instr::Neg(d, a) => r[d as usize] = -r[a as usize],
+            Instr::Sqrt(d, a) => r[d as usize] = r[a as usize].sqrt(),
+            Instr::Sqrt2(d, a) => r[d as usize] = r[a as usize].sqrt().sqrt(),
             Instr::Sq(d, a) => {
                 let x = r[a as usize];
                 r[d as usize] = x * x
@@ -780,6 +794,17 @@ impl<'a> Builder<'a> {
                     self.skip[x.idx()] = true;
                     Instr::NegMul(d, a, b)
                 }),
+                Node::F2(F2::Div, x, y) => self.fusable_mul(x).map(|(a, b)| {
+                    self.skip[x.idx()] = true;
+                    Instr::MulDiv(d, a, b, self.reg[y.idx()])
+                }),
+                Node::F1(F1::Sqrt, x) => match self.nodes[x.idx()] {
+                    Node::F1(F1::Sqrt, y) if self.mark[x.idx()] && self.uses[x.idx()] == 1 => {
+                        self.skip[x.idx()] = true;
+                        Some(Instr::Sqrt2(d, self.reg[y.idx()]))
+                    }
+                    _ => None,
+                },
                 _ => None,
             };
             if let Some(ins) = ins {
@@ -812,6 +837,8 @@ impl<'a> Builder<'a> {
         let d = self.reg[i];
         let r = |e: ExprId| self.reg[e.idx()];
         match self.nodes[i] {
+            Node::F1(F1::Neg, a) => Instr::Neg(d, r(a)),
+            Node::F1(F1::Sqrt, a) => Instr::Sqrt(d, r(a)),
             Node::F1(f, a) => Instr::F1(f, d, r(a)),
             Node::F2(f, a, b) => match f {
                 F2::Add => Instr::Add(d, r(a), r(b)),
