@@ -180,7 +180,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 17],
+    c: [f64; 14],
 }
 #[allow(
     clippy::approx_constant,
@@ -292,7 +292,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 17];
+        let mut c = [0.0_f64; 14];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -316,7 +316,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 17]) {
+    fn hoist(params: &Params, c: &mut [f64; 14]) {
         let p0 = params.act__A;
         let p1 = params.act__V1;
         let p2 = params.act__V2;
@@ -325,27 +325,25 @@ impl Model {
         let p5 = params.act__b_v;
         let p6 = params.act__F_c;
         let p7 = params.act__v_s;
-        let v8: f64 = 1.0 / p0;
-        let v52: f64 = 1.0 / p4;
-        let v75: f64 = p0 * p3;
-        let v94: f64 = p3 * 0.5;
-        c[0] = v52;
-        c[1] = -(p0 * v52);
-        c[2] = v52 / v8;
-        c[3] = p0 * (1.0 / (p1 / p3));
-        c[4] = -(1.0 / (p2 / p3) / v8);
-        c[5] = p5 * v52;
-        c[6] = p0 / p4;
-        c[7] = p3 / p1;
-        c[8] = v75 / p1;
-        c[9] = p3 / p2;
-        c[10] = v75 / p2;
-        c[11] = p5 / p4;
-        c[12] = 1.0 / (p4 * p7);
-        c[13] = v94 / p1;
-        c[14] = v94 / p2;
-        c[15] = 0.5 / p4;
-        c[16] = p6 * v52 / p7;
+        let v7: f64 = p0 / p4;
+        let v17: f64 = p0 * p3;
+        let v25: f64 = v17 / p2;
+        let v34: f64 = p4 * p7;
+        let v52: f64 = p3 * 0.5;
+        c[0] = 1.0 / p4;
+        c[1] = v7;
+        c[2] = p3 / p1;
+        c[3] = v17 / p1;
+        c[4] = p3 / p2;
+        c[5] = v25;
+        c[6] = p5 / p4;
+        c[7] = 1.0 / v34;
+        c[8] = v52 / p1;
+        c[9] = v52 / p2;
+        c[10] = 0.5 / p4;
+        c[11] = -v7;
+        c[12] = -v25;
+        c[13] = p6 / v34;
     }
 }
 #[allow(
@@ -417,16 +415,16 @@ impl ::bg_runtime::Model for Model {
         let s1 = y[1];
         let s2 = y[2];
         let c0 = self.c[0];
+        let c1 = self.c[1];
+        let c3 = self.c[3];
+        let c5 = self.c[5];
         let c6 = self.c[6];
-        let c8 = self.c[8];
-        let c10 = self.c[10];
-        let c11 = self.c[11];
-        let c12 = self.c[12];
+        let c7 = self.c[7];
         let p6 = self.params.act__F_c;
-        let v71: f64 = s2 * c6;
-        dy[0] = -v71;
-        dy[1] = v71;
-        dy[2] = s0 * c8 - s1 * c10 - (s2 * c11 + p6 * (s2 * c12).tanh());
+        let v8: f64 = s2 * c1;
+        dy[0] = -v8;
+        dy[1] = v8;
+        dy[2] = s0 * c3 - s1 * c5 - (s2 * c6 + p6 * (s2 * c7).tanh());
         dy[3] = s2 * c0;
         Ok(())
     }
@@ -461,18 +459,18 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
-        let c4 = self.c[4];
-        let c5 = self.c[5];
+        let c6 = self.c[6];
+        let c7 = self.c[7];
+        let c11 = self.c[11];
         let c12 = self.c[12];
-        let c16 = self.c[16];
-        let v89: f64 = (s2 * c12).tanh();
-        vals[0] = c1;
-        vals[1] = c2;
+        let c13 = self.c[13];
+        let v38: f64 = (s2 * c7).tanh();
+        vals[0] = c11;
+        vals[1] = c1;
         vals[2] = c3;
-        vals[3] = c4;
-        vals[4] = -(c5 + (1.0 - v89 * v89) * c16);
+        vals[3] = c12;
+        vals[4] = -(c6 + (1.0 - v38 * v38) * c13);
         vals[5] = c0;
         Ok(true)
     }
@@ -524,12 +522,12 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let c0 = self.c[0];
-        let c7 = self.c[7];
-        let c9 = self.c[9];
+        let c2 = self.c[2];
+        let c4 = self.c[4];
         out[0] = s3;
         out[1] = s2 * c0;
-        out[2] = s0 * c7;
-        out[3] = s1 * c9;
+        out[2] = s0 * c2;
+        out[3] = s1 * c4;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -541,16 +539,16 @@ impl ::bg_runtime::Model for Model {
         let s1 = y[1];
         let s2 = y[2];
         let c0 = self.c[0];
-        let c11 = self.c[11];
-        let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
+        let c6 = self.c[6];
+        let c7 = self.c[7];
+        let c8 = self.c[8];
+        let c9 = self.c[9];
+        let c10 = self.c[10];
         let p6 = self.params.act__F_c;
         Some(::bg_runtime::Energy {
-            stored: s0 * s0 * c13 + s1 * s1 * c14 + s2 * s2 * c15,
+            stored: s0 * s0 * c8 + s1 * s1 * c9 + s2 * s2 * c10,
             supplied: 0.0,
-            dissipated: s2 * c0 * (s2 * c11 + p6 * (s2 * c12).tanh()),
+            dissipated: s2 * c0 * (s2 * c6 + p6 * (s2 * c7).tanh()),
         })
     }
 }

@@ -378,7 +378,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 58],
+    c: [f64; 54],
 }
 #[allow(
     clippy::approx_constant,
@@ -526,7 +526,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 58];
+        let mut c = [0.0_f64; 54];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -550,7 +550,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 58]) {
+    fn hoist(params: &Params, c: &mut [f64; 54]) {
         let p3 = params.f_load;
         let p4 = params.rig__K_p;
         let p5 = params.rig__K_vff;
@@ -582,80 +582,84 @@ impl Model {
         let p38 = params.rig__load__m;
         let p39 = params.rig__load__b_v;
         let p40 = params.rig__load__F_c;
-        let v5: f64 = p24 / p26;
-        let v51: f64 = p25 / p26;
-        let v71: f64 = 1.0 / p23;
-        let v79: f64 = p35 / p37;
-        let v83: f64 = 1.0 / p34;
-        let v86: f64 = p36 / p37;
-        let v284: f64 = 1.0 / p27;
-        let v296: f64 = 1.0 + p38 * v284;
-        let v303: f64 = 1.0 / v86;
-        let v427: f64 = p34 * (1.0 / v79);
-        let v561: f64 = (2.0 / p11).sqrt() * (p9 * p10);
-        let v604: f64 = p34 * p37;
-        let v625: f64 = p26 * p23;
-        let v637: f64 = (2.0 / p19).sqrt() * (p17 * p18);
-        let v717: f64 = p26 * 0.5;
-        let v731: f64 = p37 * 0.5;
-        c[0] = p12 * p12;
-        c[1] = p20 * p20;
-        c[2] = -p13;
-        c[3] = 6.283185307179586 * p3;
-        c[4] = -p21;
-        c[5] = v284;
-        c[6] = -(p23 * v284);
-        c[7] = v284 / v71;
-        c[8] = p23 * (1.0 / v5) / v296;
-        c[9] = -(1.0 / v51 / v71 / v296);
-        c[10] = p28 * v284;
-        c[11] = -(p39 * v284);
-        c[12] = -(v427 / v296);
-        c[13] = v303 / v83 / v296;
-        c[14] = p34 * v284;
-        c[15] = -(v284 / v83);
-        c[16] = -1.0 / p14;
-        c[17] = -p4;
-        c[18] = p5 * v284;
-        c[19] = -(p6 * v427);
-        c[20] = p6 * (p34 * v303);
-        c[21] = -1.0 / p22;
-        c[22] = p26 / p24;
-        c[23] = v561;
-        c[24] = p23 / p27;
-        c[25] = p26 / p25;
-        c[26] = p37 / p35;
-        c[27] = v604 / p35;
-        c[28] = p37 / p36;
-        c[29] = v604 / p36;
-        c[30] = p38 / p27;
-        c[31] = p39 / p27;
-        c[32] = 1.0 / (p27 * p30);
-        c[33] = v625 / p24;
-        c[34] = v625 / p25;
-        c[35] = p28 / p27;
-        c[36] = v637;
-        c[37] = p34 / p27;
-        c[38] = 1.0 / p14;
-        c[39] = p5 / p27;
-        c[40] = 1.0 / p22;
-        c[41] = v717 / p24;
-        c[42] = v717 / p25;
-        c[43] = 0.5 / p27;
-        c[44] = v731 / p35;
-        c[45] = v731 / p36;
-        c[46] = 0.5 / p38;
-        c[47] = 1.0 / v296;
-        c[48] = 2.0 / v5;
-        c[49] = v561 / v5;
-        c[50] = 2.0 / v51;
-        c[51] = v561 / v51;
-        c[52] = p29 * v284 / p30;
-        c[53] = p40 * v284 / p30;
-        c[54] = 2.0 / v79;
-        c[55] = v637 / v79;
-        c[56] = 2.0 / v86;
-        c[57] = v637 / v86;
+        let v22: f64 = p9 * p10 * (2.0 / p11).sqrt();
+        let v52: f64 = p23 / p27;
+        let v85: f64 = p37 / p35;
+        let v87: f64 = p34 * p37;
+        let v88: f64 = v87 / p35;
+        let v95: f64 = p37 / p36;
+        let v97: f64 = v87 / p36;
+        let v102: f64 = p38 / p27;
+        let v108: f64 = p39 / p27;
+        let v115: f64 = p27 * p30;
+        let v126: f64 = p26 * p23;
+        let v127: f64 = v126 / p24;
+        let v130: f64 = v126 / p25;
+        let v152: f64 = p17 * p18 * (2.0 / p19).sqrt();
+        let v176: f64 = p34 / p27;
+        let v212: f64 = 1.0 / p14;
+        let v239: f64 = 1.0 / p22;
+        let v280: f64 = p26 * 0.5;
+        let v297: f64 = p37 * 0.5;
+        let v332: f64 = 1.0 / (1.0 + v102);
+        let v345: f64 = p26 * 2.0;
+        let v354: f64 = p26 * v22;
+        let v456: f64 = 2.0 * p37;
+        let v465: f64 = p37 * v152;
+        c[0] = p26 / p24;
+        c[1] = v22;
+        c[2] = p12 * p12;
+        c[3] = 1.0 / p27;
+        c[4] = v52;
+        c[5] = p26 / p25;
+        c[6] = v85;
+        c[7] = v88;
+        c[8] = v95;
+        c[9] = v97;
+        c[10] = v102;
+        c[11] = v108;
+        c[12] = 1.0 / v115;
+        c[13] = v127;
+        c[14] = v130;
+        c[15] = p28 / p27;
+        c[16] = v152;
+        c[17] = p20 * p20;
+        c[18] = v176;
+        c[19] = -p13;
+        c[20] = v212;
+        c[21] = p5 / p27;
+        c[22] = 6.283185307179586 * p3;
+        c[23] = -p21;
+        c[24] = v239;
+        c[25] = v280 / p24;
+        c[26] = v280 / p25;
+        c[27] = 0.5 / p27;
+        c[28] = v297 / p35;
+        c[29] = v297 / p36;
+        c[30] = 0.5 / p38;
+        c[31] = v332;
+        c[32] = v345 / p24;
+        c[33] = v354 / p24;
+        c[34] = -v52;
+        c[35] = v345 / p25;
+        c[36] = v354 / p25;
+        c[37] = v127 * v332;
+        c[38] = -(v130 * v332);
+        c[39] = p29 / v115;
+        c[40] = p40 / v115;
+        c[41] = -v108;
+        c[42] = -(v88 * v332);
+        c[43] = v97 * v332;
+        c[44] = v456 / p35;
+        c[45] = v465 / p35;
+        c[46] = -v176;
+        c[47] = v456 / p36;
+        c[48] = v465 / p36;
+        c[49] = -v212;
+        c[50] = -p4;
+        c[51] = -(p6 * (p34 * v85));
+        c[52] = p6 * (p34 * v95);
+        c[53] = -v239;
     }
 }
 #[allow(
@@ -746,25 +750,25 @@ impl ::bg_runtime::Model for Model {
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
+        let c6 = self.c[6];
+        let c7 = self.c[7];
+        let c8 = self.c[8];
+        let c9 = self.c[9];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
+        let c16 = self.c[16];
+        let c17 = self.c[17];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
         let c22 = self.c[22];
         let c23 = self.c[23];
         let c24 = self.c[24];
-        let c25 = self.c[25];
-        let c26 = self.c[26];
-        let c27 = self.c[27];
-        let c28 = self.c[28];
-        let c29 = self.c[29];
         let c31 = self.c[31];
-        let c32 = self.c[32];
-        let c33 = self.c[33];
-        let c34 = self.c[34];
-        let c35 = self.c[35];
-        let c36 = self.c[36];
-        let c37 = self.c[37];
-        let c38 = self.c[38];
-        let c39 = self.c[39];
-        let c40 = self.c[40];
-        let c47 = self.c[47];
         let p0 = self.params.x_step;
         let p1 = self.params.F_mean;
         let p2 = self.params.F_amp;
@@ -779,43 +783,44 @@ impl ::bg_runtime::Model for Model {
         let p29 = self.params.rig__act__F_c;
         let p34 = self.params.rig__load__A;
         let p40 = self.params.rig__load__F_c;
-        let v182: f64 = if 0.01 <= t { p0 } else { 0.0 };
-        let v557: f64 = s0 * c22;
-        let v558: f64 = p7 - v557;
-        let v562: f64 = 0.0_f64.max(s5) * c23;
-        let v569: f64 = v557 - p8;
-        let v571: f64 = 0.0_f64.max(-s5) * c23;
-        let v581: f64 = s2 * c24;
-        let v584: f64 = s1 * c25;
-        let v585: f64 = p7 - v584;
-        let v592: f64 = v584 - p8;
-        let v603: f64 = s3 * c26;
-        let v608: f64 = s4 * c28;
-        let v622: f64 = (s2 * c32).tanh();
-        let v634: f64 = p15 - v603;
-        let v638: f64 = 0.0_f64.max(s6) * c36;
-        let v645: f64 = v603 - p16;
-        let v647: f64 = 0.0_f64.max(-s6) * c36;
-        let v656: f64 = s2 * c37;
-        let v659: f64 = p15 - v608;
-        let v666: f64 = v608 - p16;
-        dy[0] = v558 * v562 / (c0 + v558 * v558).sqrt().sqrt()
-            - v569 * v571 / (c0 + v569 * v569).sqrt().sqrt() - v581;
-        dy[1] = v581
-            + (v571 * v585 / (c0 + v585 * v585).sqrt().sqrt()
-                - v562 * v592 / (c0 + v592 * v592).sqrt().sqrt());
-        dy[2] = (s0 * c33 + (s4 * c29 - s3 * c27 + (-(s2 * c31) - p40 * v622)) - s1 * c34
-            - (s2 * c35 + p29 * v622)) * c47;
-        dy[3] = v634 * v638 / (c1 + v634 * v634).sqrt().sqrt()
-            - v645 * v647 / (c1 + v645 * v645).sqrt().sqrt() + v656;
-        dy[4] = v647 * v659 / (c1 + v659 * v659).sqrt().sqrt()
-            - v638 * v666 / (c1 + v666 * v666).sqrt().sqrt() - v656;
-        dy[5] = (p13.min((p4 * (v182 - s7)).max(c2)) - s5) * c38;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p7 - v7;
+        let v23: f64 = 0.0_f64.max(s5) * c1;
+        let v34: f64 = v7 - p8;
+        let v39: f64 = c1 * 0.0_f64.max(-s5);
+        let v53: f64 = s2 * c4;
+        let v59: f64 = s1 * c5;
+        let v60: f64 = p7 - v59;
+        let v68: f64 = v59 - p8;
+        let v86: f64 = s3 * c6;
+        let v96: f64 = s4 * c8;
+        let v119: f64 = (s2 * c12).tanh();
+        let v141: f64 = p15 - v86;
+        let v153: f64 = 0.0_f64.max(s6) * c16;
+        let v163: f64 = v86 - p16;
+        let v168: f64 = c16 * 0.0_f64.max(-s6);
+        let v177: f64 = s2 * c18;
+        let v180: f64 = p15 - v96;
+        let v188: f64 = v96 - p16;
+        let v202: f64 = if 0.01 <= t { p0 } else { 0.0 };
+        dy[0] = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt()
+            - v34 * v39 / (c2 + v34 * v34).sqrt().sqrt() - v53;
+        dy[1] = v53
+            + (v39 * v60 / (c2 + v60 * v60).sqrt().sqrt()
+                - v23 * v68 / (c2 + v68 * v68).sqrt().sqrt());
+        dy[2] = (s0 * c13 + (s4 * c9 - s3 * c7 + (-(s2 * c11) - p40 * v119)) - s1 * c14
+            - (s2 * c15 + v119 * p29)) * c31;
+        dy[3] = v141 * v153 / (v141 * v141 + c17).sqrt().sqrt()
+            - v163 * v168 / (c17 + v163 * v163).sqrt().sqrt() + v177;
+        dy[4] = v168 * v180 / (c17 + v180 * v180).sqrt().sqrt()
+            - v153 * v188 / (c17 + v188 * v188).sqrt().sqrt() - v177;
+        dy[5] = (p13.min((p4 * (v202 - s7)).max(c19)) - s5) * c20;
         dy[6] = (p21
             .min(
-                c4.max(s2 * c39 + p6 * (p1 + p2 * (t * c3).sin() - p34 * (v603 - v608))),
-            ) - s6) * c40;
-        dy[7] = s2 * c5;
+                (s2 * c21 + p6 * (p1 + p2 * (t * c22).sin() - p34 * (v86 - v96)))
+                    .max(c23),
+            ) - s6) * c24;
+        dy[7] = s2 * c3;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -861,14 +866,8 @@ impl ::bg_runtime::Model for Model {
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
-        let c7 = self.c[7];
         let c8 = self.c[8];
-        let c9 = self.c[9];
-        let c10 = self.c[10];
-        let c11 = self.c[11];
         let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
         let c15 = self.c[15];
         let c16 = self.c[16];
         let c17 = self.c[17];
@@ -878,14 +877,23 @@ impl ::bg_runtime::Model for Model {
         let c21 = self.c[21];
         let c22 = self.c[22];
         let c23 = self.c[23];
-        let c25 = self.c[25];
-        let c26 = self.c[26];
-        let c28 = self.c[28];
+        let c24 = self.c[24];
+        let c31 = self.c[31];
         let c32 = self.c[32];
+        let c33 = self.c[33];
+        let c34 = self.c[34];
+        let c35 = self.c[35];
         let c36 = self.c[36];
+        let c37 = self.c[37];
         let c38 = self.c[38];
         let c39 = self.c[39];
         let c40 = self.c[40];
+        let c41 = self.c[41];
+        let c42 = self.c[42];
+        let c43 = self.c[43];
+        let c44 = self.c[44];
+        let c45 = self.c[45];
+        let c46 = self.c[46];
         let c47 = self.c[47];
         let c48 = self.c[48];
         let c49 = self.c[49];
@@ -893,10 +901,6 @@ impl ::bg_runtime::Model for Model {
         let c51 = self.c[51];
         let c52 = self.c[52];
         let c53 = self.c[53];
-        let c54 = self.c[54];
-        let c55 = self.c[55];
-        let c56 = self.c[56];
-        let c57 = self.c[57];
         let p0 = self.params.x_step;
         let p1 = self.params.F_mean;
         let p2 = self.params.F_amp;
@@ -909,107 +913,107 @@ impl ::bg_runtime::Model for Model {
         let p16 = self.params.rig__valve_L__p_t;
         let p21 = self.params.rig__valve_L__xv_max;
         let p34 = self.params.rig__load__A;
-        let v12: f64 = 0.0_f64.max(s5);
-        let v31: f64 = -s5;
-        let v32: f64 = 0.0_f64.max(v31);
-        let v126: f64 = 0.0_f64.max(s6);
-        let v143: f64 = -s6;
-        let v144: f64 = 0.0_f64.max(v143);
-        let v182: f64 = if 0.01 <= t { p0 } else { 0.0 };
-        let v185: f64 = p4 * (v182 - s7);
-        let v354: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v361: f64 = if s5 <= 0.0 { 0.0 } else { 1.0 };
-        let v469: f64 = if v143 <= 0.0 { 0.0 } else { -1.0 };
-        let v476: f64 = if s6 <= 0.0 { 0.0 } else { 1.0 };
-        let v527: f64 = if c2 <= v185 { c17 } else { 0.0 };
-        let v529: f64 = if p13 <= v185.max(c2) { 0.0 } else { v527 };
-        let v557: f64 = s0 * c22;
-        let v558: f64 = p7 - v557;
-        let v562: f64 = v12 * c23;
-        let v566: f64 = (c0 + v558 * v558).sqrt();
-        let v567: f64 = v566.sqrt();
-        let v569: f64 = v557 - p8;
-        let v571: f64 = v32 * c23;
-        let v575: f64 = (c0 + v569 * v569).sqrt();
-        let v576: f64 = v575.sqrt();
-        let v584: f64 = s1 * c25;
-        let v585: f64 = p7 - v584;
-        let v589: f64 = (c0 + v585 * v585).sqrt();
-        let v590: f64 = v589.sqrt();
-        let v592: f64 = v584 - p8;
-        let v596: f64 = (c0 + v592 * v592).sqrt();
-        let v597: f64 = v596.sqrt();
-        let v603: f64 = s3 * c26;
-        let v608: f64 = s4 * c28;
-        let v622: f64 = (s2 * c32).tanh();
-        let v634: f64 = p15 - v603;
-        let v638: f64 = v126 * c36;
-        let v642: f64 = (c1 + v634 * v634).sqrt();
-        let v643: f64 = v642.sqrt();
-        let v645: f64 = v603 - p16;
-        let v647: f64 = v144 * c36;
-        let v651: f64 = (c1 + v645 * v645).sqrt();
-        let v652: f64 = v651.sqrt();
-        let v659: f64 = p15 - v608;
-        let v663: f64 = (c1 + v659 * v659).sqrt();
-        let v664: f64 = v663.sqrt();
-        let v666: f64 = v608 - p16;
-        let v670: f64 = (c1 + v666 * v666).sqrt();
-        let v671: f64 = v670.sqrt();
-        let v684: f64 = s2 * c39 + p6 * (p1 + p2 * (t * c3).sin() - p34 * (v603 - v608));
-        let v792: f64 = v354 * c23;
-        let v796: f64 = v361 * c23;
-        let v835: f64 = 1.0 - v622 * v622;
-        let v877: f64 = v469 * c36;
-        let v881: f64 = v476 * c36;
-        let v920: f64 = bg_le(c4, v684);
-        let v921: f64 = if v920 != 0.0 { c18 } else { 0.0 };
-        let v922: f64 = bg_le(p21, c4.max(v684));
-        let v923: f64 = if v922 != 0.0 { 0.0 } else { v921 };
-        let v925: f64 = if v920 != 0.0 { c19 } else { 0.0 };
-        let v926: f64 = if v922 != 0.0 { 0.0 } else { v925 };
-        let v928: f64 = if v920 != 0.0 { c20 } else { 0.0 };
-        let v929: f64 = if v922 != 0.0 { 0.0 } else { v928 };
-        vals[0] = v558 * c48 * (1.0 / (2.0 * v566)) * (1.0 / (2.0 * v567))
-            * (v558 * v562 / v567 / v567) - v12 * c49 / v567
-            - (v32 * c49 / v576
-                - v569 * c48 * (1.0 / (2.0 * v575)) * (1.0 / (2.0 * v576))
-                    * (v569 * v571 / v576 / v576));
-        vals[1] = c6;
-        vals[2] = v558 * v796 / v567 - v569 * v792 / v576;
-        vals[3] = v585 * c50 * (1.0 / (2.0 * v589)) * (1.0 / (2.0 * v590))
-            * (v571 * v585 / v590 / v590) - v32 * c51 / v590
-            - (v12 * c51 / v597
-                - v592 * c50 * (1.0 / (2.0 * v596)) * (1.0 / (2.0 * v597))
-                    * (v562 * v592 / v597 / v597));
-        vals[4] = c7;
-        vals[5] = v585 * v792 / v590 - v592 * v796 / v597;
-        vals[6] = c8;
-        vals[7] = c9;
-        vals[8] = c47 * (c11 - v835 * c53 - (c10 + v835 * c52));
-        vals[9] = c12;
-        vals[10] = c13;
-        vals[11] = c14;
-        vals[12] = v634 * c54 * (1.0 / (2.0 * v642)) * (1.0 / (2.0 * v643))
-            * (v634 * v638 / v643 / v643) - v126 * c55 / v643
-            - (v144 * c55 / v652
-                - v645 * c54 * (1.0 / (2.0 * v651)) * (1.0 / (2.0 * v652))
-                    * (v645 * v647 / v652 / v652));
-        vals[13] = v634 * v881 / v643 - v645 * v877 / v652;
-        vals[14] = c15;
-        vals[15] = v659 * c56 * (1.0 / (2.0 * v663)) * (1.0 / (2.0 * v664))
-            * (v647 * v659 / v664 / v664) - v144 * c57 / v664
-            - (v126 * c57 / v671
-                - v666 * c56 * (1.0 / (2.0 * v670)) * (1.0 / (2.0 * v671))
-                    * (v638 * v666 / v671 / v671));
-        vals[16] = v659 * v877 / v664 - v666 * v881 / v671;
-        vals[17] = c16;
-        vals[18] = v529 * c38;
-        vals[19] = c40 * v923;
-        vals[20] = c40 * v926;
-        vals[21] = c40 * v929;
-        vals[22] = c21;
-        vals[23] = c5;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p7 - v7;
+        let v13: f64 = 0.0_f64.max(s5);
+        let v23: f64 = v13 * c1;
+        let v30: f64 = (v8 * v8 + c2).sqrt();
+        let v31: f64 = v30.sqrt();
+        let v34: f64 = v7 - p8;
+        let v35: f64 = -s5;
+        let v36: f64 = 0.0_f64.max(v35);
+        let v39: f64 = c1 * v36;
+        let v43: f64 = (c2 + v34 * v34).sqrt();
+        let v44: f64 = v43.sqrt();
+        let v59: f64 = s1 * c5;
+        let v60: f64 = p7 - v59;
+        let v64: f64 = (c2 + v60 * v60).sqrt();
+        let v65: f64 = v64.sqrt();
+        let v68: f64 = v59 - p8;
+        let v72: f64 = (c2 + v68 * v68).sqrt();
+        let v73: f64 = v72.sqrt();
+        let v86: f64 = s3 * c6;
+        let v96: f64 = s4 * c8;
+        let v119: f64 = (s2 * c12).tanh();
+        let v141: f64 = p15 - v86;
+        let v145: f64 = 0.0_f64.max(s6);
+        let v153: f64 = v145 * c16;
+        let v159: f64 = (v141 * v141 + c17).sqrt();
+        let v160: f64 = v159.sqrt();
+        let v163: f64 = v86 - p16;
+        let v164: f64 = -s6;
+        let v165: f64 = 0.0_f64.max(v164);
+        let v168: f64 = c16 * v165;
+        let v172: f64 = (c17 + v163 * v163).sqrt();
+        let v173: f64 = v172.sqrt();
+        let v180: f64 = p15 - v96;
+        let v184: f64 = (c17 + v180 * v180).sqrt();
+        let v185: f64 = v184.sqrt();
+        let v188: f64 = v96 - p16;
+        let v192: f64 = (c17 + v188 * v188).sqrt();
+        let v193: f64 = v192.sqrt();
+        let v202: f64 = if 0.01 <= t { p0 } else { 0.0 };
+        let v205: f64 = p4 * (v202 - s7);
+        let v232: f64 = s2 * c21 + p6 * (p1 + p2 * (t * c22).sin() - p34 * (v86 - v96));
+        let v384: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v385: f64 = c1 * v384;
+        let v389: f64 = if s5 <= 0.0 { 0.0 } else { 1.0 };
+        let v390: f64 = c1 * v389;
+        let v440: f64 = 1.0 - v119 * v119;
+        let v494: f64 = if v164 <= 0.0 { 0.0 } else { -1.0 };
+        let v495: f64 = c16 * v494;
+        let v499: f64 = if s6 <= 0.0 { 0.0 } else { 1.0 };
+        let v500: f64 = c16 * v499;
+        let v549: f64 = if c19 <= v205 { c50 } else { 0.0 };
+        let v551: f64 = if p13 <= v205.max(c19) { 0.0 } else { v549 };
+        let v553: f64 = bg_le(c23, v232);
+        let v554: f64 = if v553 != 0.0 { c21 } else { 0.0 };
+        let v555: f64 = bg_le(p21, v232.max(c23));
+        let v556: f64 = if v555 != 0.0 { 0.0 } else { v554 };
+        let v562: f64 = if v553 != 0.0 { c51 } else { 0.0 };
+        let v563: f64 = if v555 != 0.0 { 0.0 } else { v562 };
+        let v568: f64 = if v553 != 0.0 { c52 } else { 0.0 };
+        let v569: f64 = if v555 != 0.0 { 0.0 } else { v568 };
+        vals[0] = v8 * c32 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
+            * (v8 * v23 / v31 / v31) - v13 * c33 / v31
+            - (v36 * c33 / v44
+                - v34 * c32 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
+                    * (v34 * v39 / v44 / v44));
+        vals[1] = c34;
+        vals[2] = v8 * v390 / v31 - v34 * v385 / v44;
+        vals[3] = v60 * c35 * (1.0 / (2.0 * v64)) * (1.0 / (2.0 * v65))
+            * (v39 * v60 / v65 / v65) - v36 * c36 / v65
+            - (v13 * c36 / v73
+                - v68 * c35 * (1.0 / (2.0 * v72)) * (1.0 / (2.0 * v73))
+                    * (v23 * v68 / v73 / v73));
+        vals[4] = c4;
+        vals[5] = v60 * v385 / v65 - v68 * v390 / v73;
+        vals[6] = c37;
+        vals[7] = c38;
+        vals[8] = c31 * (c41 - v440 * c40 - (c15 + v440 * c39));
+        vals[9] = c42;
+        vals[10] = c43;
+        vals[11] = c18;
+        vals[12] = v141 * c44 * (1.0 / (2.0 * v159)) * (1.0 / (2.0 * v160))
+            * (v141 * v153 / v160 / v160) - v145 * c45 / v160
+            - (v165 * c45 / v173
+                - v163 * c44 * (1.0 / (2.0 * v172)) * (1.0 / (2.0 * v173))
+                    * (v163 * v168 / v173 / v173));
+        vals[13] = v141 * v500 / v160 - v163 * v495 / v173;
+        vals[14] = c46;
+        vals[15] = v180 * c47 * (1.0 / (2.0 * v184)) * (1.0 / (2.0 * v185))
+            * (v168 * v180 / v185 / v185) - v165 * c48 / v185
+            - (v145 * c48 / v193
+                - v188 * c47 * (1.0 / (2.0 * v192)) * (1.0 / (2.0 * v193))
+                    * (v153 * v188 / v193 / v193));
+        vals[16] = v180 * v495 / v185 - v188 * v500 / v193;
+        vals[17] = c49;
+        vals[18] = c20 * v551;
+        vals[19] = c24 * v556;
+        vals[20] = c24 * v563;
+        vals[21] = c24 * v569;
+        vals[22] = c53;
+        vals[23] = c3;
         Ok(true)
     }
     fn jacobian(
@@ -1063,17 +1067,17 @@ impl ::bg_runtime::Model for Model {
         let s5 = y[5];
         let s6 = y[6];
         let s7 = y[7];
+        let c0 = self.c[0];
+        let c3 = self.c[3];
         let c5 = self.c[5];
-        let c22 = self.c[22];
-        let c25 = self.c[25];
-        let c26 = self.c[26];
-        let c28 = self.c[28];
+        let c6 = self.c[6];
+        let c8 = self.c[8];
         out[0] = s7;
-        out[1] = s2 * c5;
-        out[2] = s0 * c22;
-        out[3] = s1 * c25;
-        out[4] = s3 * c26;
-        out[5] = s4 * c28;
+        out[1] = s2 * c3;
+        out[2] = s0 * c0;
+        out[3] = s1 * c5;
+        out[4] = s3 * c6;
+        out[5] = s4 * c8;
         out[6] = s5;
         out[7] = s6;
         Ok(())
@@ -1096,64 +1100,64 @@ impl ::bg_runtime::Model for Model {
         let s6 = y[6];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
+        let c3 = self.c[3];
         let c5 = self.c[5];
-        let c22 = self.c[22];
-        let c23 = self.c[23];
+        let c6 = self.c[6];
+        let c8 = self.c[8];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let c12 = self.c[12];
+        let c15 = self.c[15];
+        let c16 = self.c[16];
+        let c17 = self.c[17];
         let c25 = self.c[25];
         let c26 = self.c[26];
+        let c27 = self.c[27];
         let c28 = self.c[28];
+        let c29 = self.c[29];
         let c30 = self.c[30];
-        let c31 = self.c[31];
-        let c32 = self.c[32];
-        let c35 = self.c[35];
-        let c36 = self.c[36];
-        let c41 = self.c[41];
-        let c42 = self.c[42];
-        let c43 = self.c[43];
-        let c44 = self.c[44];
-        let c45 = self.c[45];
-        let c46 = self.c[46];
         let p7 = self.params.rig__valve_T__p_s;
         let p8 = self.params.rig__valve_T__p_t;
         let p15 = self.params.rig__valve_L__p_s;
         let p16 = self.params.rig__valve_L__p_t;
         let p29 = self.params.rig__act__F_c;
         let p40 = self.params.rig__load__F_c;
-        let v557: f64 = s0 * c22;
-        let v558: f64 = p7 - v557;
-        let v562: f64 = 0.0_f64.max(s5) * c23;
-        let v568: f64 = v558 * v562 / (c0 + v558 * v558).sqrt().sqrt();
-        let v569: f64 = v557 - p8;
-        let v571: f64 = 0.0_f64.max(-s5) * c23;
-        let v577: f64 = v569 * v571 / (c0 + v569 * v569).sqrt().sqrt();
-        let v579: f64 = s2 * c5;
-        let v584: f64 = s1 * c25;
-        let v585: f64 = p7 - v584;
-        let v591: f64 = v571 * v585 / (c0 + v585 * v585).sqrt().sqrt();
-        let v592: f64 = v584 - p8;
-        let v598: f64 = v562 * v592 / (c0 + v592 * v592).sqrt().sqrt();
-        let v603: f64 = s3 * c26;
-        let v608: f64 = s4 * c28;
-        let v614: f64 = s2 * c30;
-        let v622: f64 = (s2 * c32).tanh();
-        let v634: f64 = p15 - v603;
-        let v638: f64 = 0.0_f64.max(s6) * c36;
-        let v644: f64 = v634 * v638 / (c1 + v634 * v634).sqrt().sqrt();
-        let v645: f64 = v603 - p16;
-        let v647: f64 = 0.0_f64.max(-s6) * c36;
-        let v653: f64 = v645 * v647 / (c1 + v645 * v645).sqrt().sqrt();
-        let v659: f64 = p15 - v608;
-        let v665: f64 = v647 * v659 / (c1 + v659 * v659).sqrt().sqrt();
-        let v666: f64 = v608 - p16;
-        let v672: f64 = v638 * v666 / (c1 + v666 * v666).sqrt().sqrt();
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p7 - v7;
+        let v23: f64 = 0.0_f64.max(s5) * c1;
+        let v32: f64 = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt();
+        let v34: f64 = v7 - p8;
+        let v39: f64 = c1 * 0.0_f64.max(-s5);
+        let v45: f64 = v34 * v39 / (c2 + v34 * v34).sqrt().sqrt();
+        let v51: f64 = s2 * c3;
+        let v59: f64 = s1 * c5;
+        let v60: f64 = p7 - v59;
+        let v66: f64 = v39 * v60 / (c2 + v60 * v60).sqrt().sqrt();
+        let v68: f64 = v59 - p8;
+        let v74: f64 = v23 * v68 / (c2 + v68 * v68).sqrt().sqrt();
+        let v86: f64 = s3 * c6;
+        let v96: f64 = s4 * c8;
+        let v103: f64 = s2 * c10;
+        let v119: f64 = (s2 * c12).tanh();
+        let v141: f64 = p15 - v86;
+        let v153: f64 = 0.0_f64.max(s6) * c16;
+        let v161: f64 = v141 * v153 / (v141 * v141 + c17).sqrt().sqrt();
+        let v163: f64 = v86 - p16;
+        let v168: f64 = c16 * 0.0_f64.max(-s6);
+        let v174: f64 = v163 * v168 / (c17 + v163 * v163).sqrt().sqrt();
+        let v180: f64 = p15 - v96;
+        let v186: f64 = v168 * v180 / (c17 + v180 * v180).sqrt().sqrt();
+        let v188: f64 = v96 - p16;
+        let v194: f64 = v153 * v188 / (c17 + v188 * v188).sqrt().sqrt();
         Some(::bg_runtime::Energy {
-            stored: s0 * s0 * c41 + s1 * s1 * c42 + s2 * s2 * c43 + s3 * s3 * c44
-                + s4 * s4 * c45 + v614 * v614 * c46,
-            supplied: p7 * (v568 + v591) - p8 * (v577 + v598) + p15 * (v644 + v665)
-                - p16 * (v653 + v672),
-            dissipated: v558 * v568 + v569 * v577 + v585 * v591 + v592 * v598
-                + v634 * v644 + v645 * v653 + v659 * v665 + v666 * v672
-                + v579 * (s2 * c35 + p29 * v622) - v579 * (-(s2 * c31) - p40 * v622),
+            stored: s0 * s0 * c25 + s1 * s1 * c26 + s2 * s2 * c27 + s3 * s3 * c28
+                + s4 * s4 * c29 + v103 * v103 * c30,
+            supplied: p7 * (v32 + v66) - p8 * (v45 + v74) + p15 * (v161 + v186)
+                - p16 * (v174 + v194),
+            dissipated: v8 * v32 + v34 * v45 + v60 * v66 + v68 * v74 + v141 * v161
+                + v163 * v174 + v180 * v186 + v188 * v194 + v51 * (s2 * c15 + v119 * p29)
+                - v51 * (-(s2 * c11) - p40 * v119),
         })
     }
 }

@@ -547,17 +547,17 @@ impl ::bg_runtime::Model for Model {
         let v22: f64 = if p6 < s1 { s1 - p6 } else { v21 };
         let v41: f64 = if s3 < c4 { s3 + p12 } else { 0.0 };
         let v42: f64 = if p12 < s3 { s3 - p12 } else { v41 };
-        let v50: f64 = v7 * p3;
-        let v53: f64 = v7 * p5;
-        let v57: f64 = v7 * p8;
-        let v61: f64 = v7 * p11;
-        let v68: f64 = if p12 < s3.abs() { v7 * p14 } else { 0.0 };
+        let v51: f64 = v7 * p3;
+        let v54: f64 = v7 * p5;
+        let v58: f64 = v7 * p8;
+        let v62: f64 = v7 * p11;
+        let v69: f64 = if p12 < s3.abs() { v7 * p14 } else { 0.0 };
         Some(::bg_runtime::Energy {
             stored: s0 * s0 * c5,
-            supplied: v7 * (v68 + (s3 * p10 + p13 * v42 + v61))
-                + (v7 * (p9.min((s2 * p7).max(c3)) + v57)
-                    + (v7 * (p4 * v22 + v53) + v7 * (v50 + s0 * p2))),
-            dissipated: v7 * v50 + v7 * v53 + v7 * v57 + v7 * v61 + v7 * v68,
+            supplied: v7 * (s0 * p2 + v51) + v7 * (p4 * v22 + v54)
+                + v7 * (p9.min((s2 * p7).max(c3)) + v58)
+                + v7 * (v69 + (s3 * p10 + p13 * v42 + v62)),
+            dissipated: v7 * v51 + v7 * v54 + v7 * v58 + v7 * v62 + v7 * v69,
         })
     }
 }

@@ -288,7 +288,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 35],
+    c: [f64; 34],
 }
 #[allow(
     clippy::approx_constant,
@@ -423,7 +423,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 35];
+        let mut c = [0.0_f64; 34];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -447,7 +447,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 35]) {
+    fn hoist(params: &Params, c: &mut [f64; 34]) {
         let p1 = params.rig__K_phi;
         let p4 = params.rig__valve__C_d;
         let p5 = params.rig__valve__w;
@@ -469,48 +469,48 @@ impl Model {
         let p25 = params.rig__nozzle__g;
         let p27 = params.joint__k;
         let p28 = params.joint__c;
-        let v5: f64 = p11 / p13;
-        let v56: f64 = p12 / p13;
-        let v107: f64 = p22 * p25;
-        let v199: f64 = 1.0 / p21;
-        let v459: f64 = (2.0 / p6).sqrt() * (p4 * p5);
-        let v510: f64 = p13 * p10;
-        let v539: f64 = p13 * 0.5;
-        c[0] = p7 * p7;
-        c[1] = v107;
-        c[2] = -p8;
-        c[3] = v199;
-        c[4] = 1.0 + v199 * (p22 * (p23 * p23));
-        c[5] = p23 * v107;
-        c[6] = p28 * v199;
-        c[7] = -(1.0 / (1.0 / p27));
-        c[8] = -p1;
-        c[9] = -1.0 / p9;
-        c[10] = p13 / p11;
-        c[11] = v459;
-        c[12] = p13 / p12;
-        c[13] = p28 / p21;
-        c[14] = v510 / p11;
-        c[15] = v510 / p12;
-        c[16] = 1.0 / p17;
-        c[17] = 1.0 / p9;
-        c[18] = v539 / p11;
-        c[19] = v539 / p12;
-        c[20] = 0.5 / p14;
-        c[21] = 0.5 / p21;
-        c[22] = 0.5 / p22;
-        c[23] = p27 * 0.5;
-        c[24] = p24 * p14 / p21;
-        c[25] = 2.0 / v5;
-        c[26] = v459 / v5;
-        c[27] = p10 * p24 / p21;
-        c[28] = 2.0 / v56;
-        c[29] = v459 / v56;
-        c[30] = p24 * (p10 * (1.0 / v5));
-        c[31] = p24 * (1.0 / v56) / (1.0 / p10);
-        c[32] = p24 / (p21 * p17);
-        c[33] = p24 * p15 / p21;
-        c[34] = p14 / p21;
+        let v22: f64 = p4 * p5 * (2.0 / p6).sqrt();
+        let v112: f64 = p22 * p25;
+        let v117: f64 = p13 * p10;
+        let v152: f64 = 1.0 / p9;
+        let v176: f64 = p13 * 0.5;
+        let v313: f64 = p13 * 2.0;
+        let v322: f64 = p13 * v22;
+        let v409: f64 = p24 * v117;
+        c[0] = p13 / p11;
+        c[1] = v22;
+        c[2] = p7 * p7;
+        c[3] = 1.0 / p21;
+        c[4] = p13 / p12;
+        c[5] = p28 / p21;
+        c[6] = v112;
+        c[7] = v117 / p11;
+        c[8] = v117 / p12;
+        c[9] = 1.0 / p17;
+        c[10] = -p8;
+        c[11] = v152;
+        c[12] = v176 / p11;
+        c[13] = v176 / p12;
+        c[14] = 0.5 / p14;
+        c[15] = 0.5 / p21;
+        c[16] = 0.5 / p22;
+        c[17] = p27 * 0.5;
+        c[18] = p24 * p14 / p21;
+        c[19] = 1.0 + p23 * (p23 * p22 / p21);
+        c[20] = p23 * v112;
+        c[21] = v313 / p11;
+        c[22] = v322 / p11;
+        c[23] = p10 * p24 / p21;
+        c[24] = v313 / p12;
+        c[25] = v322 / p12;
+        c[26] = v409 / p11;
+        c[27] = v409 / p12;
+        c[28] = p24 / (p21 * p17);
+        c[29] = p24 * p15 / p21;
+        c[30] = p14 / p21;
+        c[31] = -p27;
+        c[32] = -p1;
+        c[33] = -v152;
     }
 }
 #[allow(
@@ -585,19 +585,19 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
+        let c1 = self.c[1];
         let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
+        let c7 = self.c[7];
+        let c8 = self.c[8];
+        let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
-        let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
-        let c24 = self.c[24];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -609,32 +609,32 @@ impl ::bg_runtime::Model for Model {
         let p16 = self.params.rig__act__F_c;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v97: f64 = s3.sin();
-        let v134: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v455: f64 = s0 * c10;
-        let v456: f64 = p2 - v455;
-        let v460: f64 = 0.0_f64.max(s4) * c11;
-        let v467: f64 = v455 - p3;
-        let v469: f64 = 0.0_f64.max(-s4) * c11;
-        let v477: f64 = s2 * c3;
-        let v478: f64 = v47 * v477;
-        let v479: f64 = p10 * v478;
-        let v482: f64 = s1 * c12;
-        let v483: f64 = p2 - v482;
-        let v490: f64 = v482 - p3;
-        dy[0] = v456 * v460 / (c0 + v456 * v456).sqrt().sqrt()
-            - v467 * v469 / (c0 + v467 * v467).sqrt().sqrt() - v479;
-        dy[1] = v479
-            + (v469 * v483 / (c0 + v483 * v483).sqrt().sqrt()
-                - v460 * v490 / (c0 + v490 * v490).sqrt().sqrt());
-        dy[2] = (v47
-            * (s0 * c14 - s1 * c15 + v477 * (p14 * (p24 * v97 * v477))
-                - (p15 * v478 + p16 * (v478 * c16).tanh()))
-            + (-(s3 * p27) - s2 * c13 - v97 * c5)) / (c4 + v47 * (v46 * c24));
-        dy[3] = v477;
-        dy[4] = (p8.min((p1 * (v134 - s3)).max(c2)) - s4) * c17;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v57: f64 = p10 * v56;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v72: f64 = v63 - p3;
+        let v102: f64 = s3.sin();
+        let v143: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        dy[0] = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt()
+            - v34 * v39 / (c2 + v34 * v34).sqrt().sqrt() - v57;
+        dy[1] = v57
+            + (v39 * v64 / (c2 + v64 * v64).sqrt().sqrt()
+                - v23 * v72 / (c2 + v72 * v72).sqrt().sqrt());
+        dy[2] = (v51
+            * (s0 * c7 - s1 * c8 + v55 * (p14 * (v55 * (p24 * v102)))
+                - (v56 * p15 + p16 * (v56 * c9).tanh()))
+            + (-(s3 * p27) - s2 * c5 - v102 * c20)) / (v51 * (v50 * c18) + c19);
+        dy[3] = v55;
+        dy[4] = (p8.min((p1 * (v143 - s3)).max(c10)) - s4) * c11;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -671,22 +671,22 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
+        let c1 = self.c[1];
         let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
-        let c6 = self.c[6];
         let c7 = self.c[7];
         let c8 = self.c[8];
         let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
-        let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
+        let c23 = self.c[23];
         let c24 = self.c[24];
         let c25 = self.c[25];
         let c26 = self.c[26];
@@ -697,7 +697,6 @@ impl ::bg_runtime::Model for Model {
         let c31 = self.c[31];
         let c32 = self.c[32];
         let c33 = self.c[33];
-        let c34 = self.c[34];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -709,79 +708,78 @@ impl ::bg_runtime::Model for Model {
         let p16 = self.params.rig__act__F_c;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let v12: f64 = 0.0_f64.max(s4);
-        let v31: f64 = -s4;
-        let v32: f64 = 0.0_f64.max(v31);
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v97: f64 = s3.sin();
-        let v134: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v136: f64 = p1 * (v134 - s3);
-        let v209: f64 = p24 * v97;
-        let v334: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v341: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v449: f64 = if c2 <= v136 { c8 } else { 0.0 };
-        let v451: f64 = if p8 <= v136.max(c2) { 0.0 } else { v449 };
-        let v455: f64 = s0 * c10;
-        let v456: f64 = p2 - v455;
-        let v460: f64 = v12 * c11;
-        let v464: f64 = (c0 + v456 * v456).sqrt();
-        let v465: f64 = v464.sqrt();
-        let v467: f64 = v455 - p3;
-        let v469: f64 = v32 * c11;
-        let v473: f64 = (c0 + v467 * v467).sqrt();
-        let v474: f64 = v473.sqrt();
-        let v477: f64 = s2 * c3;
-        let v478: f64 = v47 * v477;
-        let v482: f64 = s1 * c12;
-        let v483: f64 = p2 - v482;
-        let v487: f64 = (c0 + v483 * v483).sqrt();
-        let v488: f64 = v487.sqrt();
-        let v490: f64 = v482 - p3;
-        let v494: f64 = (c0 + v490 * v490).sqrt();
-        let v495: f64 = v494.sqrt();
-        let v520: f64 = (v478 * c16).tanh();
-        let v587: f64 = v46 * c24;
-        let v588: f64 = v209 * v477;
-        let v595: f64 = s0 * c14 - s1 * c15 + v477 * (p14 * v588)
-            - (p15 * v478 + p16 * v520);
-        let v597: f64 = c4 + v47 * v587;
-        let v653: f64 = v46 * c27;
-        let v655: f64 = p10 * v588;
-        let v657: f64 = v334 * c11;
-        let v661: f64 = v341 * c11;
-        let v712: f64 = 1.0 - v520 * v520;
-        let v720: f64 = v97 * c24;
-        vals[0] = v456 * c25 * (1.0 / (2.0 * v464)) * (1.0 / (2.0 * v465))
-            * (v456 * v460 / v465 / v465) - v12 * c26 / v465
-            - (v32 * c26 / v474
-                - v467 * c25 * (1.0 / (2.0 * v473)) * (1.0 / (2.0 * v474))
-                    * (v467 * v469 / v474 / v474));
-        vals[1] = -v653;
-        vals[2] = v655;
-        vals[3] = v456 * v661 / v465 - v467 * v657 / v474;
-        vals[4] = v483 * c28 * (1.0 / (2.0 * v487)) * (1.0 / (2.0 * v488))
-            * (v469 * v483 / v488 / v488) - v32 * c29 / v488
-            - (v12 * c29 / v495
-                - v490 * c28 * (1.0 / (2.0 * v494)) * (1.0 / (2.0 * v495))
-                    * (v460 * v490 / v495 / v495));
-        vals[5] = v653;
-        vals[6] = -v655;
-        vals[7] = v483 * v657 / v488 - v490 * v661 / v495;
-        vals[8] = v46 * c30 / v597;
-        vals[9] = -(v46 * c31 / v597);
-        vals[10] = (v47
-            * (v588 * c34 + v477 * v720 - (p16 * (v46 * c32 * v712) + v46 * c33)) - c6)
-            / v597;
-        vals[11] = (c7 - v46 * c5
-            + (v47
-                * (v477 * (p14 * v478) - (-(p15 * v588) - p16 * (v712 * (c16 * v588))))
-                - v209 * v595)) / v597
-            - (-(v209 * v587) - v47 * v720)
-                * ((v47 * v595 + (-(s3 * p27) - s2 * c13 - v97 * c5)) / v597 / v597);
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v13: f64 = 0.0_f64.max(s4);
+        let v23: f64 = v13 * c1;
+        let v30: f64 = (v8 * v8 + c2).sqrt();
+        let v31: f64 = v30.sqrt();
+        let v34: f64 = v7 - p3;
+        let v35: f64 = -s4;
+        let v36: f64 = 0.0_f64.max(v35);
+        let v39: f64 = c1 * v36;
+        let v43: f64 = (c2 + v34 * v34).sqrt();
+        let v44: f64 = v43.sqrt();
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v68: f64 = (c2 + v64 * v64).sqrt();
+        let v69: f64 = v68.sqrt();
+        let v72: f64 = v63 - p3;
+        let v76: f64 = (c2 + v72 * v72).sqrt();
+        let v77: f64 = v76.sqrt();
+        let v102: f64 = s3.sin();
+        let v133: f64 = (v56 * c9).tanh();
+        let v143: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        let v145: f64 = p1 * (v143 - s3);
+        let v232: f64 = v50 * c18;
+        let v233: f64 = p24 * v102;
+        let v235: f64 = v55 * v233;
+        let v279: f64 = s0 * c7 - s1 * c8 + v55 * (p14 * v235)
+            - (v56 * p15 + p16 * v133);
+        let v285: f64 = v51 * v232 + c19;
+        let v352: f64 = v50 * c23;
+        let v354: f64 = p10 * v235;
+        let v358: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v359: f64 = c1 * v358;
+        let v363: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v364: f64 = c1 * v363;
+        let v424: f64 = 1.0 - v133 * v133;
+        let v432: f64 = v102 * c18;
+        let v472: f64 = if c10 <= v145 { c32 } else { 0.0 };
+        let v474: f64 = if p8 <= v145.max(c10) { 0.0 } else { v472 };
+        vals[0] = v8 * c21 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
+            * (v8 * v23 / v31 / v31) - v13 * c22 / v31
+            - (v36 * c22 / v44
+                - v34 * c21 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
+                    * (v34 * v39 / v44 / v44));
+        vals[1] = -v352;
+        vals[2] = v354;
+        vals[3] = v8 * v364 / v31 - v34 * v359 / v44;
+        vals[4] = v64 * c24 * (1.0 / (2.0 * v68)) * (1.0 / (2.0 * v69))
+            * (v39 * v64 / v69 / v69) - v36 * c25 / v69
+            - (v13 * c25 / v77
+                - v72 * c24 * (1.0 / (2.0 * v76)) * (1.0 / (2.0 * v77))
+                    * (v23 * v72 / v77 / v77));
+        vals[5] = v352;
+        vals[6] = -v354;
+        vals[7] = v64 * v359 / v69 - v72 * v364 / v77;
+        vals[8] = v50 * c26 / v285;
+        vals[9] = -(v50 * c27 / v285);
+        vals[10] = (v51
+            * (v235 * c30 + v55 * v432 - (p16 * (v50 * c28 * v424) + v50 * c29)) - c5)
+            / v285;
+        vals[11] = (c31 - v50 * c20
+            + (v51 * (v55 * (v56 * p14) - (-(p15 * v235) - p16 * (v424 * (c9 * v235))))
+                - v233 * v279)) / v285
+            - (-(v232 * v233) - v51 * v432)
+                * ((v51 * v279 + (-(s3 * p27) - s2 * c5 - v102 * c20)) / v285 / v285);
         vals[12] = c3;
-        vals[13] = v451 * c17;
-        vals[14] = c9;
+        vals[13] = c11 * v474;
+        vals[14] = c33;
         Ok(true)
     }
     fn jacobian(
@@ -832,20 +830,20 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
+        let c0 = self.c[0];
         let c3 = self.c[3];
-        let c10 = self.c[10];
-        let c12 = self.c[12];
+        let c4 = self.c[4];
         let p0 = self.params.phi_step;
-        let v134: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v455: f64 = s0 * c10;
-        let v482: f64 = s1 * c12;
+        let v7: f64 = s0 * c0;
+        let v63: f64 = s1 * c4;
+        let v143: f64 = if 0.02 <= t { p0 } else { 0.0 };
         out[0] = s3;
         out[1] = s2 * c3;
-        out[2] = v455;
-        out[3] = v482;
+        out[2] = v7;
+        out[3] = v63;
         out[4] = s4;
-        out[5] = v134;
-        out[6] = v455 - v482;
+        out[5] = v143;
+        out[6] = v7 - v63;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -864,18 +862,18 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
-        let c10 = self.c[10];
-        let c11 = self.c[11];
+        let c4 = self.c[4];
+        let c5 = self.c[5];
+        let c6 = self.c[6];
+        let c9 = self.c[9];
         let c12 = self.c[12];
         let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
         let c16 = self.c[16];
-        let c18 = self.c[18];
-        let c19 = self.c[19];
-        let c20 = self.c[20];
-        let c21 = self.c[21];
-        let c22 = self.c[22];
-        let c23 = self.c[23];
+        let c17 = self.c[17];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
         let p14 = self.params.rig__act__m;
@@ -884,31 +882,31 @@ impl ::bg_runtime::Model for Model {
         let p22 = self.params.rig__nozzle__m_N;
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let v46: f64 = s3.cos();
-        let v455: f64 = s0 * c10;
-        let v456: f64 = p2 - v455;
-        let v460: f64 = 0.0_f64.max(s4) * c11;
-        let v466: f64 = v456 * v460 / (c0 + v456 * v456).sqrt().sqrt();
-        let v467: f64 = v455 - p3;
-        let v469: f64 = 0.0_f64.max(-s4) * c11;
-        let v475: f64 = v467 * v469 / (c0 + v467 * v467).sqrt().sqrt();
-        let v477: f64 = s2 * c3;
-        let v478: f64 = p24 * v46 * v477;
-        let v482: f64 = s1 * c12;
-        let v483: f64 = p2 - v482;
-        let v489: f64 = v469 * v483 / (c0 + v483 * v483).sqrt().sqrt();
-        let v490: f64 = v482 - p3;
-        let v496: f64 = v460 * v490 / (c0 + v490 * v490).sqrt().sqrt();
-        let v506: f64 = p22 * (v46 * p23 * v477);
-        let v507: f64 = p23 * s3.sin() * v477;
-        let v509: f64 = p22 * v507;
-        let v516: f64 = p14 * v478;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v32: f64 = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt();
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v45: f64 = v34 * v39 / (c2 + v34 * v34).sqrt().sqrt();
+        let v50: f64 = s3.cos();
+        let v55: f64 = s2 * c3;
+        let v56: f64 = p24 * v50 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v70: f64 = v39 * v64 / (c2 + v64 * v64).sqrt().sqrt();
+        let v72: f64 = v63 - p3;
+        let v78: f64 = v23 * v72 / (c2 + v72 * v72).sqrt().sqrt();
+        let v95: f64 = v55 * (v50 * p23) * p22;
+        let v105: f64 = v55 * (p23 * s3.sin());
+        let v107: f64 = p22 * v105;
+        let v124: f64 = v56 * p14;
         Some(::bg_runtime::Energy {
-            stored: s0 * s0 * c18 + s1 * s1 * c19 + v516 * v516 * c20 + s2 * s2 * c21
-                + v506 * v506 * c22 + c22 * (v509 * v509) + s3 * s3 * c23,
-            supplied: p2 * (v466 + v489) - p3 * (v475 + v496) - c1 * v507,
-            dissipated: v456 * v466 + v467 * v475 + v483 * v489 + v490 * v496
-                + v478 * (p15 * v478 + p16 * (v478 * c16).tanh()) + v477 * (s2 * c13),
+            stored: s0 * s0 * c12 + s1 * s1 * c13 + v124 * v124 * c14 + s2 * s2 * c15
+                + v95 * v95 * c16 + c16 * (v107 * v107) + s3 * s3 * c17,
+            supplied: p2 * (v32 + v70) - p3 * (v45 + v78) - v105 * c6,
+            dissipated: v8 * v32 + v34 * v45 + v64 * v70 + v72 * v78
+                + v56 * (v56 * p15 + p16 * (v56 * c9).tanh()) + v55 * (s2 * c5),
         })
     }
 }

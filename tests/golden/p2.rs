@@ -294,7 +294,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 34],
+    c: [f64; 33],
 }
 #[allow(
     clippy::approx_constant,
@@ -429,7 +429,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 34];
+        let mut c = [0.0_f64; 33];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -453,7 +453,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 34]) {
+    fn hoist(params: &Params, c: &mut [f64; 33]) {
         let p1 = params.rig__K_phi;
         let p4 = params.rig__valve__C_d;
         let p5 = params.rig__valve__w;
@@ -475,47 +475,47 @@ impl Model {
         let p25 = params.rig__nozzle__g;
         let p28 = params.joint__c;
         let p29 = params.joint__delta;
-        let v5: f64 = p11 / p13;
-        let v56: f64 = p12 / p13;
-        let v114: f64 = p22 * p25;
-        let v202: f64 = 1.0 / p21;
-        let v464: f64 = (2.0 / p6).sqrt() * (p4 * p5);
-        let v514: f64 = p13 * p10;
-        let v543: f64 = p13 * 0.5;
-        c[0] = p7 * p7;
-        c[1] = -p29;
-        c[2] = v114;
-        c[3] = -p8;
-        c[4] = v202;
-        c[5] = 1.0 + v202 * (p22 * (p23 * p23));
-        c[6] = p23 * v114;
-        c[7] = p28 * v202;
-        c[8] = -p1;
-        c[9] = -1.0 / p9;
-        c[10] = p13 / p11;
-        c[11] = v464;
-        c[12] = p13 / p12;
-        c[13] = p28 / p21;
-        c[14] = v514 / p11;
-        c[15] = v514 / p12;
-        c[16] = 1.0 / p17;
-        c[17] = 1.0 / p9;
-        c[18] = v543 / p11;
-        c[19] = v543 / p12;
-        c[20] = 0.5 / p14;
-        c[21] = 0.5 / p21;
-        c[22] = 0.5 / p22;
-        c[23] = p24 * p14 / p21;
-        c[24] = 2.0 / v5;
-        c[25] = v464 / v5;
-        c[26] = p10 * p24 / p21;
-        c[27] = 2.0 / v56;
-        c[28] = v464 / v56;
-        c[29] = p24 * (p10 * (1.0 / v5));
-        c[30] = p24 * (1.0 / v56) / (1.0 / p10);
-        c[31] = p24 / (p21 * p17);
-        c[32] = p24 * p15 / p21;
-        c[33] = p14 / p21;
+        let v22: f64 = p4 * p5 * (2.0 / p6).sqrt();
+        let v119: f64 = p22 * p25;
+        let v124: f64 = p13 * p10;
+        let v159: f64 = 1.0 / p9;
+        let v183: f64 = p13 * 0.5;
+        let v315: f64 = p13 * 2.0;
+        let v324: f64 = p13 * v22;
+        let v411: f64 = p24 * v124;
+        c[0] = p13 / p11;
+        c[1] = v22;
+        c[2] = p7 * p7;
+        c[3] = 1.0 / p21;
+        c[4] = p13 / p12;
+        c[5] = -p29;
+        c[6] = p28 / p21;
+        c[7] = v119;
+        c[8] = v124 / p11;
+        c[9] = v124 / p12;
+        c[10] = 1.0 / p17;
+        c[11] = -p8;
+        c[12] = v159;
+        c[13] = v183 / p11;
+        c[14] = v183 / p12;
+        c[15] = 0.5 / p14;
+        c[16] = 0.5 / p21;
+        c[17] = 0.5 / p22;
+        c[18] = p24 * p14 / p21;
+        c[19] = 1.0 + p23 * (p23 * p22 / p21);
+        c[20] = p23 * v119;
+        c[21] = v315 / p11;
+        c[22] = v324 / p11;
+        c[23] = p10 * p24 / p21;
+        c[24] = v315 / p12;
+        c[25] = v324 / p12;
+        c[26] = v411 / p11;
+        c[27] = v411 / p12;
+        c[28] = p24 / (p21 * p17);
+        c[29] = p24 * p15 / p21;
+        c[30] = p14 / p21;
+        c[31] = -p1;
+        c[32] = -v159;
     }
 }
 #[allow(
@@ -591,19 +591,19 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
+        let c8 = self.c[8];
+        let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
         let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
-        let c23 = self.c[23];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -616,34 +616,34 @@ impl ::bg_runtime::Model for Model {
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
         let p29 = self.params.joint__delta;
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v86: f64 = if s3 < c1 { s3 + p29 } else { 0.0 };
-        let v87: f64 = if p29 < s3 { s3 - p29 } else { v86 };
-        let v104: f64 = s3.sin();
-        let v141: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v460: f64 = s0 * c10;
-        let v461: f64 = p2 - v460;
-        let v465: f64 = 0.0_f64.max(s4) * c11;
-        let v472: f64 = v460 - p3;
-        let v474: f64 = 0.0_f64.max(-s4) * c11;
-        let v482: f64 = s2 * c4;
-        let v483: f64 = v47 * v482;
-        let v484: f64 = p10 * v483;
-        let v487: f64 = s1 * c12;
-        let v488: f64 = p2 - v487;
-        let v495: f64 = v487 - p3;
-        dy[0] = v461 * v465 / (c0 + v461 * v461).sqrt().sqrt()
-            - v472 * v474 / (c0 + v472 * v472).sqrt().sqrt() - v484;
-        dy[1] = v484
-            + (v474 * v488 / (c0 + v488 * v488).sqrt().sqrt()
-                - v465 * v495 / (c0 + v495 * v495).sqrt().sqrt());
-        dy[2] = (v47
-            * (s0 * c14 - s1 * c15 + v482 * (p14 * (p24 * v104 * v482))
-                - (p15 * v483 + p16 * (v483 * c16).tanh()))
-            + (-(p27 * v87) - s2 * c13 - v104 * c6)) / (c5 + v47 * (v46 * c23));
-        dy[3] = v482;
-        dy[4] = (p8.min((p1 * (v141 - s3)).max(c3)) - s4) * c17;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v57: f64 = p10 * v56;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v72: f64 = v63 - p3;
+        let v90: f64 = if s3 < c5 { s3 + p29 } else { 0.0 };
+        let v91: f64 = if p29 < s3 { s3 - p29 } else { v90 };
+        let v109: f64 = s3.sin();
+        let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        dy[0] = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt()
+            - v34 * v39 / (c2 + v34 * v34).sqrt().sqrt() - v57;
+        dy[1] = v57
+            + (v39 * v64 / (c2 + v64 * v64).sqrt().sqrt()
+                - v23 * v72 / (c2 + v72 * v72).sqrt().sqrt());
+        dy[2] = (v51
+            * (s0 * c8 - s1 * c9 + v55 * (p14 * (v55 * (p24 * v109)))
+                - (v56 * p15 + p16 * (v56 * c10).tanh()))
+            + (-(p27 * v91) - s2 * c6 - v109 * c20)) / (v51 * (v50 * c18) + c19);
+        dy[3] = v55;
+        dy[4] = (p8.min((p1 * (v150 - s3)).max(c11)) - s4) * c12;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -681,21 +681,21 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
-        let c7 = self.c[7];
         let c8 = self.c[8];
         let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
         let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
         let c23 = self.c[23];
         let c24 = self.c[24];
         let c25 = self.c[25];
@@ -706,7 +706,6 @@ impl ::bg_runtime::Model for Model {
         let c30 = self.c[30];
         let c31 = self.c[31];
         let c32 = self.c[32];
-        let c33 = self.c[33];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -719,85 +718,84 @@ impl ::bg_runtime::Model for Model {
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
         let p29 = self.params.joint__delta;
-        let v12: f64 = 0.0_f64.max(s4);
-        let v31: f64 = -s4;
-        let v32: f64 = 0.0_f64.max(v31);
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v82: f64 = bg_lt(p29, s3);
-        let v83: f64 = bg_lt(s3, c1);
-        let v86: f64 = if v83 != 0.0 { s3 + p29 } else { 0.0 };
-        let v87: f64 = if v82 != 0.0 { s3 - p29 } else { v86 };
-        let v104: f64 = s3.sin();
-        let v141: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v143: f64 = p1 * (v141 - s3);
-        let v212: f64 = p24 * v104;
-        let v336: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v343: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v427: f64 = if v83 != 0.0 { 1.0 } else { 0.0 };
-        let v428: f64 = if v82 != 0.0 { 1.0 } else { v427 };
-        let v454: f64 = if c3 <= v143 { c8 } else { 0.0 };
-        let v456: f64 = if p8 <= v143.max(c3) { 0.0 } else { v454 };
-        let v460: f64 = s0 * c10;
-        let v461: f64 = p2 - v460;
-        let v465: f64 = v12 * c11;
-        let v469: f64 = (c0 + v461 * v461).sqrt();
-        let v470: f64 = v469.sqrt();
-        let v472: f64 = v460 - p3;
-        let v474: f64 = v32 * c11;
-        let v478: f64 = (c0 + v472 * v472).sqrt();
-        let v479: f64 = v478.sqrt();
-        let v482: f64 = s2 * c4;
-        let v483: f64 = v47 * v482;
-        let v487: f64 = s1 * c12;
-        let v488: f64 = p2 - v487;
-        let v492: f64 = (c0 + v488 * v488).sqrt();
-        let v493: f64 = v492.sqrt();
-        let v495: f64 = v487 - p3;
-        let v499: f64 = (c0 + v495 * v495).sqrt();
-        let v500: f64 = v499.sqrt();
-        let v524: f64 = (v483 * c16).tanh();
-        let v587: f64 = v46 * c23;
-        let v588: f64 = v212 * v482;
-        let v595: f64 = s0 * c14 - s1 * c15 + v482 * (p14 * v588)
-            - (p15 * v483 + p16 * v524);
-        let v597: f64 = c5 + v47 * v587;
-        let v652: f64 = v46 * c26;
-        let v654: f64 = p10 * v588;
-        let v656: f64 = v336 * c11;
-        let v660: f64 = v343 * c11;
-        let v711: f64 = 1.0 - v524 * v524;
-        let v719: f64 = v104 * c23;
-        vals[0] = v461 * c24 * (1.0 / (2.0 * v469)) * (1.0 / (2.0 * v470))
-            * (v461 * v465 / v470 / v470) - v12 * c25 / v470
-            - (v32 * c25 / v479
-                - v472 * c24 * (1.0 / (2.0 * v478)) * (1.0 / (2.0 * v479))
-                    * (v472 * v474 / v479 / v479));
-        vals[1] = -v652;
-        vals[2] = v654;
-        vals[3] = v461 * v660 / v470 - v472 * v656 / v479;
-        vals[4] = v488 * c27 * (1.0 / (2.0 * v492)) * (1.0 / (2.0 * v493))
-            * (v474 * v488 / v493 / v493) - v32 * c28 / v493
-            - (v12 * c28 / v500
-                - v495 * c27 * (1.0 / (2.0 * v499)) * (1.0 / (2.0 * v500))
-                    * (v465 * v495 / v500 / v500));
-        vals[5] = v652;
-        vals[6] = -v654;
-        vals[7] = v488 * v656 / v493 - v495 * v660 / v500;
-        vals[8] = v46 * c29 / v597;
-        vals[9] = -(v46 * c30 / v597);
-        vals[10] = (v47
-            * (v588 * c33 + v482 * v719 - (p16 * (v46 * c31 * v711) + v46 * c32)) - c7)
-            / v597;
-        vals[11] = (-(p27 * v428) - v46 * c6
-            + (v47
-                * (v482 * (p14 * v483) - (-(p15 * v588) - p16 * (v711 * (c16 * v588))))
-                - v212 * v595)) / v597
-            - (-(v212 * v587) - v47 * v719)
-                * ((v47 * v595 + (-(p27 * v87) - s2 * c13 - v104 * c6)) / v597 / v597);
-        vals[12] = c4;
-        vals[13] = v456 * c17;
-        vals[14] = c9;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v13: f64 = 0.0_f64.max(s4);
+        let v23: f64 = v13 * c1;
+        let v30: f64 = (v8 * v8 + c2).sqrt();
+        let v31: f64 = v30.sqrt();
+        let v34: f64 = v7 - p3;
+        let v35: f64 = -s4;
+        let v36: f64 = 0.0_f64.max(v35);
+        let v39: f64 = c1 * v36;
+        let v43: f64 = (c2 + v34 * v34).sqrt();
+        let v44: f64 = v43.sqrt();
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v68: f64 = (c2 + v64 * v64).sqrt();
+        let v69: f64 = v68.sqrt();
+        let v72: f64 = v63 - p3;
+        let v76: f64 = (c2 + v72 * v72).sqrt();
+        let v77: f64 = v76.sqrt();
+        let v86: f64 = bg_lt(p29, s3);
+        let v87: f64 = bg_lt(s3, c5);
+        let v90: f64 = if v87 != 0.0 { s3 + p29 } else { 0.0 };
+        let v91: f64 = if v86 != 0.0 { s3 - p29 } else { v90 };
+        let v109: f64 = s3.sin();
+        let v140: f64 = (v56 * c10).tanh();
+        let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        let v152: f64 = p1 * (v150 - s3);
+        let v234: f64 = v50 * c18;
+        let v235: f64 = p24 * v109;
+        let v237: f64 = v55 * v235;
+        let v281: f64 = s0 * c8 - s1 * c9 + v55 * (p14 * v237)
+            - (v56 * p15 + p16 * v140);
+        let v287: f64 = v51 * v234 + c19;
+        let v354: f64 = v50 * c23;
+        let v356: f64 = p10 * v237;
+        let v360: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v361: f64 = c1 * v360;
+        let v365: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v366: f64 = c1 * v365;
+        let v426: f64 = 1.0 - v140 * v140;
+        let v434: f64 = v109 * c18;
+        let v450: f64 = if v87 != 0.0 { 1.0 } else { 0.0 };
+        let v451: f64 = if v86 != 0.0 { 1.0 } else { v450 };
+        let v477: f64 = if c11 <= v152 { c31 } else { 0.0 };
+        let v479: f64 = if p8 <= v152.max(c11) { 0.0 } else { v477 };
+        vals[0] = v8 * c21 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
+            * (v8 * v23 / v31 / v31) - v13 * c22 / v31
+            - (v36 * c22 / v44
+                - v34 * c21 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
+                    * (v34 * v39 / v44 / v44));
+        vals[1] = -v354;
+        vals[2] = v356;
+        vals[3] = v8 * v366 / v31 - v34 * v361 / v44;
+        vals[4] = v64 * c24 * (1.0 / (2.0 * v68)) * (1.0 / (2.0 * v69))
+            * (v39 * v64 / v69 / v69) - v36 * c25 / v69
+            - (v13 * c25 / v77
+                - v72 * c24 * (1.0 / (2.0 * v76)) * (1.0 / (2.0 * v77))
+                    * (v23 * v72 / v77 / v77));
+        vals[5] = v354;
+        vals[6] = -v356;
+        vals[7] = v64 * v361 / v69 - v72 * v366 / v77;
+        vals[8] = v50 * c26 / v287;
+        vals[9] = -(v50 * c27 / v287);
+        vals[10] = (v51
+            * (v237 * c30 + v55 * v434 - (p16 * (v50 * c28 * v426) + v50 * c29)) - c6)
+            / v287;
+        vals[11] = (-(p27 * v451) - v50 * c20
+            + (v51 * (v55 * (v56 * p14) - (-(p15 * v237) - p16 * (v426 * (c10 * v237))))
+                - v235 * v281)) / v287
+            - (-(v234 * v235) - v51 * v434)
+                * ((v51 * v281 + (-(p27 * v91) - s2 * c6 - v109 * c20)) / v287 / v287);
+        vals[12] = c3;
+        vals[13] = c12 * v479;
+        vals[14] = c32;
         Ok(true)
     }
     fn jacobian(
@@ -848,20 +846,20 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
+        let c0 = self.c[0];
+        let c3 = self.c[3];
         let c4 = self.c[4];
-        let c10 = self.c[10];
-        let c12 = self.c[12];
         let p0 = self.params.phi_step;
-        let v141: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v460: f64 = s0 * c10;
-        let v487: f64 = s1 * c12;
+        let v7: f64 = s0 * c0;
+        let v63: f64 = s1 * c4;
+        let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
         out[0] = s3;
-        out[1] = s2 * c4;
-        out[2] = v460;
-        out[3] = v487;
+        out[1] = s2 * c3;
+        out[2] = v7;
+        out[3] = v63;
         out[4] = s4;
-        out[5] = v141;
-        out[6] = v460 - v487;
+        out[5] = v150;
+        out[6] = v7 - v63;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -879,18 +877,18 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
+        let c1 = self.c[1];
         let c2 = self.c[2];
+        let c3 = self.c[3];
         let c4 = self.c[4];
+        let c6 = self.c[6];
+        let c7 = self.c[7];
         let c10 = self.c[10];
-        let c11 = self.c[11];
-        let c12 = self.c[12];
         let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
         let c16 = self.c[16];
-        let c18 = self.c[18];
-        let c19 = self.c[19];
-        let c20 = self.c[20];
-        let c21 = self.c[21];
-        let c22 = self.c[22];
+        let c17 = self.c[17];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
         let p14 = self.params.rig__act__m;
@@ -899,31 +897,31 @@ impl ::bg_runtime::Model for Model {
         let p22 = self.params.rig__nozzle__m_N;
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let v46: f64 = s3.cos();
-        let v460: f64 = s0 * c10;
-        let v461: f64 = p2 - v460;
-        let v465: f64 = 0.0_f64.max(s4) * c11;
-        let v471: f64 = v461 * v465 / (c0 + v461 * v461).sqrt().sqrt();
-        let v472: f64 = v460 - p3;
-        let v474: f64 = 0.0_f64.max(-s4) * c11;
-        let v480: f64 = v472 * v474 / (c0 + v472 * v472).sqrt().sqrt();
-        let v482: f64 = s2 * c4;
-        let v483: f64 = p24 * v46 * v482;
-        let v487: f64 = s1 * c12;
-        let v488: f64 = p2 - v487;
-        let v494: f64 = v474 * v488 / (c0 + v488 * v488).sqrt().sqrt();
-        let v495: f64 = v487 - p3;
-        let v501: f64 = v465 * v495 / (c0 + v495 * v495).sqrt().sqrt();
-        let v510: f64 = p22 * (v46 * p23 * v482);
-        let v511: f64 = p23 * s3.sin() * v482;
-        let v513: f64 = p22 * v511;
-        let v520: f64 = p14 * v483;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v32: f64 = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt();
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v45: f64 = v34 * v39 / (c2 + v34 * v34).sqrt().sqrt();
+        let v50: f64 = s3.cos();
+        let v55: f64 = s2 * c3;
+        let v56: f64 = p24 * v50 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v70: f64 = v39 * v64 / (c2 + v64 * v64).sqrt().sqrt();
+        let v72: f64 = v63 - p3;
+        let v78: f64 = v23 * v72 / (c2 + v72 * v72).sqrt().sqrt();
+        let v102: f64 = v55 * (v50 * p23) * p22;
+        let v112: f64 = v55 * (p23 * s3.sin());
+        let v114: f64 = p22 * v112;
+        let v131: f64 = v56 * p14;
         Some(::bg_runtime::Energy {
-            stored: s0 * s0 * c18 + s1 * s1 * c19 + v520 * v520 * c20 + s2 * s2 * c21
-                + v510 * v510 * c22 + c22 * (v513 * v513),
-            supplied: p2 * (v471 + v494) - p3 * (v480 + v501) - c2 * v511,
-            dissipated: v461 * v471 + v472 * v480 + v488 * v494 + v495 * v501
-                + v483 * (p15 * v483 + p16 * (v483 * c16).tanh()) + v482 * (s2 * c13),
+            stored: s0 * s0 * c13 + s1 * s1 * c14 + v131 * v131 * c15 + s2 * s2 * c16
+                + v102 * v102 * c17 + c17 * (v114 * v114),
+            supplied: p2 * (v32 + v70) - p3 * (v45 + v78) - v112 * c7,
+            dissipated: v8 * v32 + v34 * v45 + v64 * v70 + v72 * v78
+                + v56 * (v56 * p15 + p16 * (v56 * c10).tanh()) + v55 * (s2 * c6),
         })
     }
 }

@@ -294,7 +294,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 34],
+    c: [f64; 33],
 }
 #[allow(
     clippy::approx_constant,
@@ -429,7 +429,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 34];
+        let mut c = [0.0_f64; 33];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -453,7 +453,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 34]) {
+    fn hoist(params: &Params, c: &mut [f64; 33]) {
         let p1 = params.rig__K_phi;
         let p4 = params.rig__valve__C_d;
         let p5 = params.rig__valve__w;
@@ -475,47 +475,47 @@ impl Model {
         let p25 = params.rig__nozzle__g;
         let p28 = params.joint__c;
         let p29 = params.joint__tau_max;
-        let v5: f64 = p11 / p13;
-        let v56: f64 = p12 / p13;
-        let v110: f64 = p22 * p25;
-        let v198: f64 = 1.0 / p21;
-        let v461: f64 = (2.0 / p6).sqrt() * (p4 * p5);
-        let v511: f64 = p13 * p10;
-        let v540: f64 = p13 * 0.5;
-        c[0] = p7 * p7;
-        c[1] = -p29;
-        c[2] = v110;
-        c[3] = -p8;
-        c[4] = v198;
-        c[5] = 1.0 + v198 * (p22 * (p23 * p23));
-        c[6] = p23 * v110;
-        c[7] = p28 * v198;
-        c[8] = -p1;
-        c[9] = -1.0 / p9;
-        c[10] = p13 / p11;
-        c[11] = v461;
-        c[12] = p13 / p12;
-        c[13] = p28 / p21;
-        c[14] = v511 / p11;
-        c[15] = v511 / p12;
-        c[16] = 1.0 / p17;
-        c[17] = 1.0 / p9;
-        c[18] = v540 / p11;
-        c[19] = v540 / p12;
-        c[20] = 0.5 / p14;
-        c[21] = 0.5 / p21;
-        c[22] = 0.5 / p22;
-        c[23] = p24 * p14 / p21;
-        c[24] = 2.0 / v5;
-        c[25] = v461 / v5;
-        c[26] = p10 * p24 / p21;
-        c[27] = 2.0 / v56;
-        c[28] = v461 / v56;
-        c[29] = p24 * (p10 * (1.0 / v5));
-        c[30] = p24 * (1.0 / v56) / (1.0 / p10);
-        c[31] = p24 / (p21 * p17);
-        c[32] = p24 * p15 / p21;
-        c[33] = p14 / p21;
+        let v22: f64 = p4 * p5 * (2.0 / p6).sqrt();
+        let v115: f64 = p22 * p25;
+        let v120: f64 = p13 * p10;
+        let v155: f64 = 1.0 / p9;
+        let v179: f64 = p13 * 0.5;
+        let v311: f64 = p13 * 2.0;
+        let v320: f64 = p13 * v22;
+        let v407: f64 = p24 * v120;
+        c[0] = p13 / p11;
+        c[1] = v22;
+        c[2] = p7 * p7;
+        c[3] = 1.0 / p21;
+        c[4] = p13 / p12;
+        c[5] = -p29;
+        c[6] = p28 / p21;
+        c[7] = v115;
+        c[8] = v120 / p11;
+        c[9] = v120 / p12;
+        c[10] = 1.0 / p17;
+        c[11] = -p8;
+        c[12] = v155;
+        c[13] = v179 / p11;
+        c[14] = v179 / p12;
+        c[15] = 0.5 / p14;
+        c[16] = 0.5 / p21;
+        c[17] = 0.5 / p22;
+        c[18] = p24 * p14 / p21;
+        c[19] = 1.0 + p23 * (p23 * p22 / p21);
+        c[20] = p23 * v115;
+        c[21] = v311 / p11;
+        c[22] = v320 / p11;
+        c[23] = p10 * p24 / p21;
+        c[24] = v311 / p12;
+        c[25] = v320 / p12;
+        c[26] = v407 / p11;
+        c[27] = v407 / p12;
+        c[28] = p24 / (p21 * p17);
+        c[29] = p24 * p15 / p21;
+        c[30] = p14 / p21;
+        c[31] = -p1;
+        c[32] = -v155;
     }
 }
 #[allow(
@@ -591,19 +591,19 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
+        let c8 = self.c[8];
+        let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
         let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
-        let c23 = self.c[23];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -616,33 +616,33 @@ impl ::bg_runtime::Model for Model {
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
         let p29 = self.params.joint__tau_max;
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v100: f64 = s3.sin();
-        let v137: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v457: f64 = s0 * c10;
-        let v458: f64 = p2 - v457;
-        let v462: f64 = 0.0_f64.max(s4) * c11;
-        let v469: f64 = v457 - p3;
-        let v471: f64 = 0.0_f64.max(-s4) * c11;
-        let v479: f64 = s2 * c4;
-        let v480: f64 = v47 * v479;
-        let v481: f64 = p10 * v480;
-        let v484: f64 = s1 * c12;
-        let v485: f64 = p2 - v484;
-        let v492: f64 = v484 - p3;
-        dy[0] = v458 * v462 / (c0 + v458 * v458).sqrt().sqrt()
-            - v469 * v471 / (c0 + v469 * v469).sqrt().sqrt() - v481;
-        dy[1] = v481
-            + (v471 * v485 / (c0 + v485 * v485).sqrt().sqrt()
-                - v462 * v492 / (c0 + v492 * v492).sqrt().sqrt());
-        dy[2] = (v47
-            * (s0 * c14 - s1 * c15 + v479 * (p14 * (p24 * v100 * v479))
-                - (p15 * v480 + p16 * (v480 * c16).tanh()))
-            + (-p29.min((s3 * p27).max(c1)) - s2 * c13 - v100 * c6))
-            / (c5 + v47 * (v46 * c23));
-        dy[3] = v479;
-        dy[4] = (p8.min((p1 * (v137 - s3)).max(c3)) - s4) * c17;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v57: f64 = p10 * v56;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v72: f64 = v63 - p3;
+        let v105: f64 = s3.sin();
+        let v146: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        dy[0] = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt()
+            - v34 * v39 / (c2 + v34 * v34).sqrt().sqrt() - v57;
+        dy[1] = v57
+            + (v39 * v64 / (c2 + v64 * v64).sqrt().sqrt()
+                - v23 * v72 / (c2 + v72 * v72).sqrt().sqrt());
+        dy[2] = (v51
+            * (s0 * c8 - s1 * c9 + v55 * (p14 * (v55 * (p24 * v105)))
+                - (v56 * p15 + p16 * (v56 * c10).tanh()))
+            + (-p29.min((s3 * p27).max(c5)) - s2 * c6 - v105 * c20))
+            / (v51 * (v50 * c18) + c19);
+        dy[3] = v55;
+        dy[4] = (p8.min((p1 * (v146 - s3)).max(c11)) - s4) * c12;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -680,21 +680,21 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
-        let c7 = self.c[7];
         let c8 = self.c[8];
         let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
         let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
         let c23 = self.c[23];
         let c24 = self.c[24];
         let c25 = self.c[25];
@@ -705,7 +705,6 @@ impl ::bg_runtime::Model for Model {
         let c30 = self.c[30];
         let c31 = self.c[31];
         let c32 = self.c[32];
-        let c33 = self.c[33];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -718,83 +717,82 @@ impl ::bg_runtime::Model for Model {
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
         let p29 = self.params.joint__tau_max;
-        let v12: f64 = 0.0_f64.max(s4);
-        let v31: f64 = -s4;
-        let v32: f64 = 0.0_f64.max(v31);
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v80: f64 = s3 * p27;
-        let v83: f64 = v80.max(c1);
-        let v100: f64 = s3.sin();
-        let v137: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v139: f64 = p1 * (v137 - s3);
-        let v208: f64 = p24 * v100;
-        let v332: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v339: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v424: f64 = if c1 <= v80 { p27 } else { 0.0 };
-        let v426: f64 = if p29 <= v83 { 0.0 } else { v424 };
-        let v451: f64 = if c3 <= v139 { c8 } else { 0.0 };
-        let v453: f64 = if p8 <= v139.max(c3) { 0.0 } else { v451 };
-        let v457: f64 = s0 * c10;
-        let v458: f64 = p2 - v457;
-        let v462: f64 = v12 * c11;
-        let v466: f64 = (c0 + v458 * v458).sqrt();
-        let v467: f64 = v466.sqrt();
-        let v469: f64 = v457 - p3;
-        let v471: f64 = v32 * c11;
-        let v475: f64 = (c0 + v469 * v469).sqrt();
-        let v476: f64 = v475.sqrt();
-        let v479: f64 = s2 * c4;
-        let v480: f64 = v47 * v479;
-        let v484: f64 = s1 * c12;
-        let v485: f64 = p2 - v484;
-        let v489: f64 = (c0 + v485 * v485).sqrt();
-        let v490: f64 = v489.sqrt();
-        let v492: f64 = v484 - p3;
-        let v496: f64 = (c0 + v492 * v492).sqrt();
-        let v497: f64 = v496.sqrt();
-        let v521: f64 = (v480 * c16).tanh();
-        let v584: f64 = v46 * c23;
-        let v585: f64 = v208 * v479;
-        let v592: f64 = s0 * c14 - s1 * c15 + v479 * (p14 * v585)
-            - (p15 * v480 + p16 * v521);
-        let v594: f64 = c5 + v47 * v584;
-        let v649: f64 = v46 * c26;
-        let v651: f64 = p10 * v585;
-        let v653: f64 = v332 * c11;
-        let v657: f64 = v339 * c11;
-        let v708: f64 = 1.0 - v521 * v521;
-        let v716: f64 = v100 * c23;
-        vals[0] = v458 * c24 * (1.0 / (2.0 * v466)) * (1.0 / (2.0 * v467))
-            * (v458 * v462 / v467 / v467) - v12 * c25 / v467
-            - (v32 * c25 / v476
-                - v469 * c24 * (1.0 / (2.0 * v475)) * (1.0 / (2.0 * v476))
-                    * (v469 * v471 / v476 / v476));
-        vals[1] = -v649;
-        vals[2] = v651;
-        vals[3] = v458 * v657 / v467 - v469 * v653 / v476;
-        vals[4] = v485 * c27 * (1.0 / (2.0 * v489)) * (1.0 / (2.0 * v490))
-            * (v471 * v485 / v490 / v490) - v32 * c28 / v490
-            - (v12 * c28 / v497
-                - v492 * c27 * (1.0 / (2.0 * v496)) * (1.0 / (2.0 * v497))
-                    * (v462 * v492 / v497 / v497));
-        vals[5] = v649;
-        vals[6] = -v651;
-        vals[7] = v485 * v653 / v490 - v492 * v657 / v497;
-        vals[8] = v46 * c29 / v594;
-        vals[9] = -(v46 * c30 / v594);
-        vals[10] = (v47
-            * (v585 * c33 + v479 * v716 - (p16 * (v46 * c31 * v708) + v46 * c32)) - c7)
-            / v594;
-        vals[11] = (-v426 - v46 * c6
-            + (v47
-                * (v479 * (p14 * v480) - (-(p15 * v585) - p16 * (v708 * (c16 * v585))))
-                - v208 * v592)) / v594
-            - (-(v208 * v584) - v47 * v716)
-                * ((v47 * v592 + (-p29.min(v83) - s2 * c13 - v100 * c6)) / v594 / v594);
-        vals[12] = c4;
-        vals[13] = v453 * c17;
-        vals[14] = c9;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v13: f64 = 0.0_f64.max(s4);
+        let v23: f64 = v13 * c1;
+        let v30: f64 = (v8 * v8 + c2).sqrt();
+        let v31: f64 = v30.sqrt();
+        let v34: f64 = v7 - p3;
+        let v35: f64 = -s4;
+        let v36: f64 = 0.0_f64.max(v35);
+        let v39: f64 = c1 * v36;
+        let v43: f64 = (c2 + v34 * v34).sqrt();
+        let v44: f64 = v43.sqrt();
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v68: f64 = (c2 + v64 * v64).sqrt();
+        let v69: f64 = v68.sqrt();
+        let v72: f64 = v63 - p3;
+        let v76: f64 = (c2 + v72 * v72).sqrt();
+        let v77: f64 = v76.sqrt();
+        let v84: f64 = s3 * p27;
+        let v87: f64 = v84.max(c5);
+        let v105: f64 = s3.sin();
+        let v136: f64 = (v56 * c10).tanh();
+        let v146: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        let v148: f64 = p1 * (v146 - s3);
+        let v230: f64 = v50 * c18;
+        let v231: f64 = p24 * v105;
+        let v233: f64 = v55 * v231;
+        let v277: f64 = s0 * c8 - s1 * c9 + v55 * (p14 * v233)
+            - (v56 * p15 + p16 * v136);
+        let v283: f64 = v51 * v230 + c19;
+        let v350: f64 = v50 * c23;
+        let v352: f64 = p10 * v233;
+        let v356: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v357: f64 = c1 * v356;
+        let v361: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v362: f64 = c1 * v361;
+        let v422: f64 = 1.0 - v136 * v136;
+        let v430: f64 = v105 * c18;
+        let v447: f64 = if c5 <= v84 { p27 } else { 0.0 };
+        let v449: f64 = if p29 <= v87 { 0.0 } else { v447 };
+        let v474: f64 = if c11 <= v148 { c31 } else { 0.0 };
+        let v476: f64 = if p8 <= v148.max(c11) { 0.0 } else { v474 };
+        vals[0] = v8 * c21 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
+            * (v8 * v23 / v31 / v31) - v13 * c22 / v31
+            - (v36 * c22 / v44
+                - v34 * c21 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
+                    * (v34 * v39 / v44 / v44));
+        vals[1] = -v350;
+        vals[2] = v352;
+        vals[3] = v8 * v362 / v31 - v34 * v357 / v44;
+        vals[4] = v64 * c24 * (1.0 / (2.0 * v68)) * (1.0 / (2.0 * v69))
+            * (v39 * v64 / v69 / v69) - v36 * c25 / v69
+            - (v13 * c25 / v77
+                - v72 * c24 * (1.0 / (2.0 * v76)) * (1.0 / (2.0 * v77))
+                    * (v23 * v72 / v77 / v77));
+        vals[5] = v350;
+        vals[6] = -v352;
+        vals[7] = v64 * v357 / v69 - v72 * v362 / v77;
+        vals[8] = v50 * c26 / v283;
+        vals[9] = -(v50 * c27 / v283);
+        vals[10] = (v51
+            * (v233 * c30 + v55 * v430 - (p16 * (v50 * c28 * v422) + v50 * c29)) - c6)
+            / v283;
+        vals[11] = (-v449 - v50 * c20
+            + (v51 * (v55 * (v56 * p14) - (-(p15 * v233) - p16 * (v422 * (c10 * v233))))
+                - v231 * v277)) / v283
+            - (-(v230 * v231) - v51 * v430)
+                * ((v51 * v277 + (-p29.min(v87) - s2 * c6 - v105 * c20)) / v283 / v283);
+        vals[12] = c3;
+        vals[13] = c12 * v476;
+        vals[14] = c32;
         Ok(true)
     }
     fn jacobian(
@@ -845,20 +843,20 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
+        let c0 = self.c[0];
+        let c3 = self.c[3];
         let c4 = self.c[4];
-        let c10 = self.c[10];
-        let c12 = self.c[12];
         let p0 = self.params.phi_step;
-        let v137: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v457: f64 = s0 * c10;
-        let v484: f64 = s1 * c12;
+        let v7: f64 = s0 * c0;
+        let v63: f64 = s1 * c4;
+        let v146: f64 = if 0.02 <= t { p0 } else { 0.0 };
         out[0] = s3;
-        out[1] = s2 * c4;
-        out[2] = v457;
-        out[3] = v484;
+        out[1] = s2 * c3;
+        out[2] = v7;
+        out[3] = v63;
         out[4] = s4;
-        out[5] = v137;
-        out[6] = v457 - v484;
+        out[5] = v146;
+        out[6] = v7 - v63;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -876,18 +874,18 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
+        let c1 = self.c[1];
         let c2 = self.c[2];
+        let c3 = self.c[3];
         let c4 = self.c[4];
+        let c6 = self.c[6];
+        let c7 = self.c[7];
         let c10 = self.c[10];
-        let c11 = self.c[11];
-        let c12 = self.c[12];
         let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
         let c16 = self.c[16];
-        let c18 = self.c[18];
-        let c19 = self.c[19];
-        let c20 = self.c[20];
-        let c21 = self.c[21];
-        let c22 = self.c[22];
+        let c17 = self.c[17];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
         let p14 = self.params.rig__act__m;
@@ -896,31 +894,31 @@ impl ::bg_runtime::Model for Model {
         let p22 = self.params.rig__nozzle__m_N;
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let v46: f64 = s3.cos();
-        let v457: f64 = s0 * c10;
-        let v458: f64 = p2 - v457;
-        let v462: f64 = 0.0_f64.max(s4) * c11;
-        let v468: f64 = v458 * v462 / (c0 + v458 * v458).sqrt().sqrt();
-        let v469: f64 = v457 - p3;
-        let v471: f64 = 0.0_f64.max(-s4) * c11;
-        let v477: f64 = v469 * v471 / (c0 + v469 * v469).sqrt().sqrt();
-        let v479: f64 = s2 * c4;
-        let v480: f64 = p24 * v46 * v479;
-        let v484: f64 = s1 * c12;
-        let v485: f64 = p2 - v484;
-        let v491: f64 = v471 * v485 / (c0 + v485 * v485).sqrt().sqrt();
-        let v492: f64 = v484 - p3;
-        let v498: f64 = v462 * v492 / (c0 + v492 * v492).sqrt().sqrt();
-        let v507: f64 = p22 * (v46 * p23 * v479);
-        let v508: f64 = p23 * s3.sin() * v479;
-        let v510: f64 = p22 * v508;
-        let v517: f64 = p14 * v480;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v32: f64 = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt();
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v45: f64 = v34 * v39 / (c2 + v34 * v34).sqrt().sqrt();
+        let v50: f64 = s3.cos();
+        let v55: f64 = s2 * c3;
+        let v56: f64 = p24 * v50 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v70: f64 = v39 * v64 / (c2 + v64 * v64).sqrt().sqrt();
+        let v72: f64 = v63 - p3;
+        let v78: f64 = v23 * v72 / (c2 + v72 * v72).sqrt().sqrt();
+        let v98: f64 = v55 * (v50 * p23) * p22;
+        let v108: f64 = v55 * (p23 * s3.sin());
+        let v110: f64 = p22 * v108;
+        let v127: f64 = v56 * p14;
         Some(::bg_runtime::Energy {
-            stored: s0 * s0 * c18 + s1 * s1 * c19 + v517 * v517 * c20 + s2 * s2 * c21
-                + v507 * v507 * c22 + c22 * (v510 * v510),
-            supplied: p2 * (v468 + v491) - p3 * (v477 + v498) - c2 * v508,
-            dissipated: v458 * v468 + v469 * v477 + v485 * v491 + v492 * v498
-                + v480 * (p15 * v480 + p16 * (v480 * c16).tanh()) + v479 * (s2 * c13),
+            stored: s0 * s0 * c13 + s1 * s1 * c14 + v127 * v127 * c15 + s2 * s2 * c16
+                + v98 * v98 * c17 + c17 * (v110 * v110),
+            supplied: p2 * (v32 + v70) - p3 * (v45 + v78) - v108 * c7,
+            dissipated: v8 * v32 + v34 * v45 + v64 * v70 + v72 * v78
+                + v56 * (v56 * p15 + p16 * (v56 * c10).tanh()) + v55 * (s2 * c6),
         })
     }
 }

@@ -306,7 +306,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 37],
+    c: [f64; 36],
 }
 #[allow(
     clippy::approx_constant,
@@ -441,7 +441,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 37];
+        let mut c = [0.0_f64; 36];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -465,7 +465,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 37]) {
+    fn hoist(params: &Params, c: &mut [f64; 36]) {
         let p1 = params.rig__K_phi;
         let p4 = params.rig__valve__C_d;
         let p5 = params.rig__valve__w;
@@ -489,50 +489,51 @@ impl Model {
         let p28 = params.joint__c;
         let p29 = params.joint__phi_s;
         let p31 = params.joint__c_s;
-        let v5: f64 = p11 / p13;
-        let v56: f64 = p12 / p13;
-        let v123: f64 = p22 * p25;
-        let v213: f64 = 1.0 / p21;
-        let v482: f64 = (2.0 / p6).sqrt() * (p4 * p5);
-        let v536: f64 = p13 * p10;
-        let v565: f64 = p13 * 0.5;
-        c[0] = p7 * p7;
-        c[1] = -p29;
-        c[2] = v123;
-        c[3] = -p8;
-        c[4] = v213;
-        c[5] = 1.0 + v213 * (p22 * (p23 * p23));
-        c[6] = p23 * v123;
-        c[7] = p31 * v213;
-        c[8] = -(p28 * v213);
-        c[9] = -p27;
-        c[10] = -p1;
-        c[11] = -1.0 / p9;
-        c[12] = p13 / p11;
-        c[13] = v482;
-        c[14] = p13 / p12;
-        c[15] = p28 / p21;
-        c[16] = p31 / p21;
-        c[17] = v536 / p11;
-        c[18] = v536 / p12;
-        c[19] = 1.0 / p17;
-        c[20] = 1.0 / p9;
-        c[21] = v565 / p11;
-        c[22] = v565 / p12;
-        c[23] = 0.5 / p14;
-        c[24] = 0.5 / p21;
-        c[25] = 0.5 / p22;
-        c[26] = p24 * p14 / p21;
-        c[27] = 2.0 / v5;
-        c[28] = v482 / v5;
-        c[29] = p10 * p24 / p21;
-        c[30] = 2.0 / v56;
-        c[31] = v482 / v56;
-        c[32] = p24 * (p10 * (1.0 / v5));
-        c[33] = p24 * (1.0 / v56) / (1.0 / p10);
-        c[34] = p24 / (p21 * p17);
-        c[35] = p24 * p15 / p21;
-        c[36] = p14 / p21;
+        let v22: f64 = p4 * p5 * (2.0 / p6).sqrt();
+        let v97: f64 = p28 / p21;
+        let v129: f64 = p22 * p25;
+        let v134: f64 = p13 * p10;
+        let v169: f64 = 1.0 / p9;
+        let v193: f64 = p13 * 0.5;
+        let v329: f64 = p13 * 2.0;
+        let v338: f64 = p13 * v22;
+        let v425: f64 = p24 * v134;
+        c[0] = p13 / p11;
+        c[1] = v22;
+        c[2] = p7 * p7;
+        c[3] = 1.0 / p21;
+        c[4] = p13 / p12;
+        c[5] = -p29;
+        c[6] = v97;
+        c[7] = p31 / p21;
+        c[8] = v129;
+        c[9] = v134 / p11;
+        c[10] = v134 / p12;
+        c[11] = 1.0 / p17;
+        c[12] = -p8;
+        c[13] = v169;
+        c[14] = v193 / p11;
+        c[15] = v193 / p12;
+        c[16] = 0.5 / p14;
+        c[17] = 0.5 / p21;
+        c[18] = 0.5 / p22;
+        c[19] = p24 * p14 / p21;
+        c[20] = 1.0 + p23 * (p23 * p22 / p21);
+        c[21] = p23 * v129;
+        c[22] = v329 / p11;
+        c[23] = v338 / p11;
+        c[24] = p10 * p24 / p21;
+        c[25] = v329 / p12;
+        c[26] = v338 / p12;
+        c[27] = v425 / p11;
+        c[28] = v425 / p12;
+        c[29] = -v97;
+        c[30] = p24 / (p21 * p17);
+        c[31] = p24 * p15 / p21;
+        c[32] = p14 / p21;
+        c[33] = -p27;
+        c[34] = -p1;
+        c[35] = -v169;
     }
 }
 #[allow(
@@ -608,20 +609,20 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
+        let c7 = self.c[7];
+        let c9 = self.c[9];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
         let c12 = self.c[12];
         let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
-        let c18 = self.c[18];
         let c19 = self.c[19];
         let c20 = self.c[20];
-        let c26 = self.c[26];
+        let c21 = self.c[21];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -635,36 +636,36 @@ impl ::bg_runtime::Model for Model {
         let p27 = self.params.joint__k;
         let p29 = self.params.joint__phi_s;
         let p30 = self.params.joint__k_s;
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v88: f64 = if s3 < c1 { s3 + p29 } else { 0.0 };
-        let v89: f64 = if p29 < s3 { s3 - p29 } else { v88 };
-        let v113: f64 = s3.sin();
-        let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v478: f64 = s0 * c12;
-        let v479: f64 = p2 - v478;
-        let v483: f64 = 0.0_f64.max(s4) * c13;
-        let v490: f64 = v478 - p3;
-        let v492: f64 = 0.0_f64.max(-s4) * c13;
-        let v500: f64 = s2 * c4;
-        let v501: f64 = v47 * v500;
-        let v502: f64 = p10 * v501;
-        let v505: f64 = s1 * c14;
-        let v506: f64 = p2 - v505;
-        let v513: f64 = v505 - p3;
-        let v528: f64 = if p29 < s3.abs() { s2 * c16 } else { 0.0 };
-        dy[0] = v479 * v483 / (c0 + v479 * v479).sqrt().sqrt()
-            - v490 * v492 / (c0 + v490 * v490).sqrt().sqrt() - v502;
-        dy[1] = v502
-            + (v492 * v506 / (c0 + v506 * v506).sqrt().sqrt()
-                - v483 * v513 / (c0 + v513 * v513).sqrt().sqrt());
-        dy[2] = (v47
-            * (s0 * c17 - s1 * c18 + v500 * (p14 * (p24 * v113 * v500))
-                - (p15 * v501 + p16 * (v501 * c19).tanh()))
-            + (-(s3 * p27) - p30 * v89 - s2 * c15 - v528 - v113 * c6))
-            / (c5 + v47 * (v46 * c26));
-        dy[3] = v500;
-        dy[4] = (p8.min((p1 * (v150 - s3)).max(c3)) - s4) * c20;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v57: f64 = p10 * v56;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v72: f64 = v63 - p3;
+        let v92: f64 = if s3 < c5 { s3 + p29 } else { 0.0 };
+        let v93: f64 = if p29 < s3 { s3 - p29 } else { v92 };
+        let v105: f64 = if p29 < s3.abs() { s2 * c7 } else { 0.0 };
+        let v119: f64 = s3.sin();
+        let v160: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        dy[0] = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt()
+            - v34 * v39 / (c2 + v34 * v34).sqrt().sqrt() - v57;
+        dy[1] = v57
+            + (v39 * v64 / (c2 + v64 * v64).sqrt().sqrt()
+                - v23 * v72 / (c2 + v72 * v72).sqrt().sqrt());
+        dy[2] = (v51
+            * (s0 * c9 - s1 * c10 + v55 * (p14 * (v55 * (p24 * v119)))
+                - (v56 * p15 + p16 * (v56 * c11).tanh()))
+            + (-(s3 * p27) - p30 * v93 - s2 * c6 - v105 - v119 * c21))
+            / (v51 * (v50 * c19) + c20);
+        dy[3] = v55;
+        dy[4] = (p8.min((p1 * (v160 - s3)).max(c12)) - s4) * c13;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -702,24 +703,24 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
         let c7 = self.c[7];
-        let c8 = self.c[8];
         let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
         let c12 = self.c[12];
         let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
-        let c18 = self.c[18];
         let c19 = self.c[19];
         let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
+        let c23 = self.c[23];
+        let c24 = self.c[24];
+        let c25 = self.c[25];
         let c26 = self.c[26];
         let c27 = self.c[27];
         let c28 = self.c[28];
@@ -730,7 +731,6 @@ impl ::bg_runtime::Model for Model {
         let c33 = self.c[33];
         let c34 = self.c[34];
         let c35 = self.c[35];
-        let c36 = self.c[36];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -744,89 +744,88 @@ impl ::bg_runtime::Model for Model {
         let p27 = self.params.joint__k;
         let p29 = self.params.joint__phi_s;
         let p30 = self.params.joint__k_s;
-        let v12: f64 = 0.0_f64.max(s4);
-        let v31: f64 = -s4;
-        let v32: f64 = 0.0_f64.max(v31);
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v84: f64 = bg_lt(p29, s3);
-        let v85: f64 = bg_lt(s3, c1);
-        let v88: f64 = if v85 != 0.0 { s3 + p29 } else { 0.0 };
-        let v89: f64 = if v84 != 0.0 { s3 - p29 } else { v88 };
-        let v96: f64 = bg_lt(p29, s3.abs());
-        let v113: f64 = s3.sin();
-        let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v152: f64 = p1 * (v150 - s3);
-        let v223: f64 = p24 * v113;
-        let v349: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v356: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v415: f64 = if v96 != 0.0 { c7 } else { 0.0 };
-        let v444: f64 = if v85 != 0.0 { 1.0 } else { 0.0 };
-        let v445: f64 = if v84 != 0.0 { 1.0 } else { v444 };
-        let v472: f64 = if c3 <= v152 { c10 } else { 0.0 };
-        let v474: f64 = if p8 <= v152.max(c3) { 0.0 } else { v472 };
-        let v478: f64 = s0 * c12;
-        let v479: f64 = p2 - v478;
-        let v483: f64 = v12 * c13;
-        let v487: f64 = (c0 + v479 * v479).sqrt();
-        let v488: f64 = v487.sqrt();
-        let v490: f64 = v478 - p3;
-        let v492: f64 = v32 * c13;
-        let v496: f64 = (c0 + v490 * v490).sqrt();
-        let v497: f64 = v496.sqrt();
-        let v500: f64 = s2 * c4;
-        let v501: f64 = v47 * v500;
-        let v505: f64 = s1 * c14;
-        let v506: f64 = p2 - v505;
-        let v510: f64 = (c0 + v506 * v506).sqrt();
-        let v511: f64 = v510.sqrt();
-        let v513: f64 = v505 - p3;
-        let v517: f64 = (c0 + v513 * v513).sqrt();
-        let v518: f64 = v517.sqrt();
-        let v528: f64 = if v96 != 0.0 { s2 * c16 } else { 0.0 };
-        let v546: f64 = (v501 * c19).tanh();
-        let v611: f64 = v46 * c26;
-        let v612: f64 = v223 * v500;
-        let v619: f64 = s0 * c17 - s1 * c18 + v500 * (p14 * v612)
-            - (p15 * v501 + p16 * v546);
-        let v621: f64 = c5 + v47 * v611;
-        let v677: f64 = v46 * c29;
-        let v679: f64 = p10 * v612;
-        let v681: f64 = v349 * c13;
-        let v685: f64 = v356 * c13;
-        let v736: f64 = 1.0 - v546 * v546;
-        let v744: f64 = v113 * c26;
-        vals[0] = v479 * c27 * (1.0 / (2.0 * v487)) * (1.0 / (2.0 * v488))
-            * (v479 * v483 / v488 / v488) - v12 * c28 / v488
-            - (v32 * c28 / v497
-                - v490 * c27 * (1.0 / (2.0 * v496)) * (1.0 / (2.0 * v497))
-                    * (v490 * v492 / v497 / v497));
-        vals[1] = -v677;
-        vals[2] = v679;
-        vals[3] = v479 * v685 / v488 - v490 * v681 / v497;
-        vals[4] = v506 * c30 * (1.0 / (2.0 * v510)) * (1.0 / (2.0 * v511))
-            * (v492 * v506 / v511 / v511) - v32 * c31 / v511
-            - (v12 * c31 / v518
-                - v513 * c30 * (1.0 / (2.0 * v517)) * (1.0 / (2.0 * v518))
-                    * (v483 * v513 / v518 / v518));
-        vals[5] = v677;
-        vals[6] = -v679;
-        vals[7] = v506 * v681 / v511 - v513 * v685 / v518;
-        vals[8] = v46 * c32 / v621;
-        vals[9] = -(v46 * c33 / v621);
-        vals[10] = (c8 - v415
-            + v47 * (v612 * c36 + v500 * v744 - (p16 * (v46 * c34 * v736) + v46 * c35)))
-            / v621;
-        vals[11] = (c9 - p30 * v445 - v46 * c6
-            + (v47
-                * (v500 * (p14 * v501) - (-(p15 * v612) - p16 * (v736 * (c19 * v612))))
-                - v223 * v619)) / v621
-            - (-(v223 * v611) - v47 * v744)
-                * ((v47 * v619 + (-(s3 * p27) - p30 * v89 - s2 * c15 - v528 - v113 * c6))
-                    / v621 / v621);
-        vals[12] = c4;
-        vals[13] = v474 * c20;
-        vals[14] = c11;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v13: f64 = 0.0_f64.max(s4);
+        let v23: f64 = v13 * c1;
+        let v30: f64 = (v8 * v8 + c2).sqrt();
+        let v31: f64 = v30.sqrt();
+        let v34: f64 = v7 - p3;
+        let v35: f64 = -s4;
+        let v36: f64 = 0.0_f64.max(v35);
+        let v39: f64 = c1 * v36;
+        let v43: f64 = (c2 + v34 * v34).sqrt();
+        let v44: f64 = v43.sqrt();
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v68: f64 = (c2 + v64 * v64).sqrt();
+        let v69: f64 = v68.sqrt();
+        let v72: f64 = v63 - p3;
+        let v76: f64 = (c2 + v72 * v72).sqrt();
+        let v77: f64 = v76.sqrt();
+        let v88: f64 = bg_lt(p29, s3);
+        let v89: f64 = bg_lt(s3, c5);
+        let v92: f64 = if v89 != 0.0 { s3 + p29 } else { 0.0 };
+        let v93: f64 = if v88 != 0.0 { s3 - p29 } else { v92 };
+        let v101: f64 = bg_lt(p29, s3.abs());
+        let v105: f64 = if v101 != 0.0 { s2 * c7 } else { 0.0 };
+        let v119: f64 = s3.sin();
+        let v150: f64 = (v56 * c11).tanh();
+        let v160: f64 = if 0.02 <= t { p0 } else { 0.0 };
+        let v162: f64 = p1 * (v160 - s3);
+        let v246: f64 = v50 * c19;
+        let v247: f64 = p24 * v119;
+        let v249: f64 = v55 * v247;
+        let v293: f64 = s0 * c9 - s1 * c10 + v55 * (p14 * v249)
+            - (v56 * p15 + p16 * v150);
+        let v299: f64 = v51 * v246 + c20;
+        let v368: f64 = v50 * c24;
+        let v370: f64 = p10 * v249;
+        let v374: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v375: f64 = c1 * v374;
+        let v379: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v380: f64 = c1 * v379;
+        let v435: f64 = if v101 != 0.0 { c7 } else { 0.0 };
+        let v442: f64 = 1.0 - v150 * v150;
+        let v450: f64 = v119 * c19;
+        let v467: f64 = if v89 != 0.0 { 1.0 } else { 0.0 };
+        let v468: f64 = if v88 != 0.0 { 1.0 } else { v467 };
+        let v495: f64 = if c12 <= v162 { c34 } else { 0.0 };
+        let v497: f64 = if p8 <= v162.max(c12) { 0.0 } else { v495 };
+        vals[0] = v8 * c22 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
+            * (v8 * v23 / v31 / v31) - v13 * c23 / v31
+            - (v36 * c23 / v44
+                - v34 * c22 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
+                    * (v34 * v39 / v44 / v44));
+        vals[1] = -v368;
+        vals[2] = v370;
+        vals[3] = v8 * v380 / v31 - v34 * v375 / v44;
+        vals[4] = v64 * c25 * (1.0 / (2.0 * v68)) * (1.0 / (2.0 * v69))
+            * (v39 * v64 / v69 / v69) - v36 * c26 / v69
+            - (v13 * c26 / v77
+                - v72 * c25 * (1.0 / (2.0 * v76)) * (1.0 / (2.0 * v77))
+                    * (v23 * v72 / v77 / v77));
+        vals[5] = v368;
+        vals[6] = -v370;
+        vals[7] = v64 * v375 / v69 - v72 * v380 / v77;
+        vals[8] = v50 * c27 / v299;
+        vals[9] = -(v50 * c28 / v299);
+        vals[10] = (c29 - v435
+            + v51 * (v249 * c32 + v55 * v450 - (p16 * (v50 * c30 * v442) + v50 * c31)))
+            / v299;
+        vals[11] = (c33 - p30 * v468 - v50 * c21
+            + (v51 * (v55 * (v56 * p14) - (-(p15 * v249) - p16 * (v442 * (c11 * v249))))
+                - v247 * v293)) / v299
+            - (-(v246 * v247) - v51 * v450)
+                * ((v51 * v293 + (-(s3 * p27) - p30 * v93 - s2 * c6 - v105 - v119 * c21))
+                    / v299 / v299);
+        vals[12] = c3;
+        vals[13] = c13 * v497;
+        vals[14] = c35;
         Ok(true)
     }
     fn jacobian(
@@ -877,20 +876,20 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
+        let c0 = self.c[0];
+        let c3 = self.c[3];
         let c4 = self.c[4];
-        let c12 = self.c[12];
-        let c14 = self.c[14];
         let p0 = self.params.phi_step;
-        let v150: f64 = if 0.02 <= t { p0 } else { 0.0 };
-        let v478: f64 = s0 * c12;
-        let v505: f64 = s1 * c14;
+        let v7: f64 = s0 * c0;
+        let v63: f64 = s1 * c4;
+        let v160: f64 = if 0.02 <= t { p0 } else { 0.0 };
         out[0] = s3;
-        out[1] = s2 * c4;
-        out[2] = v478;
-        out[3] = v505;
+        out[1] = s2 * c3;
+        out[2] = v7;
+        out[3] = v63;
         out[4] = s4;
-        out[5] = v150;
-        out[6] = v478 - v505;
+        out[5] = v160;
+        out[6] = v7 - v63;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -908,19 +907,19 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
+        let c1 = self.c[1];
         let c2 = self.c[2];
+        let c3 = self.c[3];
         let c4 = self.c[4];
-        let c12 = self.c[12];
-        let c13 = self.c[13];
+        let c6 = self.c[6];
+        let c7 = self.c[7];
+        let c8 = self.c[8];
+        let c11 = self.c[11];
         let c14 = self.c[14];
         let c15 = self.c[15];
         let c16 = self.c[16];
-        let c19 = self.c[19];
-        let c21 = self.c[21];
-        let c22 = self.c[22];
-        let c23 = self.c[23];
-        let c24 = self.c[24];
-        let c25 = self.c[25];
+        let c17 = self.c[17];
+        let c18 = self.c[18];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
         let p14 = self.params.rig__act__m;
@@ -930,33 +929,33 @@ impl ::bg_runtime::Model for Model {
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
         let p29 = self.params.joint__phi_s;
-        let v46: f64 = s3.cos();
-        let v478: f64 = s0 * c12;
-        let v479: f64 = p2 - v478;
-        let v483: f64 = 0.0_f64.max(s4) * c13;
-        let v489: f64 = v479 * v483 / (c0 + v479 * v479).sqrt().sqrt();
-        let v490: f64 = v478 - p3;
-        let v492: f64 = 0.0_f64.max(-s4) * c13;
-        let v498: f64 = v490 * v492 / (c0 + v490 * v490).sqrt().sqrt();
-        let v500: f64 = s2 * c4;
-        let v501: f64 = p24 * v46 * v500;
-        let v505: f64 = s1 * c14;
-        let v506: f64 = p2 - v505;
-        let v512: f64 = v492 * v506 / (c0 + v506 * v506).sqrt().sqrt();
-        let v513: f64 = v505 - p3;
-        let v519: f64 = v483 * v513 / (c0 + v513 * v513).sqrt().sqrt();
-        let v528: f64 = if p29 < s3.abs() { s2 * c16 } else { 0.0 };
-        let v532: f64 = p22 * (v46 * p23 * v500);
-        let v533: f64 = p23 * s3.sin() * v500;
-        let v535: f64 = p22 * v533;
-        let v542: f64 = p14 * v501;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v32: f64 = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt();
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v45: f64 = v34 * v39 / (c2 + v34 * v34).sqrt().sqrt();
+        let v50: f64 = s3.cos();
+        let v55: f64 = s2 * c3;
+        let v56: f64 = p24 * v50 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v70: f64 = v39 * v64 / (c2 + v64 * v64).sqrt().sqrt();
+        let v72: f64 = v63 - p3;
+        let v78: f64 = v23 * v72 / (c2 + v72 * v72).sqrt().sqrt();
+        let v105: f64 = if p29 < s3.abs() { s2 * c7 } else { 0.0 };
+        let v112: f64 = v55 * (v50 * p23) * p22;
+        let v122: f64 = v55 * (p23 * s3.sin());
+        let v124: f64 = p22 * v122;
+        let v141: f64 = v56 * p14;
         Some(::bg_runtime::Energy {
-            stored: s0 * s0 * c21 + s1 * s1 * c22 + v542 * v542 * c23 + s2 * s2 * c24
-                + v532 * v532 * c25 + c25 * (v535 * v535),
-            supplied: p2 * (v489 + v512) - p3 * (v498 + v519) - c2 * v533,
-            dissipated: v479 * v489 + v490 * v498 + v506 * v512 + v513 * v519
-                + v501 * (p15 * v501 + p16 * (v501 * c19).tanh()) + v500 * (s2 * c15)
-                + v500 * v528,
+            stored: s0 * s0 * c14 + s1 * s1 * c15 + v141 * v141 * c16 + s2 * s2 * c17
+                + v112 * v112 * c18 + c18 * (v124 * v124),
+            supplied: p2 * (v32 + v70) - p3 * (v45 + v78) - v122 * c8,
+            dissipated: v8 * v32 + v34 * v45 + v64 * v70 + v72 * v78
+                + v56 * (v56 * p15 + p16 * (v56 * c11).tanh()) + v55 * (s2 * c6)
+                + v55 * v105,
         })
     }
 }

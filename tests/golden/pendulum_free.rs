@@ -228,7 +228,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 23],
+    c: [f64; 22],
 }
 #[allow(
     clippy::approx_constant,
@@ -348,7 +348,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 23];
+        let mut c = [0.0_f64; 22];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -372,7 +372,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 23]) {
+    fn hoist(params: &Params, c: &mut [f64; 22]) {
         let p0 = params.nozzle__J_C;
         let p1 = params.nozzle__m_N;
         let p2 = params.nozzle__l_C;
@@ -387,33 +387,32 @@ impl Model {
         let p12 = params.act__m;
         let p13 = params.act__b_v;
         let p15 = params.act__v_s;
-        let v36: f64 = p1 * p4;
-        let v116: f64 = 1.0 / p0;
-        let v288: f64 = p8 * p11;
-        let v327: f64 = p11 * 0.5;
-        c[0] = v36;
-        c[1] = v116;
-        c[2] = 1.0 + v116 * (p1 * (p2 * p2));
-        c[3] = p2 * v36;
-        c[4] = p7 * v116;
-        c[5] = -(1.0 / (1.0 / p6));
-        c[6] = p7 / p0;
-        c[7] = v288 / p9;
-        c[8] = v288 / p10;
-        c[9] = 1.0 / p15;
-        c[10] = 0.5 / p0;
-        c[11] = 0.5 / p1;
-        c[12] = p6 * 0.5;
-        c[13] = v327 / p9;
-        c[14] = v327 / p10;
-        c[15] = 0.5 / p12;
-        c[16] = p3 * p12 / p0;
-        c[17] = p3 / (p0 * p15);
-        c[18] = p3 * p13 / p0;
-        c[19] = p12 / p0;
-        c[20] = p3 * (p8 * (1.0 / (p9 / p11)));
-        c[21] = p3 * (1.0 / (p10 / p11)) / (1.0 / p8);
-        c[22] = p3 * p8 / p0;
+        let v38: f64 = p1 * p4;
+        let v52: f64 = p8 * p11;
+        let v115: f64 = p11 * 0.5;
+        let v277: f64 = p3 * v52;
+        c[0] = 1.0 / p0;
+        c[1] = p7 / p0;
+        c[2] = v38;
+        c[3] = v52 / p9;
+        c[4] = v52 / p10;
+        c[5] = 1.0 / p15;
+        c[6] = 0.5 / p0;
+        c[7] = 0.5 / p1;
+        c[8] = p6 * 0.5;
+        c[9] = v115 / p9;
+        c[10] = v115 / p10;
+        c[11] = 0.5 / p12;
+        c[12] = p3 * p12 / p0;
+        c[13] = 1.0 + p2 * (p2 * p1 / p0);
+        c[14] = p2 * v38;
+        c[15] = p3 / (p0 * p15);
+        c[16] = p3 * p13 / p0;
+        c[17] = p12 / p0;
+        c[18] = -p6;
+        c[19] = v277 / p9;
+        c[20] = v277 / p10;
+        c[21] = p3 * p8 / p0;
     }
 }
 #[allow(
@@ -485,33 +484,33 @@ impl ::bg_runtime::Model for Model {
         let s1 = y[1];
         let s2 = y[2];
         let s3 = y[3];
+        let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
-        let c6 = self.c[6];
-        let c7 = self.c[7];
-        let c8 = self.c[8];
-        let c9 = self.c[9];
-        let c16 = self.c[16];
+        let c4 = self.c[4];
+        let c5 = self.c[5];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
         let p3 = self.params.nozzle__l_HC;
         let p6 = self.params.joint__k;
         let p8 = self.params.act__A;
         let p12 = self.params.act__m;
         let p13 = self.params.act__b_v;
         let p14 = self.params.act__F_c;
-        let v15: f64 = s1.cos();
-        let v26: f64 = s1.sin();
-        let v42: f64 = v15 * p3;
-        let v276: f64 = s0 * c1;
-        let v296: f64 = v42 * v276;
-        let v304: f64 = p8 * v296;
-        dy[0] = (v42
-            * (s2 * c7 - s3 * c8 + v276 * (p12 * (v26 * p3 * v276))
-                - (p13 * v296 + p14 * (v296 * c9).tanh()))
-            + (-(s1 * p6) - s0 * c6 - v26 * c3)) / (c2 + v42 * (v15 * c16));
-        dy[1] = v276;
-        dy[2] = -v304;
-        dy[3] = v304;
+        let v9: f64 = s0 * c0;
+        let v17: f64 = s1.cos();
+        let v28: f64 = s1.sin();
+        let v44: f64 = v17 * p3;
+        let v64: f64 = v9 * v44;
+        let v81: f64 = p8 * v64;
+        dy[0] = (v44
+            * (s2 * c3 - s3 * c4 + v9 * (p12 * (v9 * (v28 * p3)))
+                - (v64 * p13 + p14 * (v64 * c5).tanh()))
+            + (-(s1 * p6) - s0 * c1 - v28 * c14)) / (v44 * (v17 * c12) + c13);
+        dy[1] = v9;
+        dy[2] = -v81;
+        dy[3] = v81;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -546,59 +545,57 @@ impl ::bg_runtime::Model for Model {
         let s1 = y[1];
         let s2 = y[2];
         let s3 = y[3];
+        let c0 = self.c[0];
         let c1 = self.c[1];
-        let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
-        let c6 = self.c[6];
-        let c7 = self.c[7];
-        let c8 = self.c[8];
-        let c9 = self.c[9];
+        let c12 = self.c[12];
+        let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
         let c16 = self.c[16];
         let c17 = self.c[17];
         let c18 = self.c[18];
         let c19 = self.c[19];
         let c20 = self.c[20];
         let c21 = self.c[21];
-        let c22 = self.c[22];
         let p3 = self.params.nozzle__l_HC;
         let p6 = self.params.joint__k;
         let p8 = self.params.act__A;
         let p12 = self.params.act__m;
         let p13 = self.params.act__b_v;
         let p14 = self.params.act__F_c;
-        let v15: f64 = s1.cos();
-        let v26: f64 = s1.sin();
-        let v42: f64 = v15 * p3;
-        let v126: f64 = v26 * p3;
-        let v276: f64 = s0 * c1;
-        let v296: f64 = v42 * v276;
-        let v301: f64 = (v296 * c9).tanh();
-        let v354: f64 = v15 * c16;
-        let v355: f64 = v126 * v276;
-        let v362: f64 = s2 * c7 - s3 * c8 + v276 * (p12 * v355)
-            - (p13 * v296 + p14 * v301);
-        let v364: f64 = c2 + v42 * v354;
-        let v393: f64 = 1.0 - v301 * v301;
-        let v401: f64 = v26 * c16;
-        let v440: f64 = v15 * c22;
-        let v442: f64 = p8 * v355;
-        vals[0] = (v42
-            * (v355 * c19 + v276 * v401 - (p14 * (v15 * c17 * v393) + v15 * c18)) - c4)
-            / v364;
-        vals[1] = (c5 - v15 * c3
-            + (v42 * (v276 * (p12 * v296) - (-(p13 * v355) - p14 * (v393 * (c9 * v355))))
-                - v126 * v362)) / v364
-            - (-(v126 * v354) - v42 * v401)
-                * ((v42 * v362 + (-(s1 * p6) - s0 * c6 - v26 * c3)) / v364 / v364);
-        vals[2] = v15 * c20 / v364;
-        vals[3] = -(v15 * c21 / v364);
-        vals[4] = c1;
-        vals[5] = -v440;
-        vals[6] = v442;
-        vals[7] = v440;
-        vals[8] = -v442;
+        let v9: f64 = s0 * c0;
+        let v17: f64 = s1.cos();
+        let v28: f64 = s1.sin();
+        let v44: f64 = v17 * p3;
+        let v64: f64 = v9 * v44;
+        let v75: f64 = (v64 * c5).tanh();
+        let v146: f64 = v17 * c12;
+        let v147: f64 = v28 * p3;
+        let v149: f64 = v9 * v147;
+        let v193: f64 = s2 * c3 - s3 * c4 + v9 * (p12 * v149) - (v64 * p13 + p14 * v75);
+        let v199: f64 = v44 * v146 + c13;
+        let v231: f64 = 1.0 - v75 * v75;
+        let v239: f64 = v28 * c12;
+        let v289: f64 = v17 * c21;
+        let v291: f64 = p8 * v149;
+        vals[0] = (v44
+            * (v149 * c17 + v9 * v239 - (p14 * (v17 * c15 * v231) + v17 * c16)) - c1)
+            / v199;
+        vals[1] = (c18 - v17 * c14
+            + (v44 * (v9 * (v64 * p12) - (-(p13 * v149) - p14 * (v231 * (c5 * v149))))
+                - v147 * v193)) / v199
+            - (-(v146 * v147) - v44 * v239)
+                * ((v44 * v193 + (-(s1 * p6) - s0 * c1 - v28 * c14)) / v199 / v199);
+        vals[2] = v17 * c19 / v199;
+        vals[3] = -(v17 * c20 / v199);
+        vals[4] = c0;
+        vals[5] = -v289;
+        vals[6] = v291;
+        vals[7] = v289;
+        vals[8] = -v291;
         Ok(true)
     }
     fn jacobian(
@@ -646,9 +643,9 @@ impl ::bg_runtime::Model for Model {
         };
         let s0 = y[0];
         let s1 = y[1];
-        let c1 = self.c[1];
+        let c0 = self.c[0];
         out[0] = s1;
-        out[1] = s0 * c1;
+        out[1] = s0 * c0;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -662,32 +659,32 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
+        let c5 = self.c[5];
         let c6 = self.c[6];
+        let c7 = self.c[7];
+        let c8 = self.c[8];
         let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
-        let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
         let p1 = self.params.nozzle__m_N;
         let p2 = self.params.nozzle__l_C;
         let p3 = self.params.nozzle__l_HC;
         let p12 = self.params.act__m;
         let p13 = self.params.act__b_v;
         let p14 = self.params.act__F_c;
-        let v15: f64 = s1.cos();
-        let v276: f64 = s0 * c1;
-        let v282: f64 = p1 * (p2 * v15 * v276);
-        let v283: f64 = p2 * s1.sin() * v276;
-        let v285: f64 = p1 * v283;
-        let v296: f64 = v15 * p3 * v276;
-        let v297: f64 = p12 * v296;
+        let v9: f64 = s0 * c0;
+        let v17: f64 = s1.cos();
+        let v21: f64 = v9 * (p2 * v17) * p1;
+        let v31: f64 = v9 * (p2 * s1.sin());
+        let v33: f64 = p1 * v31;
+        let v64: f64 = v9 * (v17 * p3);
+        let v66: f64 = v64 * p12;
         Some(::bg_runtime::Energy {
-            stored: s0 * s0 * c10 + v282 * v282 * c11 + c11 * (v285 * v285)
-                + s1 * s1 * c12 + s2 * s2 * c13 + s3 * s3 * c14 + v297 * v297 * c15,
-            supplied: -(c0 * v283),
-            dissipated: v276 * (s0 * c6) + v296 * (p13 * v296 + p14 * (v296 * c9).tanh()),
+            stored: s0 * s0 * c6 + v21 * v21 * c7 + c7 * (v33 * v33) + s1 * s1 * c8
+                + s2 * s2 * c9 + s3 * s3 * c10 + v66 * v66 * c11,
+            supplied: -(v31 * c2),
+            dissipated: v9 * (s0 * c1) + v64 * (v64 * p13 + p14 * (v64 * c5).tanh()),
         })
     }
 }

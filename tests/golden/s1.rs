@@ -288,7 +288,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 35],
+    c: [f64; 34],
 }
 #[allow(
     clippy::approx_constant,
@@ -423,7 +423,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 35];
+        let mut c = [0.0_f64; 34];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -447,7 +447,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 35]) {
+    fn hoist(params: &Params, c: &mut [f64; 34]) {
         let p1 = params.rig__K_phi;
         let p4 = params.rig__valve__C_d;
         let p5 = params.rig__valve__w;
@@ -469,48 +469,48 @@ impl Model {
         let p25 = params.rig__nozzle__g;
         let p27 = params.joint__k;
         let p28 = params.joint__c;
-        let v5: f64 = p11 / p13;
-        let v56: f64 = p12 / p13;
-        let v107: f64 = p22 * p25;
-        let v202: f64 = 1.0 / p21;
-        let v469: f64 = (2.0 / p6).sqrt() * (p4 * p5);
-        let v520: f64 = p13 * p10;
-        let v549: f64 = p13 * 0.5;
-        c[0] = p7 * p7;
-        c[1] = v107;
-        c[2] = -p8;
-        c[3] = v202;
-        c[4] = 1.0 + v202 * (p22 * (p23 * p23));
-        c[5] = p23 * v107;
-        c[6] = p28 * v202;
-        c[7] = -(1.0 / (1.0 / p27));
-        c[8] = -p1;
-        c[9] = -1.0 / p9;
-        c[10] = p13 / p11;
-        c[11] = v469;
-        c[12] = p13 / p12;
-        c[13] = p28 / p21;
-        c[14] = v520 / p11;
-        c[15] = v520 / p12;
-        c[16] = 1.0 / p17;
-        c[17] = 1.0 / p9;
-        c[18] = v549 / p11;
-        c[19] = v549 / p12;
-        c[20] = 0.5 / p14;
-        c[21] = 0.5 / p21;
-        c[22] = 0.5 / p22;
-        c[23] = p27 * 0.5;
-        c[24] = p24 * p14 / p21;
-        c[25] = 2.0 / v5;
-        c[26] = v469 / v5;
-        c[27] = p10 * p24 / p21;
-        c[28] = 2.0 / v56;
-        c[29] = v469 / v56;
-        c[30] = p24 * (p10 * (1.0 / v5));
-        c[31] = p24 * (1.0 / v56) / (1.0 / p10);
-        c[32] = p24 / (p21 * p17);
-        c[33] = p24 * p15 / p21;
-        c[34] = p14 / p21;
+        let v22: f64 = p4 * p5 * (2.0 / p6).sqrt();
+        let v112: f64 = p22 * p25;
+        let v117: f64 = p13 * p10;
+        let v155: f64 = 1.0 / p9;
+        let v179: f64 = p13 * 0.5;
+        let v316: f64 = p13 * 2.0;
+        let v325: f64 = p13 * v22;
+        let v412: f64 = p24 * v117;
+        c[0] = p13 / p11;
+        c[1] = v22;
+        c[2] = p7 * p7;
+        c[3] = 1.0 / p21;
+        c[4] = p13 / p12;
+        c[5] = p28 / p21;
+        c[6] = v112;
+        c[7] = v117 / p11;
+        c[8] = v117 / p12;
+        c[9] = 1.0 / p17;
+        c[10] = -p8;
+        c[11] = v155;
+        c[12] = v179 / p11;
+        c[13] = v179 / p12;
+        c[14] = 0.5 / p14;
+        c[15] = 0.5 / p21;
+        c[16] = 0.5 / p22;
+        c[17] = p27 * 0.5;
+        c[18] = p24 * p14 / p21;
+        c[19] = 1.0 + p23 * (p23 * p22 / p21);
+        c[20] = p23 * v112;
+        c[21] = v316 / p11;
+        c[22] = v325 / p11;
+        c[23] = p10 * p24 / p21;
+        c[24] = v316 / p12;
+        c[25] = v325 / p12;
+        c[26] = v412 / p11;
+        c[27] = v412 / p12;
+        c[28] = p24 / (p21 * p17);
+        c[29] = p24 * p15 / p21;
+        c[30] = p14 / p21;
+        c[31] = -p27;
+        c[32] = -p1;
+        c[33] = -v155;
     }
 }
 #[allow(
@@ -585,19 +585,19 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
+        let c1 = self.c[1];
         let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
+        let c7 = self.c[7];
+        let c8 = self.c[8];
+        let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
-        let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
-        let c24 = self.c[24];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
         let p0 = self.params.phi_amp;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -609,32 +609,32 @@ impl ::bg_runtime::Model for Model {
         let p16 = self.params.rig__act__F_c;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v97: f64 = s3.sin();
-        let v465: f64 = s0 * c10;
-        let v466: f64 = p2 - v465;
-        let v470: f64 = 0.0_f64.max(s4) * c11;
-        let v477: f64 = v465 - p3;
-        let v479: f64 = 0.0_f64.max(-s4) * c11;
-        let v487: f64 = s2 * c3;
-        let v488: f64 = v47 * v487;
-        let v489: f64 = p10 * v488;
-        let v492: f64 = s1 * c12;
-        let v493: f64 = p2 - v492;
-        let v500: f64 = v492 - p3;
-        dy[0] = v466 * v470 / (c0 + v466 * v466).sqrt().sqrt()
-            - v477 * v479 / (c0 + v477 * v477).sqrt().sqrt() - v489;
-        dy[1] = v489
-            + (v479 * v493 / (c0 + v493 * v493).sqrt().sqrt()
-                - v470 * v500 / (c0 + v500 * v500).sqrt().sqrt());
-        dy[2] = (v47
-            * (s0 * c14 - s1 * c15 + v487 * (p14 * (p24 * v97 * v487))
-                - (p15 * v488 + p16 * (v488 * c16).tanh()))
-            + (-(s3 * p27) - s2 * c13 - v97 * c5)) / (c4 + v47 * (v46 * c24));
-        dy[3] = v487;
-        dy[4] = (p8.min((p1 * (p0 * (t * 12.566370614359172).sin() - s3)).max(c2)) - s4)
-            * c17;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v57: f64 = p10 * v56;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v72: f64 = v63 - p3;
+        let v102: f64 = s3.sin();
+        dy[0] = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt()
+            - v34 * v39 / (c2 + v34 * v34).sqrt().sqrt() - v57;
+        dy[1] = v57
+            + (v39 * v64 / (c2 + v64 * v64).sqrt().sqrt()
+                - v23 * v72 / (c2 + v72 * v72).sqrt().sqrt());
+        dy[2] = (v51
+            * (s0 * c7 - s1 * c8 + v55 * (p14 * (v55 * (p24 * v102)))
+                - (v56 * p15 + p16 * (v56 * c9).tanh()))
+            + (-(s3 * p27) - s2 * c5 - v102 * c20)) / (v51 * (v50 * c18) + c19);
+        dy[3] = v55;
+        dy[4] = (p8.min((p1 * (p0 * (t * 12.566370614359172).sin() - s3)).max(c10)) - s4)
+            * c11;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -671,22 +671,22 @@ impl ::bg_runtime::Model for Model {
         let s3 = y[3];
         let s4 = y[4];
         let c0 = self.c[0];
+        let c1 = self.c[1];
         let c2 = self.c[2];
         let c3 = self.c[3];
         let c4 = self.c[4];
         let c5 = self.c[5];
-        let c6 = self.c[6];
         let c7 = self.c[7];
         let c8 = self.c[8];
         let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
-        let c12 = self.c[12];
-        let c13 = self.c[13];
-        let c14 = self.c[14];
-        let c15 = self.c[15];
-        let c16 = self.c[16];
-        let c17 = self.c[17];
+        let c18 = self.c[18];
+        let c19 = self.c[19];
+        let c20 = self.c[20];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
+        let c23 = self.c[23];
         let c24 = self.c[24];
         let c25 = self.c[25];
         let c26 = self.c[26];
@@ -697,7 +697,6 @@ impl ::bg_runtime::Model for Model {
         let c31 = self.c[31];
         let c32 = self.c[32];
         let c33 = self.c[33];
-        let c34 = self.c[34];
         let p0 = self.params.phi_amp;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -709,78 +708,77 @@ impl ::bg_runtime::Model for Model {
         let p16 = self.params.rig__act__F_c;
         let p24 = self.params.rig__nozzle__l_HC;
         let p27 = self.params.joint__k;
-        let v12: f64 = 0.0_f64.max(s4);
-        let v31: f64 = -s4;
-        let v32: f64 = 0.0_f64.max(v31);
-        let v46: f64 = s3.cos();
-        let v47: f64 = p24 * v46;
-        let v97: f64 = s3.sin();
-        let v139: f64 = p1 * (p0 * (t * 12.566370614359172).sin() - s3);
-        let v212: f64 = p24 * v97;
-        let v337: f64 = if v31 <= 0.0 { 0.0 } else { -1.0 };
-        let v344: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v452: f64 = if c2 <= v139 { c8 } else { 0.0 };
-        let v454: f64 = if p8 <= v139.max(c2) { 0.0 } else { v452 };
-        let v465: f64 = s0 * c10;
-        let v466: f64 = p2 - v465;
-        let v470: f64 = v12 * c11;
-        let v474: f64 = (c0 + v466 * v466).sqrt();
-        let v475: f64 = v474.sqrt();
-        let v477: f64 = v465 - p3;
-        let v479: f64 = v32 * c11;
-        let v483: f64 = (c0 + v477 * v477).sqrt();
-        let v484: f64 = v483.sqrt();
-        let v487: f64 = s2 * c3;
-        let v488: f64 = v47 * v487;
-        let v492: f64 = s1 * c12;
-        let v493: f64 = p2 - v492;
-        let v497: f64 = (c0 + v493 * v493).sqrt();
-        let v498: f64 = v497.sqrt();
-        let v500: f64 = v492 - p3;
-        let v504: f64 = (c0 + v500 * v500).sqrt();
-        let v505: f64 = v504.sqrt();
-        let v530: f64 = (v488 * c16).tanh();
-        let v597: f64 = v46 * c24;
-        let v598: f64 = v212 * v487;
-        let v605: f64 = s0 * c14 - s1 * c15 + v487 * (p14 * v598)
-            - (p15 * v488 + p16 * v530);
-        let v607: f64 = c4 + v47 * v597;
-        let v663: f64 = v46 * c27;
-        let v665: f64 = p10 * v598;
-        let v667: f64 = v337 * c11;
-        let v671: f64 = v344 * c11;
-        let v722: f64 = 1.0 - v530 * v530;
-        let v730: f64 = v97 * c24;
-        vals[0] = v466 * c25 * (1.0 / (2.0 * v474)) * (1.0 / (2.0 * v475))
-            * (v466 * v470 / v475 / v475) - v12 * c26 / v475
-            - (v32 * c26 / v484
-                - v477 * c25 * (1.0 / (2.0 * v483)) * (1.0 / (2.0 * v484))
-                    * (v477 * v479 / v484 / v484));
-        vals[1] = -v663;
-        vals[2] = v665;
-        vals[3] = v466 * v671 / v475 - v477 * v667 / v484;
-        vals[4] = v493 * c28 * (1.0 / (2.0 * v497)) * (1.0 / (2.0 * v498))
-            * (v479 * v493 / v498 / v498) - v32 * c29 / v498
-            - (v12 * c29 / v505
-                - v500 * c28 * (1.0 / (2.0 * v504)) * (1.0 / (2.0 * v505))
-                    * (v470 * v500 / v505 / v505));
-        vals[5] = v663;
-        vals[6] = -v665;
-        vals[7] = v493 * v667 / v498 - v500 * v671 / v505;
-        vals[8] = v46 * c30 / v607;
-        vals[9] = -(v46 * c31 / v607);
-        vals[10] = (v47
-            * (v598 * c34 + v487 * v730 - (p16 * (v46 * c32 * v722) + v46 * c33)) - c6)
-            / v607;
-        vals[11] = (c7 - v46 * c5
-            + (v47
-                * (v487 * (p14 * v488) - (-(p15 * v598) - p16 * (v722 * (c16 * v598))))
-                - v212 * v605)) / v607
-            - (-(v212 * v597) - v47 * v730)
-                * ((v47 * v605 + (-(s3 * p27) - s2 * c13 - v97 * c5)) / v607 / v607);
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v13: f64 = 0.0_f64.max(s4);
+        let v23: f64 = v13 * c1;
+        let v30: f64 = (v8 * v8 + c2).sqrt();
+        let v31: f64 = v30.sqrt();
+        let v34: f64 = v7 - p3;
+        let v35: f64 = -s4;
+        let v36: f64 = 0.0_f64.max(v35);
+        let v39: f64 = c1 * v36;
+        let v43: f64 = (c2 + v34 * v34).sqrt();
+        let v44: f64 = v43.sqrt();
+        let v50: f64 = s3.cos();
+        let v51: f64 = p24 * v50;
+        let v55: f64 = s2 * c3;
+        let v56: f64 = v51 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v68: f64 = (c2 + v64 * v64).sqrt();
+        let v69: f64 = v68.sqrt();
+        let v72: f64 = v63 - p3;
+        let v76: f64 = (c2 + v72 * v72).sqrt();
+        let v77: f64 = v76.sqrt();
+        let v102: f64 = s3.sin();
+        let v133: f64 = (v56 * c9).tanh();
+        let v148: f64 = p1 * (p0 * (t * 12.566370614359172).sin() - s3);
+        let v235: f64 = v50 * c18;
+        let v236: f64 = p24 * v102;
+        let v238: f64 = v55 * v236;
+        let v282: f64 = s0 * c7 - s1 * c8 + v55 * (p14 * v238)
+            - (v56 * p15 + p16 * v133);
+        let v288: f64 = v51 * v235 + c19;
+        let v355: f64 = v50 * c23;
+        let v357: f64 = p10 * v238;
+        let v361: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v362: f64 = c1 * v361;
+        let v366: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v367: f64 = c1 * v366;
+        let v427: f64 = 1.0 - v133 * v133;
+        let v435: f64 = v102 * c18;
+        let v475: f64 = if c10 <= v148 { c32 } else { 0.0 };
+        let v477: f64 = if p8 <= v148.max(c10) { 0.0 } else { v475 };
+        vals[0] = v8 * c21 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
+            * (v8 * v23 / v31 / v31) - v13 * c22 / v31
+            - (v36 * c22 / v44
+                - v34 * c21 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
+                    * (v34 * v39 / v44 / v44));
+        vals[1] = -v355;
+        vals[2] = v357;
+        vals[3] = v8 * v367 / v31 - v34 * v362 / v44;
+        vals[4] = v64 * c24 * (1.0 / (2.0 * v68)) * (1.0 / (2.0 * v69))
+            * (v39 * v64 / v69 / v69) - v36 * c25 / v69
+            - (v13 * c25 / v77
+                - v72 * c24 * (1.0 / (2.0 * v76)) * (1.0 / (2.0 * v77))
+                    * (v23 * v72 / v77 / v77));
+        vals[5] = v355;
+        vals[6] = -v357;
+        vals[7] = v64 * v362 / v69 - v72 * v367 / v77;
+        vals[8] = v50 * c26 / v288;
+        vals[9] = -(v50 * c27 / v288);
+        vals[10] = (v51
+            * (v238 * c30 + v55 * v435 - (p16 * (v50 * c28 * v427) + v50 * c29)) - c5)
+            / v288;
+        vals[11] = (c31 - v50 * c20
+            + (v51 * (v55 * (v56 * p14) - (-(p15 * v238) - p16 * (v427 * (c9 * v238))))
+                - v236 * v282)) / v288
+            - (-(v235 * v236) - v51 * v435)
+                * ((v51 * v282 + (-(s3 * p27) - s2 * c5 - v102 * c20)) / v288 / v288);
         vals[12] = c3;
-        vals[13] = v454 * c17;
-        vals[14] = c9;
+        vals[13] = c11 * v477;
+        vals[14] = c33;
         Ok(true)
     }
     fn jacobian(
@@ -831,19 +829,19 @@ impl ::bg_runtime::Model for Model {
         let s2 = y[2];
         let s3 = y[3];
         let s4 = y[4];
+        let c0 = self.c[0];
         let c3 = self.c[3];
-        let c10 = self.c[10];
-        let c12 = self.c[12];
+        let c4 = self.c[4];
         let p0 = self.params.phi_amp;
-        let v465: f64 = s0 * c10;
-        let v492: f64 = s1 * c12;
+        let v7: f64 = s0 * c0;
+        let v63: f64 = s1 * c4;
         out[0] = s3;
         out[1] = s2 * c3;
-        out[2] = v465;
-        out[3] = v492;
+        out[2] = v7;
+        out[3] = v63;
         out[4] = s4;
         out[5] = p0 * (t * 12.566370614359172).sin();
-        out[6] = v465 - v492;
+        out[6] = v7 - v63;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -858,18 +856,18 @@ impl ::bg_runtime::Model for Model {
         let s4 = y[4];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
-        let c10 = self.c[10];
-        let c11 = self.c[11];
+        let c4 = self.c[4];
+        let c5 = self.c[5];
+        let c6 = self.c[6];
+        let c9 = self.c[9];
         let c12 = self.c[12];
         let c13 = self.c[13];
+        let c14 = self.c[14];
+        let c15 = self.c[15];
         let c16 = self.c[16];
-        let c18 = self.c[18];
-        let c19 = self.c[19];
-        let c20 = self.c[20];
-        let c21 = self.c[21];
-        let c22 = self.c[22];
-        let c23 = self.c[23];
+        let c17 = self.c[17];
         let p2 = self.params.rig__valve__p_s;
         let p3 = self.params.rig__valve__p_t;
         let p14 = self.params.rig__act__m;
@@ -878,31 +876,31 @@ impl ::bg_runtime::Model for Model {
         let p22 = self.params.rig__nozzle__m_N;
         let p23 = self.params.rig__nozzle__l_C;
         let p24 = self.params.rig__nozzle__l_HC;
-        let v46: f64 = s3.cos();
-        let v465: f64 = s0 * c10;
-        let v466: f64 = p2 - v465;
-        let v470: f64 = 0.0_f64.max(s4) * c11;
-        let v476: f64 = v466 * v470 / (c0 + v466 * v466).sqrt().sqrt();
-        let v477: f64 = v465 - p3;
-        let v479: f64 = 0.0_f64.max(-s4) * c11;
-        let v485: f64 = v477 * v479 / (c0 + v477 * v477).sqrt().sqrt();
-        let v487: f64 = s2 * c3;
-        let v488: f64 = p24 * v46 * v487;
-        let v492: f64 = s1 * c12;
-        let v493: f64 = p2 - v492;
-        let v499: f64 = v479 * v493 / (c0 + v493 * v493).sqrt().sqrt();
-        let v500: f64 = v492 - p3;
-        let v506: f64 = v470 * v500 / (c0 + v500 * v500).sqrt().sqrt();
-        let v516: f64 = p22 * (v46 * p23 * v487);
-        let v517: f64 = p23 * s3.sin() * v487;
-        let v519: f64 = p22 * v517;
-        let v526: f64 = p14 * v488;
+        let v7: f64 = s0 * c0;
+        let v8: f64 = p2 - v7;
+        let v23: f64 = 0.0_f64.max(s4) * c1;
+        let v32: f64 = v8 * v23 / (v8 * v8 + c2).sqrt().sqrt();
+        let v34: f64 = v7 - p3;
+        let v39: f64 = c1 * 0.0_f64.max(-s4);
+        let v45: f64 = v34 * v39 / (c2 + v34 * v34).sqrt().sqrt();
+        let v50: f64 = s3.cos();
+        let v55: f64 = s2 * c3;
+        let v56: f64 = p24 * v50 * v55;
+        let v63: f64 = s1 * c4;
+        let v64: f64 = p2 - v63;
+        let v70: f64 = v39 * v64 / (c2 + v64 * v64).sqrt().sqrt();
+        let v72: f64 = v63 - p3;
+        let v78: f64 = v23 * v72 / (c2 + v72 * v72).sqrt().sqrt();
+        let v95: f64 = v55 * (v50 * p23) * p22;
+        let v105: f64 = v55 * (p23 * s3.sin());
+        let v107: f64 = p22 * v105;
+        let v124: f64 = v56 * p14;
         Some(::bg_runtime::Energy {
-            stored: s0 * s0 * c18 + s1 * s1 * c19 + v526 * v526 * c20 + s2 * s2 * c21
-                + v516 * v516 * c22 + c22 * (v519 * v519) + s3 * s3 * c23,
-            supplied: p2 * (v476 + v499) - p3 * (v485 + v506) - c1 * v517,
-            dissipated: v466 * v476 + v477 * v485 + v493 * v499 + v500 * v506
-                + v488 * (p15 * v488 + p16 * (v488 * c16).tanh()) + v487 * (s2 * c13),
+            stored: s0 * s0 * c12 + s1 * s1 * c13 + v124 * v124 * c14 + s2 * s2 * c15
+                + v95 * v95 * c16 + c16 * (v107 * v107) + s3 * s3 * c17,
+            supplied: p2 * (v32 + v70) - p3 * (v45 + v78) - v105 * c6,
+            dissipated: v8 * v32 + v34 * v45 + v64 * v70 + v72 * v78
+                + v56 * (v56 * p15 + p16 * (v56 * c9).tanh()) + v55 * (s2 * c5),
         })
     }
 }

@@ -328,33 +328,34 @@ impl Model {
         let p9 = params.valve__p_tr;
         let p10 = params.valve__xv_max;
         let p11 = params.valve__tau_v;
-        let v22: f64 = p4 - p0;
-        let v35: f64 = p9 * p9;
-        let v39: f64 = (v22 * v22 + v35).sqrt().sqrt();
-        let v42: f64 = p0 - p5;
-        let v52: f64 = (v35 + v42 * v42).sqrt().sqrt();
-        let v56: f64 = p4 - p1;
-        let v61: f64 = (v35 + v56 * v56).sqrt().sqrt();
-        let v64: f64 = p1 - p5;
-        let v69: f64 = (v35 + v64 * v64).sqrt().sqrt();
-        let v109: f64 = (2.0 / p8).sqrt() * (p6 * p7);
-        let v111: f64 = v22 * v109;
-        let v118: f64 = v42 * v109;
-        let v124: f64 = v56 * v109;
-        let v129: f64 = v64 * v109;
+        let v21: f64 = 1.0 / p11;
+        let v25: f64 = p4 - p0;
+        let v35: f64 = p6 * p7 * (2.0 / p8).sqrt();
+        let v37: f64 = v25 * v35;
+        let v41: f64 = p9 * p9;
+        let v45: f64 = (v25 * v25 + v41).sqrt().sqrt();
+        let v50: f64 = p0 - p5;
+        let v56: f64 = v35 * v50;
+        let v61: f64 = (v41 + v50 * v50).sqrt().sqrt();
+        let v67: f64 = p4 - p1;
+        let v68: f64 = v35 * v67;
+        let v73: f64 = (v41 + v67 * v67).sqrt().sqrt();
+        let v78: f64 = p1 - p5;
+        let v79: f64 = v35 * v78;
+        let v84: f64 = (v41 + v78 * v78).sqrt().sqrt();
         c[0] = 1.1 * p2;
-        c[1] = -p10;
-        c[2] = -1.0 / p11;
-        c[3] = 2.0 / p3;
-        c[4] = 1.0 / p11;
-        c[5] = v111 / v39;
-        c[6] = v118 / v52;
-        c[7] = v124 / v61;
-        c[8] = v129 / v69;
-        c[9] = v22 * v111 / v39;
-        c[10] = v42 * v118 / v52;
-        c[11] = v56 * v124 / v61;
-        c[12] = v64 * v129 / v69;
+        c[1] = 2.0 / p3;
+        c[2] = -p10;
+        c[3] = v21;
+        c[4] = v37 / v45;
+        c[5] = v56 / v61;
+        c[6] = v68 / v73;
+        c[7] = v79 / v84;
+        c[8] = v25 * v37 / v45;
+        c[9] = v50 * v56 / v61;
+        c[10] = v67 * v68 / v73;
+        c[11] = v78 * v79 / v84;
+        c[12] = -v21;
     }
 }
 #[allow(
@@ -415,10 +416,10 @@ impl ::bg_runtime::Model for Model {
         let s0 = y[0];
         let c0 = self.c[0];
         let c1 = self.c[1];
+        let c2 = self.c[2];
         let c3 = self.c[3];
-        let c4 = self.c[4];
         let p10 = self.params.valve__xv_max;
-        dy[0] = (p10.min(c1.max(c0 * (t * c3 - 1.0))) - s0) * c4;
+        dy[0] = (p10.min((c0 * (t * c1 - 1.0)).max(c2)) - s0) * c3;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -442,8 +443,8 @@ impl ::bg_runtime::Model for Model {
                 ),
             );
         };
-        let c2 = self.c[2];
-        vals[0] = c2;
+        let c12 = self.c[12];
+        vals[0] = c12;
         Ok(true)
     }
     fn jacobian(
@@ -490,15 +491,15 @@ impl ::bg_runtime::Model for Model {
             );
         };
         let s0 = y[0];
+        let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
         let c7 = self.c[7];
-        let c8 = self.c[8];
-        let v25: f64 = 0.0_f64.max(s0);
-        let v44: f64 = 0.0_f64.max(-s0);
+        let v28: f64 = 0.0_f64.max(s0);
+        let v52: f64 = 0.0_f64.max(-s0);
         out[0] = s0;
-        out[1] = v25 * c5 - v44 * c6;
-        out[2] = v25 * c8 - v44 * c7;
+        out[1] = v28 * c4 - v52 * c5;
+        out[2] = v28 * c7 - v52 * c6;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -507,6 +508,7 @@ impl ::bg_runtime::Model for Model {
     fn energy(&self, _t: f64, y: &[f64]) -> Option<::bg_runtime::Energy> {
         let y = <&[f64; 1]>::try_from(y).ok()?;
         let s0 = y[0];
+        let c4 = self.c[4];
         let c5 = self.c[5];
         let c6 = self.c[6];
         let c7 = self.c[7];
@@ -514,22 +516,21 @@ impl ::bg_runtime::Model for Model {
         let c9 = self.c[9];
         let c10 = self.c[10];
         let c11 = self.c[11];
-        let c12 = self.c[12];
         let p0 = self.params.p_A;
         let p1 = self.params.p_B;
         let p4 = self.params.valve__p_s;
         let p5 = self.params.valve__p_t;
-        let v25: f64 = 0.0_f64.max(s0);
-        let v44: f64 = 0.0_f64.max(-s0);
-        let v115: f64 = v25 * c5;
-        let v122: f64 = v44 * c6;
-        let v128: f64 = v44 * c7;
-        let v133: f64 = v25 * c8;
+        let v28: f64 = 0.0_f64.max(s0);
+        let v48: f64 = v28 * c4;
+        let v52: f64 = 0.0_f64.max(-s0);
+        let v64: f64 = v52 * c5;
+        let v76: f64 = v52 * c6;
+        let v87: f64 = v28 * c7;
         Some(::bg_runtime::Energy {
             stored: 0.0,
-            supplied: p4 * (v115 + v128) - p5 * (v122 + v133) - p0 * (v115 - v122)
-                + p1 * (v133 - v128),
-            dissipated: v25 * c9 + v44 * c10 + v44 * c11 + v25 * c12,
+            supplied: p4 * (v48 + v76) - p5 * (v64 + v87) - p0 * (v48 - v64)
+                + p1 * (v87 - v76),
+            dissipated: v28 * c8 + v52 * c9 + v52 * c10 + v28 * c11,
         })
     }
 }

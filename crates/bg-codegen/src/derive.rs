@@ -71,9 +71,8 @@ fn derive_here(model: &FlatModel, causal: &CausalModel) -> Result<EquationSystem
         return Err(d.errors);
     }
     // resolution (loops, derivative causality) reports problems of its own
-    let (mut sys, errors) = d.finish();
+    let (sys, errors) = d.finish();
     if errors.is_empty() {
-        crate::lower::lower(&mut sys);
         Ok(sys)
     } else {
         Err(errors)

@@ -4,7 +4,17 @@
 //! [`ExprId`]. Building a node simplifies it locally (constant folding,
 //! neutral elements, canonical operand order for commutative operators), and
 //! structurally equal nodes are shared, so common subexpressions are
-//! eliminated by construction. Differentiation and substitution are memoised
+//! eliminated by construction.
+//!
+//! Two rules prepare the DAG for numeric evaluation, as a careful engineer
+//! writes equations whose parameters are fixed per run: a division by a
+//! parameter-only divisor `x / b` is built as `x * (1 / b)` (the reciprocal
+//! written simply: `1/(1/k) = k`, `1/(V/β) = β/V`), and parameter-only
+//! factors of a product are gathered (`s1 * (s2 * x) = (s1 s2) * x`, one
+//! fraction). Both back ends hoist parameter-only nodes, so the per-call code
+//! multiplies where it would divide; and as the rules are the DAG's own, the
+//! generated Rust and the direct evaluator compute the same operations and
+//! agree bit for bit. The printer reads `x * (1 / b)` as `x / b`. Differentiation and substitution are memoised
 //! over the DAG, so their cost is linear in its size.
 
 use bg_lang::fxhash::FxHashMap as HashMap;
@@ -138,6 +148,8 @@ impl TableData {
 #[derive(Clone, Debug, Default)]
 pub struct Arena {
     nodes: Vec<Node>,
+    /// Per node: parameter-only (no state, time or unknown below it).
+    stat: Vec<bool>,
     map: HashMap<Node, ExprId>,
     pub tables: Vec<TableData>,
     /// ∂n/∂s per symbol s: one small map per symbol keeps the lookups of
@@ -236,12 +248,55 @@ impl Arena {
     pub fn nodes(&self) -> &[Node] {
         &self.nodes
     }
+    /// Whether `id` is parameter-only: no state, time or unknown below it
+    /// (its value is fixed per parameter set).
+    pub fn is_static(&self, id: ExprId) -> bool {
+        self.stat[id.idx()]
+    }
+
+    /// `1 / b` for a parameter-only `b`, written the simplest way:
+    /// `1 / (1/k)` is `k` and `1 / (V/β)` is `β / V`.
+    fn recip(&mut self, b: ExprId) -> ExprId {
+        match self.node(b) {
+            Node::F2(F2::Div, n, d) if self.is(n, 1.0) => d,
+            Node::F2(F2::Div, n, d) => self.f2(F2::Div, d, n),
+            _ => {
+                let one = self.num(1.0);
+                self.f2(F2::Div, one, b)
+            }
+        }
+    }
+
+    /// The product of two parameter-only factors, as one fraction when
+    /// either is one: `(n1/d1) (n2/d2) = (n1 n2) / (d1 d2)`.
+    fn static_mul(&mut self, x: ExprId, y: ExprId) -> ExprId {
+        let frac = |a: &mut Arena, e: ExprId| match a.node(e) {
+            Node::F2(F2::Div, n, d) => (n, d),
+            _ => (e, a.num(1.0)),
+        };
+        let (nx, dx) = frac(self, x);
+        let (ny, dy) = frac(self, y);
+        if self.is(dx, 1.0) && self.is(dy, 1.0) {
+            return self.f2(F2::Mul, x, y);
+        }
+        let n = self.f2(F2::Mul, nx, ny);
+        let d = self.f2(F2::Mul, dx, dy);
+        self.f2(F2::Div, n, d)
+    }
 
     fn intern(&mut self, n: Node) -> ExprId {
         if let Some(&id) = self.map.get(&n) {
             return id;
         }
         let id = ExprId(self.nodes.len() as u32);
+        let st = match n {
+            Node::Const(_) | Node::Sym(Sym::Param(_)) => true,
+            Node::Sym(_) => false,
+            Node::F1(_, a) | Node::Table(_, a) | Node::TableSlope(_, a) => self.stat[a.idx()],
+            Node::F2(_, a, b) => self.stat[a.idx()] && self.stat[b.idx()],
+            Node::Select(c, a, b) => self.stat[c.idx()] && self.stat[a.idx()] && self.stat[b.idx()],
+        };
+        self.stat.push(st);
         self.nodes.push(n);
         self.map.insert(n, id);
         id
@@ -356,6 +411,23 @@ impl Arena {
                         return self.f2(F2::Mul, c, y);
                     }
                 }
+                // gather parameter-only factors: s1 * (s2 * x) = (s1 s2) * x,
+                // one multiplication per evaluation with s1 s2 hoisted
+                let (sa, sb) = (self.is_static(a), self.is_static(b));
+                if sa != sb {
+                    let (s1, d) = if sa { (a, b) } else { (b, a) };
+                    if let Node::F2(F2::Mul, p, q) = self.node(d) {
+                        let pair = match (self.is_static(p), self.is_static(q)) {
+                            (true, false) => Some((p, q)),
+                            (false, true) => Some((q, p)),
+                            _ => None,
+                        };
+                        if let Some((s2, d2)) = pair {
+                            let ss = self.static_mul(s1, s2);
+                            return self.f2(F2::Mul, ss, d2);
+                        }
+                    }
+                }
             }
             F2::Div => {
                 if self.is(a, 0.0) {
@@ -377,6 +449,12 @@ impl Arena {
                 if let Node::F1(F1::Neg, nb) = self.node(b) {
                     let d = self.f2(F2::Div, a, nb);
                     return self.f1(F1::Neg, d);
+                }
+                // by a parameter-only divisor: times its reciprocal, which
+                // the back ends compute once per parameter set
+                if self.is_static(b) && !self.is_static(a) {
+                    let r = self.recip(b);
+                    return self.f2(F2::Mul, a, r);
                 }
             }
             F2::Pow => {
@@ -854,6 +932,57 @@ impl Arena {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn divisions_by_parameters_become_products_and_factors_gather() {
+        let mut a = Arena::new();
+        let (x, k, m) = (
+            a.sym(Sym::State(0)),
+            a.sym(Sym::Param(0)),
+            a.sym(Sym::Param(1)),
+        );
+        let one = a.num(1.0);
+        // x / (k m) = x * (1 / (k m))
+        let km = a.mul(k, m);
+        let e = a.div(x, km);
+        let rkm = a.div(one, km);
+        assert_eq!(a.node(e), Node::F2(F2::Mul, x.min(rkm), x.max(rkm)));
+        // k * (m * x) / m = ((k m) / m) * x: one product per evaluation
+        let mx = a.mul(m, x);
+        let kmx = a.mul(k, mx);
+        assert_eq!(a.node(kmx), Node::F2(F2::Mul, km.min(x), km.max(x)));
+        let e1 = a.div(kmx, m);
+        let f = a.div(km, m);
+        assert_eq!(a.node(e1), Node::F2(F2::Mul, f.min(x), f.max(x)));
+        // x / (1 / k) = k x, x / (m / k) = x * (k / m)
+        let rk = a.div(one, k);
+        let e2 = a.div(x, rk);
+        assert_eq!(e2, a.mul(k, x));
+        let mk = a.div(m, k);
+        let e3 = a.div(x, mk);
+        let km_ = a.div(k, m);
+        assert_eq!(e3, a.mul(x, km_));
+        // a dynamic divisor stays a division, a static quotient is static
+        let q = a.div(m, x);
+        assert!(matches!(a.node(q), Node::F2(F2::Div, _, _)));
+        assert!(a.is_static(mk) && !a.is_static(e3));
+        // the values are those of the written forms to rounding
+        let env = |s: Sym| match s {
+            Sym::State(_) => 0.37,
+            Sym::Param(0) => 3.0,
+            _ => 7.0e-3,
+        };
+        let (xv, kv, mv) = (0.37, 3.0, 7.0e-3);
+        for (e, v) in [
+            (e, xv / (kv * mv)),
+            (e1, kv * (mv * xv) / mv),
+            (e2, xv / (1.0 / kv)),
+            (e3, xv / (mv / kv)),
+        ] {
+            let u = a.eval(e, &env);
+            assert!((u - v).abs() <= 4.0 * f64::EPSILON * v.abs(), "{u} {v}");
+        }
+    }
 
     #[test]
     fn hash_consing_shares_nodes() {

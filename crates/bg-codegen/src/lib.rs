@@ -15,7 +15,6 @@ pub mod derive;
 #[cfg(feature = "eval")]
 pub mod eval;
 pub mod expr;
-pub mod lower;
 pub mod print;
 pub mod rust;
 pub mod system;

@@ -394,7 +394,7 @@ impl<'a> Printer<'a> {
             }
             // a leading minus reads fine: (-a) * b = -(a * b)
             F2::Mul => {
-                // x * (1 / b), the numeric lowering's form of x / b, reads x / b
+                // x * (1 / b), the DAG's form of x / b for a parameter-only b, reads x / b
                 let recip = |e: ExprId| -> Option<ExprId> {
                     if self.is_temp[e.idx()] && self.var[e.idx()].is_some() {
                         return None;

@@ -26,7 +26,7 @@
 //! emitted code agrees with [`Arena::eval`](crate::expr::Arena::eval) and the
 //! direct evaluator bit for bit (Newton blocks iterate exactly as
 //! `eval::Compiled` does). Divisions by parameter-only divisors arrive as
-//! products with their reciprocals (the [numeric lowering](crate::lower)),
+//! products with their reciprocals (see [`crate::expr`]),
 //! so they are hoisted like any other parameter-only term.
 //!
 //! Code shape: states and used parameters are read into locals; a DAG node

@@ -20,9 +20,6 @@ mod zoo {
 mod empty {
     include!("gen/empty.rs");
 }
-mod oscillator_lowered {
-    include!("gen/oscillator_lowered.rs");
-}
 
 use bg_codegen::expr::Sym;
 use bg_codegen::EquationSystem;
@@ -264,46 +261,11 @@ fn newton_blocks_solve_their_residuals() {
     assert_eq!(m.jacobian(0.0, &[0.0, 0.0], &mut jac), Ok(false));
 }
 
-/// After the numeric lowering the generated code and the direct evaluator
-/// of the lowered system agree bit for bit, both agree with the system as
-/// written to rounding, the hoisted reciprocals follow the parameters, and
-/// the Jacobian is the same.
+/// The division by the mass is a product with its hoisted reciprocal,
+/// which follows the parameter.
 #[test]
-fn lowered_system_agrees_bit_for_bit_and_to_rounding_with_the_written_one() {
-    let sys = systems::oscillator();
-    let mut low = sys.clone();
-    bg_codegen::lower::lower(&mut low);
-    let ev = bg_codegen::eval::compile(&sys);
-    let ev_low = bg_codegen::eval::compile(&low);
-    let mut m = oscillator_lowered::Model::default();
-    let close = |a: &[f64], b: &[f64]| {
-        a.len() == b.len()
-            && a.iter().zip(b).all(|(x, y)| {
-                x.to_bits() == y.to_bits() || (x - y).abs() <= 1e-14 * (1.0 + y.abs())
-            })
-    };
-    let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    for (t, y) in grid() {
-        let (mut a, mut b, mut c) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
-        m.rhs(t, &y, &mut a).unwrap();
-        ev_low.rhs(t, &y, &mut b).unwrap();
-        ev.rhs(t, &y, &mut c).unwrap();
-        assert_eq!(bits(&a), bits(&b), "rhs at t={t} y={y:?}");
-        assert!(close(&a, &c), "rhs at t={t} y={y:?}: {a:?} vs {c:?}");
-        let (mut ja, mut jb, mut jc) = (vec![0.0; 4], vec![0.0; 4], vec![0.0; 4]);
-        assert_eq!(m.jacobian(t, &y, &mut ja), Ok(true));
-        ev_low.jacobian(t, &y, &mut jb).unwrap();
-        ev.jacobian(t, &y, &mut jc).unwrap();
-        assert_eq!(bits(&ja), bits(&jb), "jacobian at t={t} y={y:?}");
-        assert!(close(&ja, &jc), "jacobian at t={t} y={y:?}");
-        let no = sys.outputs.len();
-        let (mut oa, mut ob, mut oc) = (vec![0.0; no], vec![0.0; no], vec![0.0; no]);
-        m.outputs(t, &y, &mut oa).unwrap();
-        ev_low.outputs(t, &y, &mut ob).unwrap();
-        ev.outputs(t, &y, &mut oc).unwrap();
-        assert_eq!(bits(&oa), bits(&ob), "outputs at t={t} y={y:?}");
-        assert!(close(&oa, &oc), "outputs at t={t} y={y:?}");
-    }
+fn hoisted_reciprocals_follow_the_parameters() {
+    let mut m = oscillator::Model::default();
     m.set("rig.act.m", 4.0).unwrap();
     let mut dy = [0.0; 2];
     m.rhs(0.0, &[0.003, -0.4], &mut dy).unwrap();

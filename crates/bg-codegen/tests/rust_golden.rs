@@ -12,15 +12,10 @@ fn emitted_code_matches_goldens() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/gen");
     let bless = std::env::var_os("BLESS").is_some_and(|v| v == "1");
     let mut stale = vec![];
-    // every system as built, and the oscillator after the numeric lowering
-    // (divisions by parameters as products with hoisted reciprocals)
-    let mut cases: Vec<(String, _)> = systems::all()
+    let cases: Vec<(String, _)> = systems::all()
         .into_iter()
         .map(|(name, sys)| (name.to_string(), sys))
         .collect();
-    let mut lowered = systems::oscillator();
-    bg_codegen::lower::lower(&mut lowered);
-    cases.push(("oscillator_lowered".into(), lowered));
     for (name, sys) in cases {
         let opts = EmitOptions {
             source: Some(format!("tests/gen/systems.rs ({name})")),

@@ -143,7 +143,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 3],
+    c: [f64; 4],
 }
 #[allow(
     clippy::approx_constant,
@@ -248,7 +248,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 3];
+        let mut c = [0.0_f64; 4];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -272,14 +272,15 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 3]) {
+    fn hoist(params: &Params, c: &mut [f64; 4]) {
         let p0 = params.rig__act__m;
         let p1 = params.k;
         let p2 = params.c;
-        let v18: f64 = 1.0 / p0;
-        c[0] = v18;
-        c[1] = -p1;
-        c[2] = -(p2 * v18);
+        let v13: f64 = p2 / p0;
+        c[0] = 1.0 / p0;
+        c[1] = v13;
+        c[2] = -p1;
+        c[3] = -v13;
     }
 }
 #[allow(
@@ -341,15 +342,14 @@ impl ::bg_runtime::Model for Model {
         };
         let s0 = y[0];
         let s1 = y[1];
-        let p0 = self.params.rig__act__m;
+        let c0 = self.c[0];
+        let c1 = self.c[1];
         let p1 = self.params.k;
-        let p2 = self.params.c;
         let p3 = self.params.t0;
         let p4 = self.params.type_;
-        let v9: f64 = s1 / p0;
-        let v14: f64 = if p3 <= t { p4 } else { 0.0 };
-        dy[0] = v9;
-        dy[1] = v14 - s0 * p1 - p2 * v9;
+        let v17: f64 = if p3 <= t { p4 } else { 0.0 };
+        dy[0] = s1 * c0;
+        dy[1] = v17 - s0 * p1 - s1 * c1;
         Ok(())
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
@@ -374,11 +374,11 @@ impl ::bg_runtime::Model for Model {
             );
         };
         let c0 = self.c[0];
-        let c1 = self.c[1];
         let c2 = self.c[2];
+        let c3 = self.c[3];
         vals[0] = c0;
-        vals[1] = c1;
-        vals[2] = c2;
+        vals[1] = c2;
+        vals[2] = c3;
         Ok(true)
     }
     fn jacobian(
@@ -426,13 +426,13 @@ impl ::bg_runtime::Model for Model {
         };
         let s0 = y[0];
         let s1 = y[1];
-        let p0 = self.params.rig__act__m;
+        let c0 = self.c[0];
         let p3 = self.params.t0;
         let p4 = self.params.type_;
-        let v14: f64 = if p3 <= t { p4 } else { 0.0 };
+        let v17: f64 = if p3 <= t { p4 } else { 0.0 };
         out[0] = s0;
-        out[1] = s1 / p0;
-        out[2] = v14;
+        out[1] = s1 * c0;
+        out[2] = v17;
         Ok(())
     }
     fn discontinuities(&self) -> Vec<f64> {
@@ -447,17 +447,17 @@ impl ::bg_runtime::Model for Model {
         let y = <&[f64; 2]>::try_from(y).ok()?;
         let s0 = y[0];
         let s1 = y[1];
-        let p0 = self.params.rig__act__m;
+        let c0 = self.c[0];
+        let c1 = self.c[1];
         let p1 = self.params.k;
-        let p2 = self.params.c;
         let p3 = self.params.t0;
         let p4 = self.params.type_;
-        let v9: f64 = s1 / p0;
-        let v14: f64 = if p3 <= t { p4 } else { 0.0 };
+        let v11: f64 = s1 * c0;
+        let v17: f64 = if p3 <= t { p4 } else { 0.0 };
         Some(::bg_runtime::Energy {
-            stored: 0.5 * (p1 * (s0 * s0) + s1 * v9),
-            supplied: v9 * v14,
-            dissipated: v9 * (p2 * v9),
+            stored: 0.5 * (p1 * (s0 * s0) + s1 * v11),
+            supplied: v11 * v17,
+            dissipated: v11 * (s1 * c1),
         })
     }
 }
