@@ -333,7 +333,7 @@ impl Compiled {
             }
             if !converged {
                 return Err(RhsError::Recoverable(format!(
-                    "Newton iteration for {} did not converge at t = {t}: |R| = {:e}",
+                    "Newton iteration for {} did not converge at t = {t}: |R| = {:e} at z = {z:e}, dR/dz = {dres:e}",
                     b.name,
                     res.abs()
                 )));

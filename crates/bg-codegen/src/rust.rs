@@ -76,10 +76,10 @@ clippy::too_many_lines, clippy::many_single_char_names, clippy::similar_names, \
 clippy::manual_clamp, clippy::unnecessary_min_or_max, clippy::suboptimal_flops, \
 clippy::derivable_impls, clippy::useless_conversion, non_snake_case, dead_code)]";
 
-/// Newton's method exactly as `eval::Compiled` iterates: `Err(|R|)` when it
-/// does not converge.
+/// Newton's method exactly as `eval::Compiled` iterates: `Err([z, |R|, dR/dz])`
+/// at the last iterate when it does not converge.
 const NEWTON_HELPER: &str =
-    "fn bg_newton(guess: f64, eval: impl Fn(f64) -> (f64, f64)) -> Result<f64, f64> {
+    "fn bg_newton(guess: f64, eval: impl Fn(f64) -> (f64, f64)) -> Result<f64, [f64; 3]> {
     let mut z = guess;
     let (mut res, mut dres) = eval(z);
     for _ in 0..60 {
@@ -102,7 +102,7 @@ const NEWTON_HELPER: &str =
         dres = dn;
         if dz <= 1e-12 * (1.0 + z.abs()) && res.is_finite() && z.is_finite() { return Ok(z); }
     }
-    Err(res.abs())
+    Err([z, res.abs(), dres])
 }";
 
 /// Caches of more hoisted values than this are boxed.
@@ -1622,7 +1622,7 @@ impl Func<'_, '_> {
             Fail::Err => {
                 self.time = true;
                 format!(
-                    "return Err({}::RhsError::Recoverable(format!(\"Newton iteration for {name} did not converge at t = {{t}}: |R| = {{r:e}}\")))",
+                    "return Err({}::RhsError::Recoverable(format!(\"Newton iteration for {name} did not converge at t = {{t}}: |R| = {{:e}} at z = {{:e}}, dR/dz = {{:e}}\", r[1], r[0], r[2])))",
                     self.em.rt
                 )
             }

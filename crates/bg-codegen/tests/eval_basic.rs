@@ -271,6 +271,16 @@ fn newton_failure_is_recoverable() {
                 msg.starts_with("Newton iteration for effort of bond a -> b (algebraic loop) did not converge at t = 1.5: |R| = "),
                 "{msg}"
             );
+            // the last iterate, its residual and slope, as R(z) = z² + 1 + x²
+            // and dR/dz = 2z give them at x = 0.5
+            let num = |key: &str| -> f64 {
+                let rest =
+                    &msg[msg.find(key).unwrap_or_else(|| panic!("{key} in {msg}")) + key.len()..];
+                rest.split([',', ' ']).next().unwrap().parse().unwrap()
+            };
+            let (r, z, dr) = (num("|R| = "), num("at z = "), num("dR/dz = "));
+            assert!((r - (z * z + 1.25)).abs() <= 1e-12 * r, "{msg}");
+            assert!((dr - 2.0 * z).abs() <= 1e-12 * (1.0 + dr.abs()), "{msg}");
         }
         other => panic!("expected a recoverable error, got {other:?}"),
     }

@@ -304,7 +304,8 @@ impl ::bg_runtime::Model for Model {
                 return Err(
                     ::bg_runtime::RhsError::Recoverable(
                         format!(
-                            "Newton iteration for effort of bond a -> {{b}} did not converge at t = {t}: |R| = {r:e}"
+                            "Newton iteration for effort of bond a -> {{b}} did not converge at t = {t}: |R| = {:e} at z = {:e}, dR/dz = {:e}",
+                            r[1], r[0], r[2]
                         ),
                     ),
                 );
@@ -322,7 +323,8 @@ impl ::bg_runtime::Model for Model {
                 return Err(
                     ::bg_runtime::RhsError::Recoverable(
                         format!(
-                            "Newton iteration for w did not converge at t = {t}: |R| = {r:e}"
+                            "Newton iteration for w did not converge at t = {t}: |R| = {:e} at z = {:e}, dR/dz = {:e}",
+                            r[1], r[0], r[2]
                         ),
                     ),
                 );
@@ -371,7 +373,8 @@ impl ::bg_runtime::Model for Model {
                 return Err(
                     ::bg_runtime::RhsError::Recoverable(
                         format!(
-                            "Newton iteration for effort of bond a -> {{b}} did not converge at t = {t}: |R| = {r:e}"
+                            "Newton iteration for effort of bond a -> {{b}} did not converge at t = {t}: |R| = {:e} at z = {:e}, dR/dz = {:e}",
+                            r[1], r[0], r[2]
                         ),
                     ),
                 );
@@ -389,7 +392,8 @@ impl ::bg_runtime::Model for Model {
                 return Err(
                     ::bg_runtime::RhsError::Recoverable(
                         format!(
-                            "Newton iteration for w did not converge at t = {t}: |R| = {r:e}"
+                            "Newton iteration for w did not converge at t = {t}: |R| = {:e} at z = {:e}, dR/dz = {:e}",
+                            r[1], r[0], r[2]
                         ),
                     ),
                 );
@@ -425,7 +429,7 @@ impl ::bg_runtime::Model for Model {
     dead_code
 )]
 #[inline(always)]
-fn bg_newton(guess: f64, eval: impl Fn(f64) -> (f64, f64)) -> Result<f64, f64> {
+fn bg_newton(guess: f64, eval: impl Fn(f64) -> (f64, f64)) -> Result<f64, [f64; 3]> {
     let mut z = guess;
     let (mut res, mut dres) = eval(z);
     for _ in 0..60 {
@@ -458,5 +462,5 @@ fn bg_newton(guess: f64, eval: impl Fn(f64) -> (f64, f64)) -> Result<f64, f64> {
             return Ok(z);
         }
     }
-    Err(res.abs())
+    Err([z, res.abs(), dres])
 }
