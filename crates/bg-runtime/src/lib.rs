@@ -31,6 +31,6 @@ pub use output::{read_csv, write_csv, write_json, RunInfo};
 #[cfg(feature = "plot")]
 pub use plot::{plot, plot_runs, PlotError, PlotFormat, PlotLayout, PlotSpec, Series};
 pub use solver::{
-    simulate, simulate_from, CancelFlag, LinearSolver, Method, OutputTimes, Progress, SimError,
-    SimErrorKind, SimResult, SolverOptions, Stats, Trajectory,
+    simulate, simulate_from, simulate_with, CancelFlag, LinearSolver, Method, OutputTimes,
+    Progress, SimError, SimErrorKind, SimResult, SolverOptions, Stats, Trajectory,
 };

@@ -794,12 +794,14 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         if self.n == 0 {
             return 0.0;
         }
+        let n = self.n;
+        let (e, y0, y1, atol) = (&e[..n], &y0[..n], &y1[..n], &self.atol[..n]);
         let mut s = 0.0;
-        for i in 0..self.n {
-            let q = e[i] / self.sk(i, y0[i], y1[i]);
+        for i in 0..n {
+            let q = e[i] / (atol[i] + self.rtol * y0[i].abs().max(y1[i].abs()));
             s += q * q;
         }
-        (s / self.n as f64).sqrt()
+        (s / n as f64).sqrt()
     }
 
     fn non_finite(&self, a: &[f64], b: &[f64]) -> Vec<usize> {
@@ -987,34 +989,69 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         let n = self.n;
         let mut k = std::mem::take(&mut self.k);
         let mut yt = std::mem::take(&mut self.ytmp);
+        // The stages written out, on slices of length n (no bounds checks
+        // in the loops); the sums in the order of the tableau's rows.
         let r = (|| {
-            for s in 1..6 {
-                let a = &TS_A[s];
-                for i in 0..n {
-                    let mut acc = a[0] * f0[i];
-                    for (j, kj) in k.iter().enumerate().take(s).skip(1) {
-                        acc += a[j] * kj[i];
-                    }
-                    yt[i] = y[i] + h * acc;
-                }
-                let (ks, _) = k.split_at_mut(s + 1);
-                self.eval(t + TS_C[s] * h, &yt, &mut ks[s])?;
-            }
-            let b = &TS_A[6];
+            let [_, k1, k2, k3, k4, k5] = &mut k[..] else {
+                unreachable!("tsit5 has six stage vectors")
+            };
+            let (y, f0, yt) = (&y[..n], &f0[..n], &mut yt[..n]);
+            let a = &TS_A;
             for i in 0..n {
-                let mut acc = b[0] * f0[i];
-                for j in 1..6 {
-                    acc += b[j] * k[j][i];
+                yt[i] = y[i] + h * (a[1][0] * f0[i]);
+            }
+            self.eval(t + TS_C[1] * h, yt, k1)?;
+            let k1 = &k1[..n];
+            for i in 0..n {
+                yt[i] = y[i] + h * (a[2][0] * f0[i] + a[2][1] * k1[i]);
+            }
+            self.eval(t + TS_C[2] * h, yt, k2)?;
+            let k2 = &k2[..n];
+            for i in 0..n {
+                yt[i] = y[i] + h * (a[3][0] * f0[i] + a[3][1] * k1[i] + a[3][2] * k2[i]);
+            }
+            self.eval(t + TS_C[3] * h, yt, k3)?;
+            let k3 = &k3[..n];
+            for i in 0..n {
+                yt[i] = y[i]
+                    + h * (a[4][0] * f0[i] + a[4][1] * k1[i] + a[4][2] * k2[i] + a[4][3] * k3[i]);
+            }
+            self.eval(t + TS_C[4] * h, yt, k4)?;
+            let k4 = &k4[..n];
+            for i in 0..n {
+                yt[i] = y[i]
+                    + h * (a[5][0] * f0[i]
+                        + a[5][1] * k1[i]
+                        + a[5][2] * k2[i]
+                        + a[5][3] * k3[i]
+                        + a[5][4] * k4[i]);
+            }
+            self.eval(t + TS_C[5] * h, yt, k5)?;
+            let k5 = &k5[..n];
+            let b = &a[6];
+            {
+                let ynew = &mut ynew[..n];
+                for i in 0..n {
+                    ynew[i] = y[i]
+                        + h * (b[0] * f0[i]
+                            + b[1] * k1[i]
+                            + b[2] * k2[i]
+                            + b[3] * k3[i]
+                            + b[4] * k4[i]
+                            + b[5] * k5[i]);
                 }
-                ynew[i] = y[i] + h * acc;
             }
             self.eval(t + h, ynew, fnew)?;
+            let (fnew, e) = (&fnew[..n], &TS_E);
             for i in 0..n {
-                let mut acc = TS_E[0] * f0[i] + TS_E[6] * fnew[i];
-                for j in 1..6 {
-                    acc += TS_E[j] * k[j][i];
-                }
-                yt[i] = h * acc;
+                yt[i] = h
+                    * (e[0] * f0[i]
+                        + e[6] * fnew[i]
+                        + e[1] * k1[i]
+                        + e[2] * k2[i]
+                        + e[3] * k3[i]
+                        + e[4] * k4[i]
+                        + e[5] * k5[i]);
             }
             Ok(())
         })();
@@ -1035,13 +1072,21 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
 
     /// Keep what Tsit5's dense output needs: `y`, `h·k_1 … h·k_7`.
     fn tsit5_dense_prepare(&mut self, h: f64, y: &[f64], f0: &[f64], fnew: &[f64]) {
-        for i in 0..self.n {
-            self.cont[0][i] = y[i];
-            self.cont[1][i] = h * f0[i];
-            for j in 1..6 {
-                self.cont[1 + j][i] = h * self.k[j][i];
+        let n = self.n;
+        let [c0, c1, rest @ .., c7] = &mut self.cont[..] else {
+            unreachable!("tsit5 keeps eight dense-output vectors")
+        };
+        c0[..n].copy_from_slice(&y[..n]);
+        for (c, &f) in c1[..n].iter_mut().zip(&f0[..n]) {
+            *c = h * f;
+        }
+        for (cj, kj) in rest.iter_mut().zip(&self.k[1..6]) {
+            for (c, &v) in cj[..n].iter_mut().zip(&kj[..n]) {
+                *c = h * v;
             }
-            self.cont[7][i] = h * fnew[i];
+        }
+        for (c, &f) in c7[..n].iter_mut().zip(&fnew[..n]) {
+            *c = h * f;
         }
     }
 
@@ -1412,12 +1457,21 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             }
             Method::Tsit5 => {
                 let b = ts_dense(s);
-                for (i, o) in out.iter_mut().enumerate() {
-                    let mut acc = c[0][i];
-                    for j in 0..7 {
-                        acc += b[j] * c[1 + j][i];
-                    }
-                    *o = acc;
+                let n = out.len();
+                let [c0, c1, c2, c3, c4, c5, c6, c7] = &c[..] else {
+                    unreachable!("tsit5 keeps eight dense-output vectors")
+                };
+                let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
+                let (c4, c5, c6, c7) = (&c4[..n], &c5[..n], &c6[..n], &c7[..n]);
+                for i in 0..n {
+                    out[i] = c0[i]
+                        + b[0] * c1[i]
+                        + b[1] * c2[i]
+                        + b[2] * c3[i]
+                        + b[3] * c4[i]
+                        + b[4] * c5[i]
+                        + b[5] * c6[i]
+                        + b[6] * c7[i];
                 }
             }
             Method::Rodas => {
@@ -1442,6 +1496,20 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
 // ---------------------------------------------------------------------------
 // Driver
 
+/// Where the driver puts the samples.
+trait Sink {
+    /// Record the state `y` at time `t` (an output time, or on failure the
+    /// last accepted state).
+    fn record(&mut self, t: f64, y: &[f64]) -> Result<(), RhsError>;
+    /// The last recorded time.
+    fn last_time(&self) -> Option<f64>;
+    /// Record `y` at `t` after [`Sink::record`] failed (outputs as NaN).
+    fn record_failed(&mut self, t: f64, y: &[f64]);
+    /// The number of samples to expect (a capacity hint).
+    fn reserve(&mut self, _samples: usize) {}
+}
+
+/// The sink of [`simulate`]: the trajectory with the model's outputs.
 struct Recorder<'a, M: Model + ?Sized> {
     model: &'a M,
     traj: Trajectory,
@@ -1449,7 +1517,7 @@ struct Recorder<'a, M: Model + ?Sized> {
     out_buf: Vec<f64>,
 }
 
-impl<M: Model + ?Sized> Recorder<'_, M> {
+impl<M: Model + ?Sized> Sink for Recorder<'_, M> {
     fn record(&mut self, t: f64, y: &[f64]) -> Result<(), RhsError> {
         if self.n_out > 0 {
             self.model.outputs(t, y, &mut self.out_buf)?;
@@ -1458,6 +1526,40 @@ impl<M: Model + ?Sized> Recorder<'_, M> {
         self.traj.states.push(y.to_vec());
         self.traj.outputs.push(self.out_buf.clone());
         Ok(())
+    }
+    fn last_time(&self) -> Option<f64> {
+        self.traj.times.last().copied()
+    }
+    fn record_failed(&mut self, t: f64, y: &[f64]) {
+        self.out_buf.iter_mut().for_each(|v| *v = f64::NAN);
+        self.traj.times.push(t);
+        self.traj.states.push(y.to_vec());
+        self.traj.outputs.push(self.out_buf.clone());
+    }
+    fn reserve(&mut self, samples: usize) {
+        self.traj.times.reserve(samples);
+        self.traj.states.reserve(samples);
+        self.traj.outputs.reserve(samples);
+    }
+}
+
+/// The sink of [`simulate_with`]: a callback, no outputs.
+struct Callback<F> {
+    f: F,
+    last: Option<f64>,
+}
+
+impl<F: FnMut(f64, &[f64])> Sink for Callback<F> {
+    fn record(&mut self, t: f64, y: &[f64]) -> Result<(), RhsError> {
+        (self.f)(t, y);
+        self.last = Some(t);
+        Ok(())
+    }
+    fn last_time(&self) -> Option<f64> {
+        self.last
+    }
+    fn record_failed(&mut self, t: f64, y: &[f64]) {
+        let _ = self.record(t, y);
     }
 }
 
@@ -1495,10 +1597,13 @@ fn output_grid(opts: &SolverOptions) -> Option<Vec<f64>> {
             v
         }
     };
-    v.push(a);
+    // `v` holds times strictly inside (a, b): usually already sorted
+    if !v.windows(2).all(|w| w[0] < w[1]) {
+        v.sort_by(|x, y| x.total_cmp(y));
+        v.dedup();
+    }
+    v.insert(0, a);
     v.push(b);
-    v.sort_by(|x, y| x.total_cmp(y));
-    v.dedup();
     Some(v)
 }
 
@@ -1556,29 +1661,67 @@ pub fn simulate<M: Model + ?Sized>(model: &M, opts: &SolverOptions) -> SimResult
 /// Like [`simulate`] but starting from the state `y0` instead of
 /// [`Model::initial_state`].
 pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOptions) -> SimResult {
-    let n = model.n_states();
-    let state_names = model.state_names();
     let output_names = model.output_names();
     let n_out = output_names.len();
     let mut rec = Recorder {
         model,
         traj: Trajectory {
-            state_names: state_names.clone(),
+            state_names: model.state_names(),
             output_names,
             ..Default::default()
         },
         n_out,
         out_buf: vec![0.0; n_out],
     };
-    let fail = |rec: Recorder<M>, stats, time: f64, step: f64, kind, message| SimResult {
+    let (stats, error) = drive(model, y0, opts, &mut rec);
+    SimResult {
         traj: rec.traj,
         stats,
-        error: Some(SimError {
-            time,
-            step,
-            kind,
-            message,
-        }),
+        error,
+    }
+}
+
+/// Like [`simulate_from`], but hands each sample `(t, y)` to `on_sample`
+/// instead of building a [`Trajectory`], and does not evaluate the model's
+/// outputs. The samples are those [`simulate_from`] would record, in the
+/// same order and with the same values (on failure, the last accepted
+/// state too). For streaming results, or storing them in one's own layout.
+pub fn simulate_with<M, F>(
+    model: &M,
+    y0: &[f64],
+    opts: &SolverOptions,
+    on_sample: F,
+) -> (Stats, Option<SimError>)
+where
+    M: Model + ?Sized,
+    F: FnMut(f64, &[f64]),
+{
+    let mut sink = Callback {
+        f: on_sample,
+        last: None,
+    };
+    drive(model, y0, opts, &mut sink)
+}
+
+/// The driver behind [`simulate_from`] and [`simulate_with`].
+fn drive<M: Model + ?Sized, S: Sink>(
+    model: &M,
+    y0: &[f64],
+    opts: &SolverOptions,
+    rec: &mut S,
+) -> (Stats, Option<SimError>) {
+    let n = model.n_states();
+    let state_names = model.state_names();
+    let fail = |_rec: &mut S, stats, time: f64, step: f64, kind, message| {
+        (
+            stats,
+            Some(SimError {
+                time,
+                step,
+                kind,
+                message,
+            }),
+        )
     };
     let atol = match validate(model, opts) {
         Ok(a) => a,
@@ -1679,12 +1822,9 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
     // Finishes with an error, appending the last accepted state.
     macro_rules! bail {
         ($h:expr, $kind:expr, $msg:expr) => {{
-            if rec.traj.times.last().copied() != Some(t) && rec.record(t, &y).is_err() {
+            if rec.last_time() != Some(t) && rec.record(t, &y).is_err() {
                 // outputs failed: record the state with NaN outputs
-                rec.out_buf.iter_mut().for_each(|v| *v = f64::NAN);
-                rec.traj.times.push(t);
-                rec.traj.states.push(y.clone());
-                rec.traj.outputs.push(rec.out_buf.clone());
+                rec.record_failed(t, &y);
             }
             return fail(rec, wk.stats, t, $h, $kind, $msg);
         }};
@@ -1698,6 +1838,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
 
     // initial sample
     if let Some(g) = &grid {
+        rec.reserve(g.len());
         if g[0] == t0 {
             next_out = 1;
         }
@@ -1946,13 +2087,19 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
                 continue;
             }
             // ---- accepted ----
-            match method {
-                Method::Rk4 { .. } => wk.hermite_prepare(h, &y, &f0, &ynew, &fnew),
-                Method::Dopri5 => wk.dopri_dense_prepare(h, &y, &f0, &ynew, &fnew),
-                Method::Tsit5 => wk.tsit5_dense_prepare(h, &y, &f0, &fnew),
-                Method::Rodas => wk.rodas_dense_prepare(&y, &ynew),
-            }
             let t_new = if last { seg_end } else { t + h };
+            // the dense output is needed only for output times inside the step
+            let dense_needed = grid
+                .as_ref()
+                .is_some_and(|g| next_out < g.len() && g[next_out] < t_new);
+            if dense_needed {
+                match method {
+                    Method::Rk4 { .. } => wk.hermite_prepare(h, &y, &f0, &ynew, &fnew),
+                    Method::Dopri5 => wk.dopri_dense_prepare(h, &y, &f0, &ynew, &fnew),
+                    Method::Tsit5 => wk.tsit5_dense_prepare(h, &y, &f0, &fnew),
+                    Method::Rodas => wk.rodas_dense_prepare(&y, &ynew),
+                }
+            }
             match &grid {
                 Some(g) => {
                     while next_out < g.len() && g[next_out] <= t_new {
@@ -2027,11 +2174,7 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
             next_out += 1;
         }
     }
-    SimResult {
-        traj: rec.traj,
-        stats: wk.stats,
-        error: None,
-    }
+    (wk.stats, None)
 }
 
 #[cfg(test)]

@@ -2,7 +2,9 @@
 
 mod common;
 
-use bg_runtime::{simulate, Method, OutputTimes, RhsError, SimErrorKind, SolverOptions};
+use bg_runtime::{
+    simulate, simulate_with, Method, OutputTimes, RhsError, SimErrorKind, SolverOptions,
+};
 use common::FnModel;
 
 const ALL: [Method; 3] = [Method::Rk4 { h: 0.01 }, Method::Dopri5, Method::Rodas];
@@ -184,5 +186,34 @@ fn discontinuity_hit_exactly() {
         // the state at the jump is exactly 0 (u = 0 before it)
         let k = r.traj.times.iter().position(|&t| t == 1.0).unwrap();
         assert_eq!(r.traj.states[k][0], 0.0);
+    }
+}
+
+#[test]
+fn simulate_with_hands_over_the_samples_of_simulate() {
+    // a run that succeeds (with a discontinuity) and one that fails
+    for (model, t_end) in [(step_model(), 2.0), (decay_nan_after_half(), 1.0)] {
+        for m in [
+            Method::Rk4 { h: 0.01 },
+            Method::Dopri5,
+            Method::Tsit5,
+            Method::Rodas,
+        ] {
+            let o = SolverOptions::new(m.clone(), 0.0, t_end)
+                .tol(1e-7, 1e-9)
+                .output(OutputTimes::Every(0.07));
+            let r = simulate(&model, &o);
+            let mut y0 = vec![0.0; model.y0.len()];
+            y0.copy_from_slice(&model.y0);
+            let (mut times, mut states) = (Vec::new(), Vec::new());
+            let (stats, error) = simulate_with(&model, &y0, &o, |t, y| {
+                times.push(t);
+                states.push(y.to_vec());
+            });
+            assert_eq!(times, r.traj.times, "{m:?}");
+            assert_eq!(states, r.traj.states, "{m:?}");
+            assert_eq!(stats, r.stats, "{m:?}");
+            assert_eq!(error, r.error, "{m:?}");
+        }
     }
 }
