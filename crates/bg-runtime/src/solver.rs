@@ -568,6 +568,15 @@ const UNDERFLOW: f64 = 1e-14;
 // ---------------------------------------------------------------------------
 // Work space
 
+/// A quick test that `v` holds no NaN or infinity: a NaN or an infinity
+/// makes the sum non-finite. A finite sum proves every entry finite; a
+/// non-finite one (also when large finite entries overflow) only means
+/// "look closer", which the callers do entry by entry.
+#[inline(always)]
+fn surely_finite(v: &[f64]) -> bool {
+    v.iter().sum::<f64>().is_finite()
+}
+
 /// Outcome of one step attempt that did not raise an [`RhsError`].
 enum Attempt {
     /// Finished; scaled error norm (0 for methods without estimate).
@@ -776,10 +785,11 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
     /// Evaluate the rhs; times are capped just below a discontinuity ending
     /// the current segment (left limit), and the first non-finite
     /// derivatives of an attempt are remembered in `bad_f`.
+    #[inline(always)]
     fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
         self.stats.rhs_evals += 1;
         self.model.rhs(t.min(self.t_cap), y, dy)?;
-        if self.bad_f.is_empty() && dy.iter().any(|v| !v.is_finite()) {
+        if !surely_finite(dy) && self.bad_f.is_empty() {
             self.bad_f = (0..self.n).filter(|&i| !dy[i].is_finite()).collect();
         }
         Ok(())
@@ -805,7 +815,12 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
     }
 
     fn non_finite(&self, a: &[f64], b: &[f64]) -> Vec<usize> {
-        (0..self.n)
+        let n = self.n;
+        let (a, b) = (&a[..n], &b[..n]);
+        if surely_finite(a) && surely_finite(b) {
+            return Vec::new();
+        }
+        (0..n)
             .filter(|&i| !a[i].is_finite() || !b[i].is_finite())
             .collect()
     }
@@ -1711,7 +1726,6 @@ fn drive<M: Model + ?Sized, S: Sink>(
     rec: &mut S,
 ) -> (Stats, Option<SimError>) {
     let n = model.n_states();
-    let state_names = model.state_names();
     let fail = |_rec: &mut S, stats, time: f64, step: f64, kind, message| {
         (
             stats,
@@ -1798,7 +1812,9 @@ fn drive<M: Model + ?Sized, S: Sink>(
         t_cap: f64::INFINITY,
         bad_f: Vec::new(),
     };
+    // the state names, asked of the model only for a message
     let name_list = |idx: &[usize]| -> Vec<String> {
+        let state_names = model.state_names();
         idx.iter()
             .map(|&i| {
                 state_names
