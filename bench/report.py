@@ -71,3 +71,20 @@ for model in sorted({m for m, _ in runs}):
             tes, res = fmt(te), f"{te / bsecs:.1f}×"
         print(f"| {name} | {t6} | {e6} | {r6} | {tes} | {res} |")
     print()
+
+    # Goals: bgc's fastest at equal error against each other tool's.
+    at_eq = {}
+    for (m, name), pts in runs.items():
+        if m == model:
+            te = time_at(pts, berr)
+            if te is not None:
+                at_eq[name] = te
+    for group in ("bgc", "bgc-states"):
+        mine = {k: v for k, v in at_eq.items() if k.split()[0] == group}
+        if not mine:
+            continue
+        best = min(mine, key=mine.get)
+        others = ", ".join(f"{k} {v / mine[best]:.1f}×" for k, v in sorted(at_eq.items())
+                           if k.split()[0] in ("scipy", "diffsol", "cvode"))
+        print(f"{model}: fastest {group} at equal error: {best} {fmt(mine[best])}; others' time / this: {others}")
+    print()

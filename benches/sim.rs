@@ -31,10 +31,11 @@ mod gen_h1 {
     include!("../tests/golden/h1.rs");
 }
 
-use bg_runtime::{simulate, Method, Model, OutputTimes, SolverOptions};
-use common::{fmt_time, table};
+use bg_runtime::{simulate, simulate_with, Method, Model, OutputTimes, SolverOptions};
+use common::{fmt_time, table, Budget};
 use reference::{Case, Scenario};
 use std::fmt::Write as _;
+use std::hint::black_box;
 
 const DT_OUT: f64 = 1e-3;
 
@@ -81,7 +82,22 @@ fn outputs_of<M: Model>(m: &M, times: &[f64], states: &[Vec<f64>]) -> Vec<Vec<f6
         .collect()
 }
 
-fn bgc_run<M: Model>(m: &M, method: Method, rtol: f64, scale: &[f64], r: &Ref, reps: usize) -> Run {
+/// A contender: its accuracy and work (from one run), and the run to time.
+type Contender<'a> = (&'static str, &'static str, Run, Box<dyn FnMut() + 'a>);
+
+/// bgc with `method`. `states_only`: through [`simulate_with`], the states
+/// at the output times stored into one preallocated array (what SciPy's
+/// `solve_ivp` and diffsol's `solve_dense` hand back); else [`simulate`],
+/// which also evaluates the model's outputs at every sample and builds a
+/// [`bg_runtime::Trajectory`] (one vector per sample).
+fn bgc_run<'a, M: Model>(
+    m: &'a M,
+    method: Method,
+    rtol: f64,
+    scale: &[f64],
+    r: &Ref,
+    states_only: bool,
+) -> (Run, Box<dyn FnMut() + 'a>) {
     let t_end = *r.times.last().unwrap();
     let mut opts =
         SolverOptions::new(method, 0.0, t_end).output(OutputTimes::Times(r.times.clone()));
@@ -90,21 +106,38 @@ fn bgc_run<M: Model>(m: &M, method: Method, rtol: f64, scale: &[f64], r: &Ref, r
     let res = simulate(m, &opts);
     if let Some(e) = &res.error {
         eprintln!("bgc failed: {}", e.message);
-        return Run {
+        let run = Run {
             secs: f64::NAN,
             err: f64::INFINITY,
             steps: 0,
             rhs: 0,
         };
+        return (run, Box::new(|| {}));
     }
-    let secs = common::time_runs(reps, || simulate(m, &opts).stats.steps);
     let out = outputs_of(m, &res.traj.times, &res.traj.states);
-    Run {
-        secs,
+    let run = Run {
+        secs: f64::NAN,
         err: common::max_rel_error(&r.states, &out),
         steps: res.stats.steps,
         rhs: res.stats.rhs_evals,
-    }
+    };
+    let n = m.n_states();
+    let mut y0 = vec![0.0; n];
+    m.initial_state(&mut y0);
+    let samples = r.times.len();
+    let f: Box<dyn FnMut() + 'a> = if states_only {
+        // the same samples as `simulate`'s (tested in bg-runtime)
+        Box::new(move || {
+            let mut ys = Vec::with_capacity(n * samples);
+            let (stats, _) = simulate_with(m, &y0, &opts, |_, y| ys.extend_from_slice(y));
+            black_box((ys, stats));
+        })
+    } else {
+        Box::new(move || {
+            black_box(simulate(m, &opts));
+        })
+    };
+    (run, f)
 }
 
 /// The diffsol contenders: only with `--features bench-diffsol` (diffsol
@@ -231,37 +264,41 @@ mod ds {
         Ok((rows, steps, nrhs))
     }
 
-    pub fn diffsol_run<M: Model>(
-        m: &M,
+    pub fn diffsol_run<'a, M: Model>(
+        m: &'a M,
         which: Ds,
         rtol: f64,
         scale: &[f64],
         t_disc: f64,
         r: &Ref,
-        reps: usize,
-    ) -> Run {
+    ) -> (Run, Box<dyn FnMut() + 'a>) {
         let atol = common::atol_from_scale(rtol, scale);
         match diffsol_solve(m, which, rtol, &atol, &r.times, t_disc) {
             Ok((rows, steps, rhs)) => {
-                let secs = common::time_runs(reps, || {
-                    diffsol_solve(m, which, rtol, &atol, &r.times, t_disc).map(|x| x.1)
-                });
                 let out = outputs_of(m, &r.times, &rows);
-                Run {
-                    secs,
+                let run = Run {
+                    secs: f64::NAN,
                     err: common::max_rel_error(&r.states, &out),
                     steps,
                     rhs,
-                }
+                };
+                let times = r.times.clone();
+                let f = move || {
+                    let _ = std::hint::black_box(
+                        diffsol_solve(m, which, rtol, &atol, &times, t_disc).map(|x| x.1),
+                    );
+                };
+                (run, Box::new(f))
             }
             Err(e) => {
                 eprintln!("diffsol {which:?} rtol {rtol:e} failed: {e}");
-                Run {
+                let run = Run {
                     secs: f64::NAN,
                     err: f64::INFINITY,
                     steps: 0,
                     rhs: 0,
-                }
+                };
+                (run, Box::new(|| {}))
             }
         }
     }
@@ -295,7 +332,7 @@ fn bench_model<G: Model>(
     r: &Ref,
     t_disc: f64,
     rtols: &[f64],
-    reps: usize,
+    budget: Budget,
 ) -> (Vec<Vec<String>>, Vec<String>) {
     let eval = bg_codegen::eval::compile(sys);
     // Scales of the generated states: their ranges on a tight run.
@@ -315,49 +352,43 @@ fn bench_model<G: Model>(
     let mut rows = Vec::new();
     let mut lines = Vec::new();
     for &rtol in rtols {
-        let runs: Vec<(&str, &str, Run)> = vec![
-            (
-                "bgc",
-                "rodas4",
-                bgc_run(gen, Method::Rodas, rtol, &scale, r, reps),
-            ),
-            (
-                "bgc",
-                "dopri5",
-                bgc_run(gen, Method::Dopri5, rtol, &scale, r, reps),
-            ),
-            (
-                "bgc",
-                "tsit5",
-                bgc_run(gen, Method::Tsit5, rtol, &scale, r, reps),
-            ),
-            (
-                "bgc-eval",
-                "rodas4",
-                bgc_run(&eval, Method::Rodas, rtol, &scale, r, reps),
-            ),
-        ];
+        let mut runs: Vec<Contender> = Vec::new();
+        let mut bgc = |tool, name, model: &'static str, method: Method, states_only| {
+            let (run, f) = if model == "eval" {
+                bgc_run(&eval, method, rtol, &scale, r, states_only)
+            } else {
+                bgc_run(gen, method, rtol, &scale, r, states_only)
+            };
+            runs.push((tool, name, run, f));
+        };
+        bgc("bgc", "rodas4", "gen", Method::Rodas, false);
+        bgc("bgc", "dopri5", "gen", Method::Dopri5, false);
+        bgc("bgc", "tsit5", "gen", Method::Tsit5, false);
+        bgc("bgc-states", "rodas4", "gen", Method::Rodas, true);
+        bgc("bgc-states", "tsit5", "gen", Method::Tsit5, true);
+        bgc("bgc-eval", "rodas4", "eval", Method::Rodas, false);
         #[cfg(feature = "bench-diffsol")]
-        let runs = {
+        {
             use ds::{diffsol_run, Ds};
-            let mut runs = runs;
             for (m, which) in [
                 ("bdf", Ds::Bdf),
                 ("esdirk34", Ds::Esdirk34),
                 ("tsit45", Ds::Tsit45),
             ] {
-                runs.push((
-                    "diffsol",
-                    m,
-                    diffsol_run(gen, which, rtol, &scale, t_disc, r, reps),
-                ));
+                let (run, f) = diffsol_run(gen, which, rtol, &scale, t_disc, r);
+                runs.push(("diffsol", m, run, f));
             }
-            runs
-        };
+        }
         #[cfg(not(feature = "bench-diffsol"))]
         let _ = t_disc;
+        // all contenders of this tolerance timed in turn (A B C A B C ...)
+        let mut fs: Vec<&mut dyn FnMut()> = runs.iter_mut().map(|c| &mut *c.3 as _).collect();
+        let secs = common::compare(budget, &mut fs);
+        for (c, s) in runs.iter_mut().zip(secs) {
+            c.2.secs = s;
+        }
         let base = runs[0].2.secs;
-        for (tool, method, run) in &runs {
+        for (tool, method, run, _) in &runs {
             rows.push(vec![
                 name.to_string(),
                 format!("{rtol:.0e}"),
@@ -387,10 +418,19 @@ fn main() {
         write_ref("h1", Case::H1, &r_h1);
         return;
     }
-    let (rtols, reps): (Vec<f64>, usize) = if bench {
-        (vec![1e-4, 1e-5, 1e-6, 1e-7, 1e-8], 7)
+    let rtols: Vec<f64> = if bench {
+        vec![1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
     } else {
-        (vec![1e-4], 1)
+        vec![1e-4]
+    };
+    // Samples of at least 10 ms (one run or several), 21 per contender.
+    let budget = if bench {
+        Budget {
+            sample: std::time::Duration::from_millis(10),
+            samples: 21,
+        }
+    } else {
+        Budget::default_for_mode()
     };
     let sys_p1 = common::load_system("models/scenarios/p1.bg");
     let sys_h1 = common::load_system("models/scenarios/h1.bg");
@@ -401,7 +441,7 @@ fn main() {
         &r_p1,
         0.02,
         &rtols,
-        reps,
+        budget,
     );
     let (rows2, lines2) = bench_model(
         "H1",
@@ -410,7 +450,7 @@ fn main() {
         &r_h1,
         0.01,
         &rtols,
-        reps,
+        budget,
     );
     rows.extend(rows2);
     lines.extend(lines2);
