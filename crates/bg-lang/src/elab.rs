@@ -46,8 +46,9 @@ struct FnDef<'a> {
 struct Scope<'a> {
     path: String,
     comp_name: String,
-    names: HashMap<String, (Ent, Span)>,
-    order: Vec<String>,
+    /// Names borrow the AST's identifiers (no allocation per declaration).
+    names: HashMap<&'a str, (Ent, Span)>,
+    order: Vec<&'a str>,
     ports: Vec<PortDecl<'a>>,
     fns: HashMap<String, FnDef<'a>>,
     stmts: &'a [ast::Stmt],
@@ -547,7 +548,7 @@ impl<'a> Elab<'a> {
     // Declaration
     // ------------------------------------------------------------------
 
-    fn declare(&mut self, scope: usize, name: &ast::Ident, ent: Ent) {
+    fn declare(&mut self, scope: usize, name: &'a ast::Ident, ent: Ent) {
         if name.name == "t" || name.name == "pi" {
             let d = Diagnostic::error("E0203", format!("`{}` is reserved", name.name), name.span)
                 .with_label(if name.name == "t" {
@@ -562,7 +563,7 @@ impl<'a> Elab<'a> {
         let Some(sc) = self.scopes.get_mut(scope) else {
             return;
         };
-        if let Some((_, prev)) = sc.names.get(&name.name) {
+        if let Some((_, prev)) = sc.names.get(name.name.as_str()) {
             let prev = *prev;
             let d = Diagnostic::error(
                 "E0202",
@@ -575,14 +576,14 @@ impl<'a> Elab<'a> {
             self.err(d);
             return;
         }
-        sc.names.insert(name.name.clone(), (ent, name.span));
-        sc.order.push(name.name.clone());
+        sc.names.insert(&name.name, (ent, name.span));
+        sc.order.push(&name.name);
     }
 
     fn new_param(
         &mut self,
         scope: usize,
-        name: &ast::Ident,
+        name: &'a ast::Ident,
         doc: &Option<String>,
         src: PSrc<'a>,
         unit: &str,
@@ -612,7 +613,7 @@ impl<'a> Elab<'a> {
     fn new_signal(
         &mut self,
         scope: usize,
-        name: &ast::Ident,
+        name: &'a ast::Ident,
         doc: &Option<String>,
         src: SSrc<'a>,
     ) -> SignalId {
@@ -639,7 +640,7 @@ impl<'a> Elab<'a> {
     fn new_node(
         &mut self,
         scope: usize,
-        name: &ast::Ident,
+        name: &'a ast::Ident,
         kind: NodeKind,
         doc: &Option<String>,
     ) -> NodeId {
@@ -1004,7 +1005,7 @@ impl<'a> Elab<'a> {
             let ent = self
                 .scopes
                 .get(child)
-                .and_then(|s| s.names.get(&a.name.name))
+                .and_then(|s| s.names.get(a.name.name.as_str()))
                 .map(|x| x.0);
             match ent {
                 Some(Ent::Param(p)) => {
@@ -1102,7 +1103,7 @@ impl<'a> Elab<'a> {
                 Some(Ent::Signal(s)) => matches!(self.ssrc.get(s.idx()), Some(SSrc::Input { .. })),
                 _ => false,
             })
-            .cloned()
+            .map(|n| n.to_string())
             .collect()
     }
 
@@ -1170,7 +1171,12 @@ impl<'a> Elab<'a> {
         let n = path.parts.len();
         for (i, part) in path.parts.iter().enumerate() {
             let last = i + 1 == n;
-            let ent = self.scopes.get(cur)?.names.get(&part.name).map(|x| x.0);
+            let ent = self
+                .scopes
+                .get(cur)?
+                .names
+                .get(part.name.as_str())
+                .map(|x| x.0);
             let ent = match ent {
                 Some(e) => e,
                 None => {
@@ -1306,7 +1312,7 @@ impl<'a> Elab<'a> {
                         Some(Ent::Node(_) | Ent::Port(_) | Ent::Inst(_))
                     )
                 })
-                .cloned()
+                .map(|n| n.to_string())
                 .chain(sc.ports.iter().map(|p| p.name.clone()))
                 .collect();
             let whose = if inside {
@@ -1341,7 +1347,7 @@ impl<'a> Elab<'a> {
                 let d = p.domain?;
                 return Some((d, format!("port `{}` of `{}`", p.name, sc.comp_name)));
             }
-            match sc.names.get(&part.name)?.0 {
+            match sc.names.get(part.name.as_str())?.0 {
                 Ent::Inst(c) => cur = c,
                 _ => return None,
             }
@@ -1685,7 +1691,7 @@ impl<'a> Elab<'a> {
             let ent = self
                 .scopes
                 .get(cur)
-                .and_then(|s| s.names.get(&part.name))
+                .and_then(|s| s.names.get(part.name.as_str()))
                 .map(|x| x.0);
             let Some(ent) = ent else {
                 if i == 0 && part.name == "t" && p.parts.len() == 1 {
@@ -1784,7 +1790,7 @@ impl<'a> Elab<'a> {
                     matches!(e, Some(Ent::Param(_) | Ent::Signal(_) | Ent::Inst(_)))
                 }
             })
-            .cloned()
+            .map(|n| n.to_string())
             .collect();
         if !inside {
             if let Some(a) = cx.args {
@@ -1949,7 +1955,7 @@ impl<'a> Elab<'a> {
                     match self
                         .scopes
                         .get(cx.scope)
-                        .and_then(|s| s.names.get(&p.text()))
+                        .and_then(|s| s.names.get(p.text().as_str()))
                         .map(|x| x.0)
                     {
                         Some(Ent::Table(t)) => Some(t),
@@ -1966,7 +1972,7 @@ impl<'a> Elab<'a> {
                         s.order
                             .iter()
                             .filter(|n| matches!(s.names.get(*n).map(|x| x.0), Some(Ent::Table(_))))
-                            .cloned()
+                            .map(|n| n.to_string())
                             .collect()
                     })
                     .unwrap_or_default();
@@ -2079,7 +2085,7 @@ impl<'a> Elab<'a> {
             let is_table = matches!(
                 self.scopes
                     .get(cx.scope)
-                    .and_then(|s| s.names.get(&f.name))
+                    .and_then(|s| s.names.get(f.name.as_str()))
                     .map(|x| x.0),
                 Some(Ent::Table(_))
             );
@@ -3098,7 +3104,7 @@ impl<'a> Elab<'a> {
         let ent = self
             .scopes
             .get(s)
-            .and_then(|x| x.names.get(&name.name))
+            .and_then(|x| x.names.get(name.name.as_str()))
             .map(|x| x.0);
         let id = match ent {
             Some(Ent::Signal(id))
@@ -3130,7 +3136,7 @@ impl<'a> Elab<'a> {
                                 }
                                 _ => false,
                             })
-                            .cloned()
+                            .map(|n| n.to_string())
                             .collect()
                     })
                     .unwrap_or_default();
@@ -3188,7 +3194,7 @@ impl<'a> Elab<'a> {
         let Some(Ent::Table(tid)) = self
             .scopes
             .get(s)
-            .and_then(|x| x.names.get(&name.name))
+            .and_then(|x| x.names.get(name.name.as_str()))
             .map(|x| x.0)
         else {
             return;
