@@ -155,10 +155,24 @@ pub struct Arena {
     /// ∂n/∂s per symbol s: one small map per symbol keeps the lookups of
     /// one differentiation in cache (a single map keyed by (n, s) grew to
     /// millions of entries on large models and missed on every probe).
-    diff_memo: HashMap<Sym, HashMap<ExprId, ExprId>>,
+    diff_memo: Vec<HashMap<ExprId, ExprId>>,
+    /// Index in `diff_memo` per symbol.
+    diff_slot: HashMap<Sym, u32>,
     /// The map of `diff_memo` for the symbol being differentiated.
     cur: HashMap<ExprId, ExprId>,
+    /// Dense mirror of `cur` for one [`Arena::diff`] call, indexed by node:
+    /// `local[n]` is valid when `stamp[n] == generation` ([`PENDING`] when
+    /// `cur` was probed and has no entry yet), so that each node costs one
+    /// probe of `cur` per call instead of one per visit.
+    stamp: Vec<u32>,
+    local: Vec<ExprId>,
+    generation: u32,
+    /// The walk's stack, kept between calls (no allocation per call).
+    diff_stack: Vec<(ExprId, bool)>,
 }
+
+/// A node whose derivative is being computed in the current `diff` call.
+const PENDING: ExprId = ExprId(u32::MAX);
 
 pub fn f1_eval(f: F1, a: f64) -> f64 {
     match f {
@@ -234,6 +248,15 @@ pub fn pow_eval(a: f64, b: f64) -> f64 {
 impl Arena {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// An arena with room for about `n` nodes (no rehash of the interning
+    /// table while it grows to that size).
+    pub fn with_capacity(n: usize) -> Self {
+        let mut a = Self::default();
+        a.nodes.reserve(n);
+        a.map.reserve(n);
+        a
     }
 
     pub fn len(&self) -> usize {
@@ -630,43 +653,86 @@ impl Arena {
 
     /// ∂e/∂s, simplified, memoised.
     pub fn diff(&mut self, e: ExprId, s: Sym) -> ExprId {
-        let memo = self.diff_memo.remove(&s).unwrap_or_default();
-        if let Some(&d) = memo.get(&e) {
-            self.diff_memo.insert(s, memo);
+        let slot = match self.diff_slot.get(&s) {
+            Some(&k) => k as usize,
+            None => {
+                let k = self.diff_memo.len();
+                self.diff_memo.push(HashMap::default());
+                self.diff_slot.insert(s, k as u32);
+                k
+            }
+        };
+        if let Some(&d) = self.diff_memo[slot].get(&e) {
             return d;
         }
-        self.cur = memo;
+        self.cur = std::mem::take(&mut self.diff_memo[slot]);
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+        if self.stamp.len() < self.nodes.len() {
+            self.stamp.resize(self.nodes.len(), 0);
+            self.local.resize(self.nodes.len(), PENDING);
+        }
         // iterative post-order to avoid deep recursion on long chains
-        let mut stack = vec![(e, false)];
+        let mut stack = std::mem::take(&mut self.diff_stack);
+        stack.clear();
+        stack.push((e, false));
         // interned here rather than per node: nothing else is interned
         // before the first `diff_node`, so the ids are the same
         let zero = self.num(0.0);
         while let Some((n, expanded)) = stack.pop() {
-            if self.cur.contains_key(&n) {
+            if self.known(n) {
                 continue;
             }
             if !expanded {
                 stack.push((n, true));
                 let (k, m) = self.kids(n);
                 for &c in &k[..m] {
-                    if !self.cur.contains_key(&c) {
+                    if !self.known(c) {
                         stack.push((c, false));
                     }
                 }
                 continue;
             }
             let d = self.diff_node(n, s, zero);
+            self.local[n.idx()] = d;
             self.cur.insert(n, d);
         }
-        let r = self.cur[&e];
-        let memo = std::mem::take(&mut self.cur);
-        self.diff_memo.insert(s, memo);
+        let r = self.local[e.idx()];
+        self.diff_stack = stack;
+        self.diff_memo[slot] = std::mem::take(&mut self.cur);
         r
+    }
+
+    /// Is ∂n/∂s known in the current [`Arena::diff`] call (from this call or
+    /// an earlier one for the same symbol)? Only nodes that existed when the
+    /// call started are asked.
+    #[inline]
+    fn known(&mut self, n: ExprId) -> bool {
+        let i = n.idx();
+        if self.stamp[i] == self.generation {
+            return self.local[i] != PENDING;
+        }
+        self.stamp[i] = self.generation;
+        match self.cur.get(&n) {
+            Some(&d) => {
+                self.local[i] = d;
+                true
+            }
+            None => {
+                self.local[i] = PENDING;
+                false
+            }
+        }
     }
 
     /// ∂n/∂s of a child, computed earlier in the same [`Arena::diff`].
     fn d(&self, n: ExprId, _s: Sym) -> ExprId {
-        self.cur[&n]
+        let d = self.local[n.idx()];
+        debug_assert!(d != PENDING && self.stamp[n.idx()] == self.generation);
+        d
     }
 
     fn diff_node(&mut self, n: ExprId, s: Sym, zero: ExprId) -> ExprId {
