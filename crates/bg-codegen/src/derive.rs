@@ -116,7 +116,7 @@ struct Deriver<'a> {
     a: Arena,
     errors: Vec<Diagnostic>,
     /// adjacency: bonds per node, built once
-    adj: Vec<Vec<BondId>>,
+    adj: Adj,
     /// per-node state index (integral storage)
     node_state: HashMap<NodeId, u32>,
     /// per (node, var) sensor integrator state
@@ -163,16 +163,53 @@ fn bond_name(m: &FlatModel, b: BondId) -> String {
     format!("{} -> {}", m.node(bond.from).name, m.node(bond.to).name)
 }
 
-impl<'a> Deriver<'a> {
-    fn new(m: &'a FlatModel, c: &'a CausalModel) -> Self {
-        let mut adj = vec![Vec::new(); m.nodes.len()];
-        for (i, b) in m.bonds.iter().enumerate() {
-            adj[b.from.idx()].push(BondId::from(i));
+/// Bonds per node in one flat array (compressed rows), in bond order: one
+/// allocation instead of a `Vec` per node.
+struct Adj {
+    /// Bonds of node `i`: `bonds[start[i]..start[i + 1]]`.
+    start: Vec<u32>,
+    bonds: Vec<BondId>,
+}
+
+impl Adj {
+    fn new(m: &FlatModel) -> Self {
+        let mut start = vec![0u32; m.nodes.len() + 1];
+        for b in &m.bonds {
+            start[b.from.idx() + 1] += 1;
             if b.to != b.from {
-                adj[b.to.idx()].push(BondId::from(i));
+                start[b.to.idx() + 1] += 1;
             }
         }
-        let mut a = Arena::new();
+        for i in 0..m.nodes.len() {
+            start[i + 1] += start[i];
+        }
+        let mut fill: Vec<u32> = start[..m.nodes.len()].to_vec();
+        let mut bonds = vec![BondId::from(0); start[m.nodes.len()] as usize];
+        for (i, b) in m.bonds.iter().enumerate() {
+            let ends = if b.to == b.from { 1 } else { 2 };
+            for n in [b.from, b.to].into_iter().take(ends) {
+                bonds[fill[n.idx()] as usize] = BondId::from(i);
+                fill[n.idx()] += 1;
+            }
+        }
+        Adj { start, bonds }
+    }
+}
+
+impl std::ops::Index<usize> for Adj {
+    type Output = [BondId];
+    fn index(&self, n: usize) -> &[BondId] {
+        &self.bonds[self.start[n] as usize..self.start[n + 1] as usize]
+    }
+}
+
+impl<'a> Deriver<'a> {
+    fn new(m: &'a FlatModel, c: &'a CausalModel) -> Self {
+        let adj = Adj::new(m);
+        // about 3.5 expression nodes per bond on chains of mass-spring-damper
+        // cells: reserving 3 per bond saves the interning table's rehashes
+        // but the last without doubling its final size
+        let mut a = Arena::with_capacity(3 * m.bonds.len() + 16);
         for t in &m.tables {
             a.tables.push(TableData {
                 name: t.name.clone(),
