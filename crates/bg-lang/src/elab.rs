@@ -703,6 +703,7 @@ impl<'a> Elab<'a> {
 
     fn declare_body(&mut self, scope: usize, stmts: &'a [ast::Stmt], stack: &mut Vec<String>) {
         let is_top = self.scopes.get(scope).is_some_and(|s| s.is_top);
+        self.reserve_for(scope, stmts);
         for st in stmts {
             let doc = &st.doc;
             match &st.kind {
@@ -908,6 +909,36 @@ impl<'a> Elab<'a> {
                 StmtKind::Component(_) if !is_top => {}
                 _ => {}
             }
+        }
+    }
+
+    /// Room for the nodes, elements, bonds and names that `stmts` declare
+    /// (large flat models: no regrowth of these tables while declaring).
+    fn reserve_for(&mut self, scope: usize, stmts: &[ast::Stmt]) {
+        let (mut nodes, mut elems, mut bonds, mut names) = (0, 0, 0, 0);
+        for st in stmts {
+            match &st.kind {
+                StmtKind::Junction { names: n, .. } => {
+                    nodes += n.len();
+                    names += n.len();
+                }
+                StmtKind::Element { .. } => {
+                    nodes += 1;
+                    elems += 1;
+                    names += 1;
+                }
+                StmtKind::Bond { arrows, .. } => bonds += arrows.len(),
+                StmtKind::Component(_) | StmtKind::Import { .. } | StmtKind::Sim { .. } => {}
+                _ => names += 1,
+            }
+        }
+        self.m.nodes.reserve(nodes);
+        self.ndom.reserve(nodes);
+        self.elems.reserve(elems);
+        self.m.bonds.reserve(bonds);
+        if let Some(sc) = self.scopes.get_mut(scope) {
+            sc.names.reserve(names);
+            sc.order.reserve(names);
         }
     }
 
