@@ -302,6 +302,17 @@ fn f64_lit(v: f64) -> String {
     } else if v == f64::NEG_INFINITY {
         "f64::NEG_INFINITY".into()
     } else {
+        // `{:?}` prints an integral value below 1e16 as its digits and
+        // `.0`; written here without the float formatting (hot on large models)
+        if v.fract() == 0.0 && v.abs() < 1e15 && !(v == 0.0 && v.is_sign_negative()) {
+            let mut s = String::with_capacity(20);
+            if v < 0.0 {
+                s.push('-');
+            }
+            push_digits(&mut s, v.abs() as u64);
+            s.push_str(".0");
+            return s;
+        }
         let s = format!("{v:?}");
         if s.contains(['.', 'e', 'E']) {
             s
@@ -309,6 +320,42 @@ fn f64_lit(v: f64) -> String {
             format!("{s}.0")
         }
     }
+}
+
+/// The decimal digits of `n`, appended to `s`.
+fn push_digits(s: &mut String, mut n: u64) {
+    let mut buf = [0u8; 20];
+    let mut k = buf.len();
+    loop {
+        k -= 1;
+        buf[k] = b'0' + (n % 10) as u8;
+        n /= 10;
+        if n == 0 {
+            break;
+        }
+    }
+    s.extend(buf[k..].iter().map(|&b| b as char));
+}
+
+/// `lhs[i] = r;` and a newline, in one allocation (one per output value).
+fn indexed_assign(lhs: &str, i: usize, r: &str) -> String {
+    let mut s = String::with_capacity(lhs.len() + r.len() + 26);
+    s.push_str(lhs);
+    s.push('[');
+    push_digits(&mut s, i as u64);
+    s.push_str("] = ");
+    s.push_str(r);
+    s.push_str(";\n");
+    s
+}
+
+/// `tag` followed by the decimal digits of `i` (`s12`, `c3`), without the
+/// formatting machinery (one per leaf printed).
+fn tagged(tag: char, i: u64) -> String {
+    let mut s = String::with_capacity(12);
+    s.push(tag);
+    push_digits(&mut s, i);
+    s
 }
 
 /// Operator precedence of a printed expression.
@@ -886,7 +933,7 @@ impl<'a> Emitter<'a> {
             "dy",
             n,
             &roots,
-            &|i, r| format!("dy[{i}] = {r};\n"),
+            &|i, r| indexed_assign("dy", i, r),
             "()",
         );
         s.push_str("Ok(())\n}\n");
@@ -901,7 +948,7 @@ impl<'a> Emitter<'a> {
             "out",
             m,
             &roots,
-            &|i, r| format!("out[{i}] = {r};\n"),
+            &|i, r| indexed_assign("out", i, r),
             "()",
         );
         s.push_str("Ok(())\n}\n");
@@ -986,7 +1033,7 @@ impl<'a> Emitter<'a> {
             "vals",
             nnz,
             &roots,
-            &|i, r| format!("vals[{i}] = {r};\n"),
+            &|i, r| indexed_assign("vals", i, r),
             "bool",
         ));
         s.push_str("Ok(true)\n}\n");
@@ -1342,7 +1389,7 @@ impl Func<'_, '_> {
     fn leaf(&mut self, id: ExprId) -> (String, Prec) {
         if let Some(k) = self.em.cached(id) {
             self.cached.insert(k);
-            return (format!("c{k}"), Prec::Atom);
+            return (tagged('c', k as u64), Prec::Atom);
         }
         match self.em.node(id) {
             Node::Const(b) => {
@@ -1359,11 +1406,11 @@ impl Func<'_, '_> {
             }
             Node::Sym(Sym::State(i)) => {
                 self.states.insert(i);
-                (format!("s{i}"), Prec::Atom)
+                (tagged('s', u64::from(i)), Prec::Atom)
             }
             Node::Sym(Sym::Param(i)) => {
                 self.params.insert(i);
-                (format!("p{i}"), Prec::Atom)
+                (tagged('p', u64::from(i)), Prec::Atom)
             }
             Node::Sym(Sym::Time) => {
                 self.time = true;
@@ -1371,7 +1418,7 @@ impl Func<'_, '_> {
             }
             Node::Sym(Sym::Unknown(k)) => {
                 if self.em.block_pos.contains_key(&k) {
-                    (format!("z{k}"), Prec::Atom)
+                    (tagged('z', u64::from(k)), Prec::Atom)
                 } else {
                     ("f64::NAN".into(), Prec::Atom)
                 }
