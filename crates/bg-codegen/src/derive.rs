@@ -1690,6 +1690,8 @@ impl Deriver<'_> {
         let all_syms = self.a.symbols_each(&derivs);
         for (i, &d) in derivs.iter().enumerate() {
             let syms = &all_syms[i];
+            // the walks below visit only the nodes that depend on the symbol
+            self.a.diff_focus(d, syms);
             let dz_dep: Vec<usize> = newton
                 .iter()
                 .enumerate()
@@ -1725,6 +1727,7 @@ impl Deriver<'_> {
             }
             dfdt.push(et);
         }
+        self.a.diff_unfocus();
 
         // 4. discontinuity times: comparisons of t with parameter-only expressions.
         let mut disc = Vec::new();

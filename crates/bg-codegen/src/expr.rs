@@ -169,6 +169,14 @@ pub struct Arena {
     generation: u32,
     /// The walk's stack, kept between calls (no allocation per call).
     diff_stack: Vec<(ExprId, bool)>,
+    /// The sub-DAG set by [`Arena::diff_focus`]: for each of its nodes
+    /// (`focus_stamp[n] == focus_gen`), which of `focus_syms` it depends on,
+    /// one bit each.
+    focus_syms: Vec<Sym>,
+    focus_mask: Vec<u64>,
+    focus_stamp: Vec<u32>,
+    focus_gen: u32,
+    focus_on: bool,
 }
 
 /// A node whose derivative is being computed in the current `diff` call.
@@ -651,8 +659,102 @@ impl Arena {
         out
     }
 
+    /// Restrict the following [`Arena::diff`] calls on `root`'s sub-DAG to
+    /// the nodes that depend on the symbol differentiated by: `syms` must be
+    /// every symbol reachable from `root` (as [`Arena::symbols_each`] gives
+    /// them). A node that does not depend on `s` has ∂/∂s = 0, which
+    /// `diff_node` would return without interning anything, so the results
+    /// and the arena are the same as without the focus; only the walk is
+    /// shorter. Ends with [`Arena::diff_unfocus`].
+    pub fn diff_focus(&mut self, root: ExprId, syms: &[Sym]) {
+        self.focus_syms.clear();
+        self.focus_syms
+            .extend(syms.iter().copied().filter(|s| !matches!(s, Sym::Param(_))));
+        if self.focus_syms.len() > 64 {
+            self.focus_on = false;
+            return;
+        }
+        self.focus_on = true;
+        self.focus_gen = self.focus_gen.wrapping_add(1);
+        if self.focus_gen == 0 {
+            self.focus_stamp.fill(0);
+            self.focus_gen = 1;
+        }
+        if self.focus_stamp.len() < self.nodes.len() {
+            self.focus_stamp.resize(self.nodes.len(), 0);
+            self.focus_mask.resize(self.nodes.len(), 0);
+        }
+        // post-order: children (smaller ids) before their parents
+        let mut stack = std::mem::take(&mut self.diff_stack);
+        stack.clear();
+        stack.push((root, false));
+        while let Some((n, expanded)) = stack.pop() {
+            let i = n.idx();
+            if !expanded {
+                if self.focus_stamp[i] == self.focus_gen {
+                    continue;
+                }
+                stack.push((n, true));
+                let (k, m) = self.kids(n);
+                for &c in &k[..m] {
+                    if self.focus_stamp[c.idx()] != self.focus_gen {
+                        stack.push((c, false));
+                    }
+                }
+                continue;
+            }
+            if self.focus_stamp[i] == self.focus_gen {
+                continue;
+            }
+            let mask = match self.node(n) {
+                Node::Sym(t) => self
+                    .focus_syms
+                    .iter()
+                    .position(|&x| x == t)
+                    .map_or(0, |b| 1u64 << b),
+                _ => {
+                    let (k, m) = self.kids(n);
+                    k[..m]
+                        .iter()
+                        .fold(0, |acc, c| acc | self.focus_mask[c.idx()])
+                }
+            };
+            self.focus_mask[i] = mask;
+            self.focus_stamp[i] = self.focus_gen;
+        }
+        self.diff_stack = stack;
+    }
+
+    /// End of [`Arena::diff_focus`].
+    pub fn diff_unfocus(&mut self) {
+        self.focus_on = false;
+    }
+
+    /// The bit of `s` in the focus, when `e` lies in it; `Some(0)`: `e` does
+    /// not depend on `s`.
+    fn focus_bit(&self, e: ExprId, s: Sym) -> Option<u64> {
+        if !self.focus_on || matches!(s, Sym::Param(_)) {
+            return None;
+        }
+        if self.focus_stamp.get(e.idx()) != Some(&self.focus_gen) {
+            return None;
+        }
+        Some(
+            self.focus_syms
+                .iter()
+                .position(|&x| x == s)
+                .map_or(0, |b| 1u64 << b),
+        )
+    }
+
     /// ∂e/∂s, simplified, memoised.
     pub fn diff(&mut self, e: ExprId, s: Sym) -> ExprId {
+        let bit = self.focus_bit(e, s);
+        if let Some(b) = bit {
+            if self.focus_mask[e.idx()] & b == 0 {
+                return self.num(0.0);
+            }
+        }
         let slot = match self.diff_slot.get(&s) {
             Some(&k) => k as usize,
             None => {
@@ -682,15 +784,16 @@ impl Arena {
         // interned here rather than per node: nothing else is interned
         // before the first `diff_node`, so the ids are the same
         let zero = self.num(0.0);
+        let bit = bit.unwrap_or(0);
         while let Some((n, expanded)) = stack.pop() {
-            if self.known(n) {
+            if self.known(n, zero, bit) {
                 continue;
             }
             if !expanded {
                 stack.push((n, true));
                 let (k, m) = self.kids(n);
                 for &c in &k[..m] {
-                    if !self.known(c) {
+                    if !self.known(c, zero, bit) {
                         stack.push((c, false));
                     }
                 }
@@ -709,13 +812,23 @@ impl Arena {
     /// Is ∂n/∂s known in the current [`Arena::diff`] call (from this call or
     /// an earlier one for the same symbol)? Only nodes that existed when the
     /// call started are asked.
+    /// With a focus bit (`bit != 0`, see [`Arena::diff_focus`]), a node of
+    /// the focus that does not depend on the symbol is known to be 0 (and
+    /// not stored in the symbol's memo).
     #[inline]
-    fn known(&mut self, n: ExprId) -> bool {
+    fn known(&mut self, n: ExprId, zero: ExprId, bit: u64) -> bool {
         let i = n.idx();
         if self.stamp[i] == self.generation {
             return self.local[i] != PENDING;
         }
         self.stamp[i] = self.generation;
+        if bit != 0
+            && self.focus_stamp.get(i) == Some(&self.focus_gen)
+            && self.focus_mask[i] & bit == 0
+        {
+            self.local[i] = zero;
+            return true;
+        }
         match self.cur.get(&n) {
             Some(&d) => {
                 self.local[i] = d;
