@@ -328,8 +328,18 @@ impl Fast<'_> {
     /// `atom (op atom)*` with the four arithmetic operators, built exactly
     /// as `Builder::expr` builds it (precedence climbing, left associative).
     fn expr(&mut self) -> Option<Expr> {
-        let mut operands = vec![self.atom()?];
-        let mut ops: Vec<BinOp> = Vec::new();
+        let first = self.atom()?;
+        // a lone atom (most values): no operand stack
+        let save = self.pos;
+        self.blanks();
+        let lone = !matches!(self.peek(), b'+' | b'-' | b'*' | b'/');
+        self.pos = save;
+        if lone {
+            return Some(first);
+        }
+        let mut operands = Vec::with_capacity(4);
+        operands.push(first);
+        let mut ops: Vec<BinOp> = Vec::with_capacity(4);
         loop {
             let save = self.pos;
             self.blanks();
@@ -461,7 +471,9 @@ impl Driver<'_> {
                 }
             } else {
                 f.pos = ws;
-                let mut nodes = vec![f.path()?];
+                // most bonds join two nodes
+                let mut nodes = Vec::with_capacity(2);
+                nodes.push(f.path()?);
                 let mut arrows = Vec::new();
                 loop {
                     let save = f.pos;
@@ -572,6 +584,11 @@ impl<'t> Driver<'t> {
 
     fn block(&mut self, mut pos: usize, open: Option<(Span, String)>) -> (Vec<Stmt>, usize) {
         let mut stmts = Vec::new();
+        if open.is_none() {
+            // at most one statement per line, bar `;`: room for the file's
+            // statements up front (large flat models), not regrown
+            stmts.reserve(self.text.bytes().filter(|&b| b == b'\n').count() + 1);
+        }
         let len = self.text.len();
         loop {
             let mut docs = Vec::new();
