@@ -1393,16 +1393,19 @@ impl<'a> Elab<'a> {
                 self.port_node(s, p, 0);
             }
         }
+        // one buffer for the endpoints of every bond statement
+        let mut ids: Vec<Option<NodeId>> = Vec::new();
         for s in 0..self.scopes.len() {
             let stmts = self.scopes.get(s).map(|x| x.stmts).unwrap_or(&[]);
             for st in stmts {
                 let StmtKind::Bond { nodes, arrows } = &st.kind else {
                     continue;
                 };
-                let ids: Vec<Option<NodeId>> = nodes
-                    .iter()
-                    .map(|p| self.node_path(s, p, true, 0))
-                    .collect();
+                ids.clear();
+                for p in nodes {
+                    let id = self.node_path(s, p, true, 0);
+                    ids.push(id);
+                }
                 for (i, (stroke, _asp)) in arrows.iter().enumerate() {
                     let (Some(pa), Some(pb)) = (nodes.get(i), nodes.get(i + 1)) else {
                         continue;
