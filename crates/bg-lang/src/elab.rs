@@ -563,8 +563,15 @@ impl<'a> Elab<'a> {
         let Some(sc) = self.scopes.get_mut(scope) else {
             return;
         };
-        if let Some((_, prev)) = sc.names.get(name.name.as_str()) {
-            let prev = *prev;
+        // one probe of the scope's table for the check and the insertion
+        let prev = match sc.names.entry(&name.name) {
+            std::collections::hash_map::Entry::Occupied(o) => Some(o.get().1),
+            std::collections::hash_map::Entry::Vacant(v) => {
+                v.insert((ent, name.span));
+                None
+            }
+        };
+        if let Some(prev) = prev {
             let d = Diagnostic::error(
                 "E0202",
                 format!("`{}` is declared twice", name.name),
@@ -576,7 +583,6 @@ impl<'a> Elab<'a> {
             self.err(d);
             return;
         }
-        sc.names.insert(&name.name, (ent, name.span));
         sc.order.push(&name.name);
     }
 
@@ -1778,7 +1784,7 @@ impl<'a> Elab<'a> {
                             format!(
                                 "use one of its names, e.g. `{}.{}`",
                                 p.text(),
-                                self.scopes.get(c).and_then(|s| s.order.first().cloned()).unwrap_or_else(|| "x".into())
+                                self.scopes.get(c).and_then(|s| s.order.first().cloned()).unwrap_or("x")
                             ),
                         ),
                         Ent::Table(_) => ("a table", format!("read a table with `table({}, x)`", p.text())),
