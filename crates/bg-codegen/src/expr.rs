@@ -1180,6 +1180,58 @@ mod tests {
         assert_eq!(a.mul(z, zero), zero);
     }
 
+    /// The same expressions, built in the same order, differentiated with
+    /// and without `diff_focus`: the same derivatives and the same arena.
+    #[test]
+    fn focused_diff_is_the_same() {
+        fn build(a: &mut Arena) -> Vec<ExprId> {
+            let x = a.sym(Sym::State(0));
+            let y = a.sym(Sym::State(1));
+            let z = a.sym(Sym::Unknown(0));
+            let p = a.sym(Sym::Param(0));
+            let t = a.sym(Sym::Time);
+            let sx = a.f1(F1::Sin, x);
+            let py = a.mul(p, y);
+            let q = a.div(sx, py);
+            let th = a.f1(F1::Tanh, z);
+            let c = a.f2(F2::Lt, t, p);
+            let sel = a.select(c, q, th);
+            let pp = a.mul(p, p);
+            let e1 = a.add(sel, pp);
+            let e2 = a.sub(q, x);
+            let e3 = a.mul(pp, y);
+            vec![e1, e2, e3]
+        }
+        let syms = [
+            Sym::State(0),
+            Sym::State(1),
+            Sym::State(2),
+            Sym::Unknown(0),
+            Sym::Param(0),
+            Sym::Time,
+        ];
+        let run = |focus: bool| {
+            let mut a = Arena::new();
+            let roots = build(&mut a);
+            let each = a.symbols_each(&roots);
+            let mut out = Vec::new();
+            for (r, rs) in roots.iter().zip(&each) {
+                if focus {
+                    a.diff_focus(*r, rs);
+                }
+                for &s in &syms {
+                    out.push(a.diff(*r, s));
+                }
+            }
+            a.diff_unfocus();
+            (out, a.nodes().to_vec())
+        };
+        let (d0, n0) = run(false);
+        let (d1, n1) = run(true);
+        assert_eq!(d0, d1);
+        assert_eq!(n0, n1);
+    }
+
     #[test]
     fn derivatives_match_hand_rules() {
         let mut a = Arena::new();
