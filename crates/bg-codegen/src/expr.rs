@@ -155,10 +155,32 @@ pub struct Arena {
     /// ∂n/∂s per symbol s: one small map per symbol keeps the lookups of
     /// one differentiation in cache (a single map keyed by (n, s) grew to
     /// millions of entries on large models and missed on every probe).
-    diff_memo: HashMap<Sym, HashMap<ExprId, ExprId>>,
+    diff_memo: Vec<HashMap<ExprId, ExprId>>,
+    /// Index in `diff_memo` per symbol.
+    diff_slot: HashMap<Sym, u32>,
     /// The map of `diff_memo` for the symbol being differentiated.
     cur: HashMap<ExprId, ExprId>,
+    /// Dense mirror of `cur` for one [`Arena::diff`] call, indexed by node:
+    /// `local[n]` is valid when `stamp[n] == generation` ([`PENDING`] when
+    /// `cur` was probed and has no entry yet), so that each node costs one
+    /// probe of `cur` per call instead of one per visit.
+    stamp: Vec<u32>,
+    local: Vec<ExprId>,
+    generation: u32,
+    /// The walk's stack, kept between calls (no allocation per call).
+    diff_stack: Vec<(ExprId, bool)>,
+    /// The sub-DAG set by [`Arena::diff_focus`]: for each of its nodes
+    /// (`focus_stamp[n] == focus_gen`), which of `focus_syms` it depends on,
+    /// one bit each.
+    focus_syms: Vec<Sym>,
+    focus_mask: Vec<u64>,
+    focus_stamp: Vec<u32>,
+    focus_gen: u32,
+    focus_on: bool,
 }
+
+/// A node whose derivative is being computed in the current `diff` call.
+const PENDING: ExprId = ExprId(u32::MAX);
 
 pub fn f1_eval(f: F1, a: f64) -> f64 {
     match f {
@@ -234,6 +256,15 @@ pub fn pow_eval(a: f64, b: f64) -> f64 {
 impl Arena {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// An arena with room for about `n` nodes (no rehash of the interning
+    /// table while it grows to that size).
+    pub fn with_capacity(n: usize) -> Self {
+        let mut a = Self::default();
+        a.nodes.reserve(n);
+        a.map.reserve(n);
+        a
     }
 
     pub fn len(&self) -> usize {
@@ -628,45 +659,193 @@ impl Arena {
         out
     }
 
+    /// Restrict the following [`Arena::diff`] calls on `root`'s sub-DAG to
+    /// the nodes that depend on the symbol differentiated by: `syms` must be
+    /// every symbol reachable from `root` (as [`Arena::symbols_each`] gives
+    /// them). A node that does not depend on `s` has ∂/∂s = 0, which
+    /// `diff_node` would return without interning anything, so the results
+    /// and the arena are the same as without the focus; only the walk is
+    /// shorter. Ends with [`Arena::diff_unfocus`].
+    pub fn diff_focus(&mut self, root: ExprId, syms: &[Sym]) {
+        self.focus_syms.clear();
+        self.focus_syms
+            .extend(syms.iter().copied().filter(|s| !matches!(s, Sym::Param(_))));
+        if self.focus_syms.len() > 64 {
+            self.focus_on = false;
+            return;
+        }
+        self.focus_on = true;
+        self.focus_gen = self.focus_gen.wrapping_add(1);
+        if self.focus_gen == 0 {
+            self.focus_stamp.fill(0);
+            self.focus_gen = 1;
+        }
+        if self.focus_stamp.len() < self.nodes.len() {
+            self.focus_stamp.resize(self.nodes.len(), 0);
+            self.focus_mask.resize(self.nodes.len(), 0);
+        }
+        // post-order: children (smaller ids) before their parents
+        let mut stack = std::mem::take(&mut self.diff_stack);
+        stack.clear();
+        stack.push((root, false));
+        while let Some((n, expanded)) = stack.pop() {
+            let i = n.idx();
+            if !expanded {
+                if self.focus_stamp[i] == self.focus_gen {
+                    continue;
+                }
+                stack.push((n, true));
+                let (k, m) = self.kids(n);
+                for &c in &k[..m] {
+                    if self.focus_stamp[c.idx()] != self.focus_gen {
+                        stack.push((c, false));
+                    }
+                }
+                continue;
+            }
+            if self.focus_stamp[i] == self.focus_gen {
+                continue;
+            }
+            let mask = match self.node(n) {
+                Node::Sym(t) => self
+                    .focus_syms
+                    .iter()
+                    .position(|&x| x == t)
+                    .map_or(0, |b| 1u64 << b),
+                _ => {
+                    let (k, m) = self.kids(n);
+                    k[..m]
+                        .iter()
+                        .fold(0, |acc, c| acc | self.focus_mask[c.idx()])
+                }
+            };
+            self.focus_mask[i] = mask;
+            self.focus_stamp[i] = self.focus_gen;
+        }
+        self.diff_stack = stack;
+    }
+
+    /// End of [`Arena::diff_focus`].
+    pub fn diff_unfocus(&mut self) {
+        self.focus_on = false;
+    }
+
+    /// The bit of `s` in the focus, when `e` lies in it; `Some(0)`: `e` does
+    /// not depend on `s`.
+    fn focus_bit(&self, e: ExprId, s: Sym) -> Option<u64> {
+        if !self.focus_on || matches!(s, Sym::Param(_)) {
+            return None;
+        }
+        if self.focus_stamp.get(e.idx()) != Some(&self.focus_gen) {
+            return None;
+        }
+        Some(
+            self.focus_syms
+                .iter()
+                .position(|&x| x == s)
+                .map_or(0, |b| 1u64 << b),
+        )
+    }
+
     /// ∂e/∂s, simplified, memoised.
     pub fn diff(&mut self, e: ExprId, s: Sym) -> ExprId {
-        let memo = self.diff_memo.remove(&s).unwrap_or_default();
-        if let Some(&d) = memo.get(&e) {
-            self.diff_memo.insert(s, memo);
+        let bit = self.focus_bit(e, s);
+        if let Some(b) = bit {
+            if self.focus_mask[e.idx()] & b == 0 {
+                return self.num(0.0);
+            }
+        }
+        let slot = match self.diff_slot.get(&s) {
+            Some(&k) => k as usize,
+            None => {
+                let k = self.diff_memo.len();
+                self.diff_memo.push(HashMap::default());
+                self.diff_slot.insert(s, k as u32);
+                k
+            }
+        };
+        if let Some(&d) = self.diff_memo[slot].get(&e) {
             return d;
         }
-        self.cur = memo;
+        self.cur = std::mem::take(&mut self.diff_memo[slot]);
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+        if self.stamp.len() < self.nodes.len() {
+            self.stamp.resize(self.nodes.len(), 0);
+            self.local.resize(self.nodes.len(), PENDING);
+        }
         // iterative post-order to avoid deep recursion on long chains
-        let mut stack = vec![(e, false)];
+        let mut stack = std::mem::take(&mut self.diff_stack);
+        stack.clear();
+        stack.push((e, false));
         // interned here rather than per node: nothing else is interned
         // before the first `diff_node`, so the ids are the same
         let zero = self.num(0.0);
+        let bit = bit.unwrap_or(0);
         while let Some((n, expanded)) = stack.pop() {
-            if self.cur.contains_key(&n) {
+            if self.known(n, zero, bit) {
                 continue;
             }
             if !expanded {
                 stack.push((n, true));
                 let (k, m) = self.kids(n);
                 for &c in &k[..m] {
-                    if !self.cur.contains_key(&c) {
+                    if !self.known(c, zero, bit) {
                         stack.push((c, false));
                     }
                 }
                 continue;
             }
             let d = self.diff_node(n, s, zero);
+            self.local[n.idx()] = d;
             self.cur.insert(n, d);
         }
-        let r = self.cur[&e];
-        let memo = std::mem::take(&mut self.cur);
-        self.diff_memo.insert(s, memo);
+        let r = self.local[e.idx()];
+        self.diff_stack = stack;
+        self.diff_memo[slot] = std::mem::take(&mut self.cur);
         r
+    }
+
+    /// Is ∂n/∂s known in the current [`Arena::diff`] call (from this call or
+    /// an earlier one for the same symbol)? Only nodes that existed when the
+    /// call started are asked.
+    /// With a focus bit (`bit != 0`, see [`Arena::diff_focus`]), a node of
+    /// the focus that does not depend on the symbol is known to be 0 (and
+    /// not stored in the symbol's memo).
+    #[inline]
+    fn known(&mut self, n: ExprId, zero: ExprId, bit: u64) -> bool {
+        let i = n.idx();
+        if self.stamp[i] == self.generation {
+            return self.local[i] != PENDING;
+        }
+        self.stamp[i] = self.generation;
+        if bit != 0
+            && self.focus_stamp.get(i) == Some(&self.focus_gen)
+            && self.focus_mask[i] & bit == 0
+        {
+            self.local[i] = zero;
+            return true;
+        }
+        match self.cur.get(&n) {
+            Some(&d) => {
+                self.local[i] = d;
+                true
+            }
+            None => {
+                self.local[i] = PENDING;
+                false
+            }
+        }
     }
 
     /// ∂n/∂s of a child, computed earlier in the same [`Arena::diff`].
     fn d(&self, n: ExprId, _s: Sym) -> ExprId {
-        self.cur[&n]
+        let d = self.local[n.idx()];
+        debug_assert!(d != PENDING && self.stamp[n.idx()] == self.generation);
+        d
     }
 
     fn diff_node(&mut self, n: ExprId, s: Sym, zero: ExprId) -> ExprId {
@@ -999,6 +1178,58 @@ mod tests {
         let z = a.mul(x, two);
         let zero = a.num(0.0);
         assert_eq!(a.mul(z, zero), zero);
+    }
+
+    /// The same expressions, built in the same order, differentiated with
+    /// and without `diff_focus`: the same derivatives and the same arena.
+    #[test]
+    fn focused_diff_is_the_same() {
+        fn build(a: &mut Arena) -> Vec<ExprId> {
+            let x = a.sym(Sym::State(0));
+            let y = a.sym(Sym::State(1));
+            let z = a.sym(Sym::Unknown(0));
+            let p = a.sym(Sym::Param(0));
+            let t = a.sym(Sym::Time);
+            let sx = a.f1(F1::Sin, x);
+            let py = a.mul(p, y);
+            let q = a.div(sx, py);
+            let th = a.f1(F1::Tanh, z);
+            let c = a.f2(F2::Lt, t, p);
+            let sel = a.select(c, q, th);
+            let pp = a.mul(p, p);
+            let e1 = a.add(sel, pp);
+            let e2 = a.sub(q, x);
+            let e3 = a.mul(pp, y);
+            vec![e1, e2, e3]
+        }
+        let syms = [
+            Sym::State(0),
+            Sym::State(1),
+            Sym::State(2),
+            Sym::Unknown(0),
+            Sym::Param(0),
+            Sym::Time,
+        ];
+        let run = |focus: bool| {
+            let mut a = Arena::new();
+            let roots = build(&mut a);
+            let each = a.symbols_each(&roots);
+            let mut out = Vec::new();
+            for (r, rs) in roots.iter().zip(&each) {
+                if focus {
+                    a.diff_focus(*r, rs);
+                }
+                for &s in &syms {
+                    out.push(a.diff(*r, s));
+                }
+            }
+            a.diff_unfocus();
+            (out, a.nodes().to_vec())
+        };
+        let (d0, n0) = run(false);
+        let (d1, n1) = run(true);
+        assert_eq!(d0, d1);
+        assert_eq!(n0, n1);
     }
 
     #[test]

@@ -46,8 +46,9 @@ struct FnDef<'a> {
 struct Scope<'a> {
     path: String,
     comp_name: String,
-    names: HashMap<String, (Ent, Span)>,
-    order: Vec<String>,
+    /// Names borrow the AST's identifiers (no allocation per declaration).
+    names: HashMap<&'a str, (Ent, Span)>,
+    order: Vec<&'a str>,
     ports: Vec<PortDecl<'a>>,
     fns: HashMap<String, FnDef<'a>>,
     stmts: &'a [ast::Stmt],
@@ -547,7 +548,7 @@ impl<'a> Elab<'a> {
     // Declaration
     // ------------------------------------------------------------------
 
-    fn declare(&mut self, scope: usize, name: &ast::Ident, ent: Ent) {
+    fn declare(&mut self, scope: usize, name: &'a ast::Ident, ent: Ent) {
         if name.name == "t" || name.name == "pi" {
             let d = Diagnostic::error("E0203", format!("`{}` is reserved", name.name), name.span)
                 .with_label(if name.name == "t" {
@@ -562,8 +563,15 @@ impl<'a> Elab<'a> {
         let Some(sc) = self.scopes.get_mut(scope) else {
             return;
         };
-        if let Some((_, prev)) = sc.names.get(&name.name) {
-            let prev = *prev;
+        // one probe of the scope's table for the check and the insertion
+        let prev = match sc.names.entry(&name.name) {
+            std::collections::hash_map::Entry::Occupied(o) => Some(o.get().1),
+            std::collections::hash_map::Entry::Vacant(v) => {
+                v.insert((ent, name.span));
+                None
+            }
+        };
+        if let Some(prev) = prev {
             let d = Diagnostic::error(
                 "E0202",
                 format!("`{}` is declared twice", name.name),
@@ -575,14 +583,13 @@ impl<'a> Elab<'a> {
             self.err(d);
             return;
         }
-        sc.names.insert(name.name.clone(), (ent, name.span));
-        sc.order.push(name.name.clone());
+        sc.order.push(&name.name);
     }
 
     fn new_param(
         &mut self,
         scope: usize,
-        name: &ast::Ident,
+        name: &'a ast::Ident,
         doc: &Option<String>,
         src: PSrc<'a>,
         unit: &str,
@@ -612,7 +619,7 @@ impl<'a> Elab<'a> {
     fn new_signal(
         &mut self,
         scope: usize,
-        name: &ast::Ident,
+        name: &'a ast::Ident,
         doc: &Option<String>,
         src: SSrc<'a>,
     ) -> SignalId {
@@ -639,7 +646,7 @@ impl<'a> Elab<'a> {
     fn new_node(
         &mut self,
         scope: usize,
-        name: &ast::Ident,
+        name: &'a ast::Ident,
         kind: NodeKind,
         doc: &Option<String>,
     ) -> NodeId {
@@ -702,6 +709,7 @@ impl<'a> Elab<'a> {
 
     fn declare_body(&mut self, scope: usize, stmts: &'a [ast::Stmt], stack: &mut Vec<String>) {
         let is_top = self.scopes.get(scope).is_some_and(|s| s.is_top);
+        self.reserve_for(scope, stmts);
         for st in stmts {
             let doc = &st.doc;
             match &st.kind {
@@ -910,6 +918,36 @@ impl<'a> Elab<'a> {
         }
     }
 
+    /// Room for the nodes, elements, bonds and names that `stmts` declare
+    /// (large flat models: no regrowth of these tables while declaring).
+    fn reserve_for(&mut self, scope: usize, stmts: &[ast::Stmt]) {
+        let (mut nodes, mut elems, mut bonds, mut names) = (0, 0, 0, 0);
+        for st in stmts {
+            match &st.kind {
+                StmtKind::Junction { names: n, .. } => {
+                    nodes += n.len();
+                    names += n.len();
+                }
+                StmtKind::Element { .. } => {
+                    nodes += 1;
+                    elems += 1;
+                    names += 1;
+                }
+                StmtKind::Bond { arrows, .. } => bonds += arrows.len(),
+                StmtKind::Component(_) | StmtKind::Import { .. } | StmtKind::Sim { .. } => {}
+                _ => names += 1,
+            }
+        }
+        self.m.nodes.reserve(nodes);
+        self.ndom.reserve(nodes);
+        self.elems.reserve(elems);
+        self.m.bonds.reserve(bonds);
+        if let Some(sc) = self.scopes.get_mut(scope) {
+            sc.names.reserve(names);
+            sc.order.reserve(names);
+        }
+    }
+
     fn instantiate(
         &mut self,
         parent: usize,
@@ -1004,7 +1042,7 @@ impl<'a> Elab<'a> {
             let ent = self
                 .scopes
                 .get(child)
-                .and_then(|s| s.names.get(&a.name.name))
+                .and_then(|s| s.names.get(a.name.name.as_str()))
                 .map(|x| x.0);
             match ent {
                 Some(Ent::Param(p)) => {
@@ -1102,7 +1140,7 @@ impl<'a> Elab<'a> {
                 Some(Ent::Signal(s)) => matches!(self.ssrc.get(s.idx()), Some(SSrc::Input { .. })),
                 _ => false,
             })
-            .cloned()
+            .map(|n| n.to_string())
             .collect()
     }
 
@@ -1170,7 +1208,12 @@ impl<'a> Elab<'a> {
         let n = path.parts.len();
         for (i, part) in path.parts.iter().enumerate() {
             let last = i + 1 == n;
-            let ent = self.scopes.get(cur)?.names.get(&part.name).map(|x| x.0);
+            let ent = self
+                .scopes
+                .get(cur)?
+                .names
+                .get(part.name.as_str())
+                .map(|x| x.0);
             let ent = match ent {
                 Some(e) => e,
                 None => {
@@ -1306,7 +1349,7 @@ impl<'a> Elab<'a> {
                         Some(Ent::Node(_) | Ent::Port(_) | Ent::Inst(_))
                     )
                 })
-                .cloned()
+                .map(|n| n.to_string())
                 .chain(sc.ports.iter().map(|p| p.name.clone()))
                 .collect();
             let whose = if inside {
@@ -1341,7 +1384,7 @@ impl<'a> Elab<'a> {
                 let d = p.domain?;
                 return Some((d, format!("port `{}` of `{}`", p.name, sc.comp_name)));
             }
-            match sc.names.get(&part.name)?.0 {
+            match sc.names.get(part.name.as_str())?.0 {
                 Ent::Inst(c) => cur = c,
                 _ => return None,
             }
@@ -1356,16 +1399,19 @@ impl<'a> Elab<'a> {
                 self.port_node(s, p, 0);
             }
         }
+        // one buffer for the endpoints of every bond statement
+        let mut ids: Vec<Option<NodeId>> = Vec::new();
         for s in 0..self.scopes.len() {
             let stmts = self.scopes.get(s).map(|x| x.stmts).unwrap_or(&[]);
             for st in stmts {
                 let StmtKind::Bond { nodes, arrows } = &st.kind else {
                     continue;
                 };
-                let ids: Vec<Option<NodeId>> = nodes
-                    .iter()
-                    .map(|p| self.node_path(s, p, true, 0))
-                    .collect();
+                ids.clear();
+                for p in nodes {
+                    let id = self.node_path(s, p, true, 0);
+                    ids.push(id);
+                }
                 for (i, (stroke, _asp)) in arrows.iter().enumerate() {
                     let (Some(pa), Some(pb)) = (nodes.get(i), nodes.get(i + 1)) else {
                         continue;
@@ -1685,7 +1731,7 @@ impl<'a> Elab<'a> {
             let ent = self
                 .scopes
                 .get(cur)
-                .and_then(|s| s.names.get(&part.name))
+                .and_then(|s| s.names.get(part.name.as_str()))
                 .map(|x| x.0);
             let Some(ent) = ent else {
                 if i == 0 && part.name == "t" && p.parts.len() == 1 {
@@ -1738,7 +1784,7 @@ impl<'a> Elab<'a> {
                             format!(
                                 "use one of its names, e.g. `{}.{}`",
                                 p.text(),
-                                self.scopes.get(c).and_then(|s| s.order.first().cloned()).unwrap_or_else(|| "x".into())
+                                self.scopes.get(c).and_then(|s| s.order.first().cloned()).unwrap_or("x")
                             ),
                         ),
                         Ent::Table(_) => ("a table", format!("read a table with `table({}, x)`", p.text())),
@@ -1784,7 +1830,7 @@ impl<'a> Elab<'a> {
                     matches!(e, Some(Ent::Param(_) | Ent::Signal(_) | Ent::Inst(_)))
                 }
             })
-            .cloned()
+            .map(|n| n.to_string())
             .collect();
         if !inside {
             if let Some(a) = cx.args {
@@ -1949,7 +1995,7 @@ impl<'a> Elab<'a> {
                     match self
                         .scopes
                         .get(cx.scope)
-                        .and_then(|s| s.names.get(&p.text()))
+                        .and_then(|s| s.names.get(p.text().as_str()))
                         .map(|x| x.0)
                     {
                         Some(Ent::Table(t)) => Some(t),
@@ -1966,7 +2012,7 @@ impl<'a> Elab<'a> {
                         s.order
                             .iter()
                             .filter(|n| matches!(s.names.get(*n).map(|x| x.0), Some(Ent::Table(_))))
-                            .cloned()
+                            .map(|n| n.to_string())
                             .collect()
                     })
                     .unwrap_or_default();
@@ -2079,7 +2125,7 @@ impl<'a> Elab<'a> {
             let is_table = matches!(
                 self.scopes
                     .get(cx.scope)
-                    .and_then(|s| s.names.get(&f.name))
+                    .and_then(|s| s.names.get(f.name.as_str()))
                     .map(|x| x.0),
                 Some(Ent::Table(_))
             );
@@ -3098,7 +3144,7 @@ impl<'a> Elab<'a> {
         let ent = self
             .scopes
             .get(s)
-            .and_then(|x| x.names.get(&name.name))
+            .and_then(|x| x.names.get(name.name.as_str()))
             .map(|x| x.0);
         let id = match ent {
             Some(Ent::Signal(id))
@@ -3130,7 +3176,7 @@ impl<'a> Elab<'a> {
                                 }
                                 _ => false,
                             })
-                            .cloned()
+                            .map(|n| n.to_string())
                             .collect()
                     })
                     .unwrap_or_default();
@@ -3188,7 +3234,7 @@ impl<'a> Elab<'a> {
         let Some(Ent::Table(tid)) = self
             .scopes
             .get(s)
-            .and_then(|x| x.names.get(&name.name))
+            .and_then(|x| x.names.get(name.name.as_str()))
             .map(|x| x.0)
         else {
             return;
