@@ -263,6 +263,7 @@ impl Arena {
     pub fn with_capacity(n: usize) -> Self {
         let mut a = Self::default();
         a.nodes.reserve(n);
+        a.stat.reserve(n);
         a.map.reserve(n);
         a
     }
