@@ -288,7 +288,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 34],
+    c: [f64; 33],
 }
 #[allow(
     clippy::approx_constant,
@@ -423,7 +423,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 34];
+        let mut c = [0.0_f64; 33];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -447,7 +447,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 34]) {
+    fn hoist(params: &Params, c: &mut [f64; 33]) {
         let p1 = params.rig__K_phi;
         let p4 = params.rig__valve__C_d;
         let p5 = params.rig__valve__w;
@@ -474,9 +474,9 @@ impl Model {
         let v117: f64 = p13 * p10;
         let v152: f64 = 1.0 / p9;
         let v176: f64 = p13 * 0.5;
-        let v313: f64 = p13 * 2.0;
-        let v322: f64 = p13 * v22;
-        let v409: f64 = p24 * v117;
+        let v312: f64 = p13 * 2.0;
+        let v321: f64 = p13 * v22;
+        let v408: f64 = p24 * v117;
         c[0] = p13 / p11;
         c[1] = v22;
         c[2] = p7 * p7;
@@ -498,19 +498,18 @@ impl Model {
         c[18] = p24 * p14 / p21;
         c[19] = 1.0 + p23 * (p23 * p22 / p21);
         c[20] = p23 * v112;
-        c[21] = v313 / p11;
-        c[22] = v322 / p11;
+        c[21] = v312 / p11;
+        c[22] = v321 / p11;
         c[23] = p10 * p24 / p21;
-        c[24] = v313 / p12;
-        c[25] = v322 / p12;
-        c[26] = v409 / p11;
-        c[27] = v409 / p12;
+        c[24] = v312 / p12;
+        c[25] = v321 / p12;
+        c[26] = v408 / p11;
+        c[27] = v408 / p12;
         c[28] = p24 / (p21 * p17);
         c[29] = p24 * p15 / p21;
         c[30] = p14 / p21;
-        c[31] = -p27;
-        c[32] = -p1;
-        c[33] = -v152;
+        c[31] = -p1;
+        c[32] = -v152;
     }
 }
 #[allow(
@@ -631,8 +630,8 @@ impl ::bg_runtime::Model for Model {
                 - v23 * v72 / (c2 + v72 * v72).sqrt().sqrt());
         dy[2] = (v51
             * (s0 * c7 - s1 * c8 + v55 * (p14 * (v55 * (p24 * v102)))
-                - (v56 * p15 + p16 * (v56 * c9).tanh()))
-            + (-(s3 * p27) - s2 * c5 - v102 * c20)) / (v51 * (v50 * c18) + c19);
+                - (v56 * p15 + p16 * (v56 * c9).tanh())) - s3 * p27 - s2 * c5
+            - v102 * c20) / (v51 * (v50 * c18) + c19);
         dy[3] = v55;
         dy[4] = (p8.min((p1 * (v143 - s3)).max(c10)) - s4) * c11;
         Ok(())
@@ -696,7 +695,6 @@ impl ::bg_runtime::Model for Model {
         let c30 = self.c[30];
         let c31 = self.c[31];
         let c32 = self.c[32];
-        let c33 = self.c[33];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -741,45 +739,45 @@ impl ::bg_runtime::Model for Model {
         let v279: f64 = s0 * c7 - s1 * c8 + v55 * (p14 * v235)
             - (v56 * p15 + p16 * v133);
         let v285: f64 = v51 * v232 + c19;
-        let v352: f64 = v50 * c23;
-        let v354: f64 = p10 * v235;
-        let v358: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
-        let v359: f64 = c1 * v358;
-        let v363: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v364: f64 = c1 * v363;
-        let v424: f64 = 1.0 - v133 * v133;
-        let v432: f64 = v102 * c18;
-        let v472: f64 = if c10 <= v145 { c32 } else { 0.0 };
-        let v474: f64 = if p8 <= v145.max(c10) { 0.0 } else { v472 };
+        let v351: f64 = v50 * c23;
+        let v353: f64 = p10 * v235;
+        let v357: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v358: f64 = c1 * v357;
+        let v362: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v363: f64 = c1 * v362;
+        let v422: f64 = 1.0 - v133 * v133;
+        let v430: f64 = v102 * c18;
+        let v469: f64 = if c10 <= v145 { c31 } else { 0.0 };
+        let v471: f64 = if p8 <= v145.max(c10) { 0.0 } else { v469 };
         vals[0] = v8 * c21 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
             * (v8 * v23 / v31 / v31) - v13 * c22 / v31
             - (v36 * c22 / v44
                 - v34 * c21 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
                     * (v34 * v39 / v44 / v44));
-        vals[1] = -v352;
-        vals[2] = v354;
-        vals[3] = v8 * v364 / v31 - v34 * v359 / v44;
+        vals[1] = -v351;
+        vals[2] = v353;
+        vals[3] = v8 * v363 / v31 - v34 * v358 / v44;
         vals[4] = v64 * c24 * (1.0 / (2.0 * v68)) * (1.0 / (2.0 * v69))
             * (v39 * v64 / v69 / v69) - v36 * c25 / v69
             - (v13 * c25 / v77
                 - v72 * c24 * (1.0 / (2.0 * v76)) * (1.0 / (2.0 * v77))
                     * (v23 * v72 / v77 / v77));
-        vals[5] = v352;
-        vals[6] = -v354;
-        vals[7] = v64 * v359 / v69 - v72 * v364 / v77;
+        vals[5] = v351;
+        vals[6] = -v353;
+        vals[7] = v64 * v358 / v69 - v72 * v363 / v77;
         vals[8] = v50 * c26 / v285;
         vals[9] = -(v50 * c27 / v285);
         vals[10] = (v51
-            * (v235 * c30 + v55 * v432 - (p16 * (v50 * c28 * v424) + v50 * c29)) - c5)
+            * (v235 * c30 + v55 * v430 - (p16 * (v50 * c28 * v422) + v50 * c29)) - c5)
             / v285;
-        vals[11] = (c31 - v50 * c20
-            + (v51 * (v55 * (v56 * p14) - (-(p15 * v235) - p16 * (v424 * (c9 * v235))))
-                - v233 * v279)) / v285
-            - (-(v232 * v233) - v51 * v432)
-                * ((v51 * v279 + (-(s3 * p27) - s2 * c5 - v102 * c20)) / v285 / v285);
+        vals[11] = (v51
+            * (v55 * (v56 * p14) - (-(p15 * v235) - p16 * (v422 * (c9 * v235))))
+            - v233 * v279 - p27 - v50 * c20) / v285
+            - (-(v232 * v233) - v51 * v430)
+                * ((v51 * v279 - s3 * p27 - s2 * c5 - v102 * c20) / v285 / v285);
         vals[12] = c3;
-        vals[13] = c11 * v474;
-        vals[14] = c33;
+        vals[13] = c11 * v471;
+        vals[14] = c32;
         Ok(true)
     }
     fn jacobian(

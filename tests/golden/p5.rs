@@ -306,7 +306,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 36],
+    c: [f64; 34],
 }
 #[allow(
     clippy::approx_constant,
@@ -441,7 +441,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 36];
+        let mut c = [0.0_f64; 34];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -465,7 +465,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 36]) {
+    fn hoist(params: &Params, c: &mut [f64; 34]) {
         let p1 = params.rig__K_phi;
         let p4 = params.rig__valve__C_d;
         let p5 = params.rig__valve__w;
@@ -485,26 +485,24 @@ impl Model {
         let p23 = params.rig__nozzle__l_C;
         let p24 = params.rig__nozzle__l_HC;
         let p25 = params.rig__nozzle__g;
-        let p27 = params.joint__k;
         let p28 = params.joint__c;
         let p29 = params.joint__phi_s;
         let p31 = params.joint__c_s;
         let v22: f64 = p4 * p5 * (2.0 / p6).sqrt();
-        let v97: f64 = p28 / p21;
         let v129: f64 = p22 * p25;
         let v134: f64 = p13 * p10;
         let v169: f64 = 1.0 / p9;
         let v193: f64 = p13 * 0.5;
-        let v329: f64 = p13 * 2.0;
-        let v338: f64 = p13 * v22;
-        let v425: f64 = p24 * v134;
+        let v328: f64 = p13 * 2.0;
+        let v337: f64 = p13 * v22;
+        let v424: f64 = p24 * v134;
         c[0] = p13 / p11;
         c[1] = v22;
         c[2] = p7 * p7;
         c[3] = 1.0 / p21;
         c[4] = p13 / p12;
         c[5] = -p29;
-        c[6] = v97;
+        c[6] = p28 / p21;
         c[7] = p31 / p21;
         c[8] = v129;
         c[9] = v134 / p11;
@@ -520,20 +518,18 @@ impl Model {
         c[19] = p24 * p14 / p21;
         c[20] = 1.0 + p23 * (p23 * p22 / p21);
         c[21] = p23 * v129;
-        c[22] = v329 / p11;
-        c[23] = v338 / p11;
+        c[22] = v328 / p11;
+        c[23] = v337 / p11;
         c[24] = p10 * p24 / p21;
-        c[25] = v329 / p12;
-        c[26] = v338 / p12;
-        c[27] = v425 / p11;
-        c[28] = v425 / p12;
-        c[29] = -v97;
-        c[30] = p24 / (p21 * p17);
-        c[31] = p24 * p15 / p21;
-        c[32] = p14 / p21;
-        c[33] = -p27;
-        c[34] = -p1;
-        c[35] = -v169;
+        c[25] = v328 / p12;
+        c[26] = v337 / p12;
+        c[27] = v424 / p11;
+        c[28] = v424 / p12;
+        c[29] = p24 / (p21 * p17);
+        c[30] = p24 * p15 / p21;
+        c[31] = p14 / p21;
+        c[32] = -p1;
+        c[33] = -v169;
     }
 }
 #[allow(
@@ -661,9 +657,8 @@ impl ::bg_runtime::Model for Model {
                 - v23 * v72 / (c2 + v72 * v72).sqrt().sqrt());
         dy[2] = (v51
             * (s0 * c9 - s1 * c10 + v55 * (p14 * (v55 * (p24 * v119)))
-                - (v56 * p15 + p16 * (v56 * c11).tanh()))
-            + (-(s3 * p27) - p30 * v93 - s2 * c6 - v105 - v119 * c21))
-            / (v51 * (v50 * c19) + c20);
+                - (v56 * p15 + p16 * (v56 * c11).tanh())) - s3 * p27 - p30 * v93
+            - s2 * c6 - v105 - v119 * c21) / (v51 * (v50 * c19) + c20);
         dy[3] = v55;
         dy[4] = (p8.min((p1 * (v160 - s3)).max(c12)) - s4) * c13;
         Ok(())
@@ -729,8 +724,6 @@ impl ::bg_runtime::Model for Model {
         let c31 = self.c[31];
         let c32 = self.c[32];
         let c33 = self.c[33];
-        let c34 = self.c[34];
-        let c35 = self.c[35];
         let p0 = self.params.phi_step;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -783,49 +776,49 @@ impl ::bg_runtime::Model for Model {
         let v293: f64 = s0 * c9 - s1 * c10 + v55 * (p14 * v249)
             - (v56 * p15 + p16 * v150);
         let v299: f64 = v51 * v246 + c20;
-        let v368: f64 = v50 * c24;
-        let v370: f64 = p10 * v249;
-        let v374: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
-        let v375: f64 = c1 * v374;
-        let v379: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v380: f64 = c1 * v379;
-        let v435: f64 = if v101 != 0.0 { c7 } else { 0.0 };
-        let v442: f64 = 1.0 - v150 * v150;
-        let v450: f64 = v119 * c19;
-        let v467: f64 = if v89 != 0.0 { 1.0 } else { 0.0 };
-        let v468: f64 = if v88 != 0.0 { 1.0 } else { v467 };
-        let v495: f64 = if c12 <= v162 { c34 } else { 0.0 };
-        let v497: f64 = if p8 <= v162.max(c12) { 0.0 } else { v495 };
+        let v367: f64 = v50 * c24;
+        let v369: f64 = p10 * v249;
+        let v373: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v374: f64 = c1 * v373;
+        let v378: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v379: f64 = c1 * v378;
+        let v434: f64 = if v101 != 0.0 { c7 } else { 0.0 };
+        let v439: f64 = 1.0 - v150 * v150;
+        let v447: f64 = v119 * c19;
+        let v465: f64 = if v89 != 0.0 { 1.0 } else { 0.0 };
+        let v466: f64 = if v88 != 0.0 { 1.0 } else { v465 };
+        let v492: f64 = if c12 <= v162 { c32 } else { 0.0 };
+        let v494: f64 = if p8 <= v162.max(c12) { 0.0 } else { v492 };
         vals[0] = v8 * c22 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
             * (v8 * v23 / v31 / v31) - v13 * c23 / v31
             - (v36 * c23 / v44
                 - v34 * c22 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
                     * (v34 * v39 / v44 / v44));
-        vals[1] = -v368;
-        vals[2] = v370;
-        vals[3] = v8 * v380 / v31 - v34 * v375 / v44;
+        vals[1] = -v367;
+        vals[2] = v369;
+        vals[3] = v8 * v379 / v31 - v34 * v374 / v44;
         vals[4] = v64 * c25 * (1.0 / (2.0 * v68)) * (1.0 / (2.0 * v69))
             * (v39 * v64 / v69 / v69) - v36 * c26 / v69
             - (v13 * c26 / v77
                 - v72 * c25 * (1.0 / (2.0 * v76)) * (1.0 / (2.0 * v77))
                     * (v23 * v72 / v77 / v77));
-        vals[5] = v368;
-        vals[6] = -v370;
-        vals[7] = v64 * v375 / v69 - v72 * v380 / v77;
+        vals[5] = v367;
+        vals[6] = -v369;
+        vals[7] = v64 * v374 / v69 - v72 * v379 / v77;
         vals[8] = v50 * c27 / v299;
         vals[9] = -(v50 * c28 / v299);
-        vals[10] = (c29 - v435
-            + v51 * (v249 * c32 + v55 * v450 - (p16 * (v50 * c30 * v442) + v50 * c31)))
-            / v299;
-        vals[11] = (c33 - p30 * v468 - v50 * c21
-            + (v51 * (v55 * (v56 * p14) - (-(p15 * v249) - p16 * (v442 * (c11 * v249))))
-                - v247 * v293)) / v299
-            - (-(v246 * v247) - v51 * v450)
-                * ((v51 * v293 + (-(s3 * p27) - p30 * v93 - s2 * c6 - v105 - v119 * c21))
+        vals[10] = (v51
+            * (v249 * c31 + v55 * v447 - (p16 * (v50 * c29 * v439) + v50 * c30)) - c6
+            - v434) / v299;
+        vals[11] = (v51
+            * (v55 * (v56 * p14) - (-(p15 * v249) - p16 * (v439 * (c11 * v249))))
+            - v247 * v293 - p27 - p30 * v466 - v50 * c21) / v299
+            - (-(v246 * v247) - v51 * v447)
+                * ((v51 * v293 - s3 * p27 - p30 * v93 - s2 * c6 - v105 - v119 * c21)
                     / v299 / v299);
         vals[12] = c3;
-        vals[13] = c13 * v497;
-        vals[14] = c35;
+        vals[13] = c13 * v494;
+        vals[14] = c33;
         Ok(true)
     }
     fn jacobian(

@@ -228,7 +228,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 22],
+    c: [f64; 21],
 }
 #[allow(
     clippy::approx_constant,
@@ -348,7 +348,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 22];
+        let mut c = [0.0_f64; 21];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -372,7 +372,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 22]) {
+    fn hoist(params: &Params, c: &mut [f64; 21]) {
         let p0 = params.nozzle__J_C;
         let p1 = params.nozzle__m_N;
         let p2 = params.nozzle__l_C;
@@ -390,7 +390,7 @@ impl Model {
         let v38: f64 = p1 * p4;
         let v52: f64 = p8 * p11;
         let v115: f64 = p11 * 0.5;
-        let v277: f64 = p3 * v52;
+        let v274: f64 = p3 * v52;
         c[0] = 1.0 / p0;
         c[1] = p7 / p0;
         c[2] = v38;
@@ -409,10 +409,9 @@ impl Model {
         c[15] = p3 / (p0 * p15);
         c[16] = p3 * p13 / p0;
         c[17] = p12 / p0;
-        c[18] = -p6;
-        c[19] = v277 / p9;
-        c[20] = v277 / p10;
-        c[21] = p3 * p8 / p0;
+        c[18] = v274 / p9;
+        c[19] = v274 / p10;
+        c[20] = p3 * p8 / p0;
     }
 }
 #[allow(
@@ -506,8 +505,8 @@ impl ::bg_runtime::Model for Model {
         let v81: f64 = p8 * v64;
         dy[0] = (v44
             * (s2 * c3 - s3 * c4 + v9 * (p12 * (v9 * (v28 * p3)))
-                - (v64 * p13 + p14 * (v64 * c5).tanh()))
-            + (-(s1 * p6) - s0 * c1 - v28 * c14)) / (v44 * (v17 * c12) + c13);
+                - (v64 * p13 + p14 * (v64 * c5).tanh())) - s1 * p6 - s0 * c1 - v28 * c14)
+            / (v44 * (v17 * c12) + c13);
         dy[1] = v9;
         dy[2] = -v81;
         dy[3] = v81;
@@ -559,7 +558,6 @@ impl ::bg_runtime::Model for Model {
         let c18 = self.c[18];
         let c19 = self.c[19];
         let c20 = self.c[20];
-        let c21 = self.c[21];
         let p3 = self.params.nozzle__l_HC;
         let p6 = self.params.joint__k;
         let p8 = self.params.act__A;
@@ -577,25 +575,25 @@ impl ::bg_runtime::Model for Model {
         let v149: f64 = v9 * v147;
         let v193: f64 = s2 * c3 - s3 * c4 + v9 * (p12 * v149) - (v64 * p13 + p14 * v75);
         let v199: f64 = v44 * v146 + c13;
-        let v231: f64 = 1.0 - v75 * v75;
-        let v239: f64 = v28 * c12;
-        let v289: f64 = v17 * c21;
-        let v291: f64 = p8 * v149;
+        let v229: f64 = 1.0 - v75 * v75;
+        let v237: f64 = v28 * c12;
+        let v286: f64 = v17 * c20;
+        let v288: f64 = p8 * v149;
         vals[0] = (v44
-            * (v149 * c17 + v9 * v239 - (p14 * (v17 * c15 * v231) + v17 * c16)) - c1)
+            * (v149 * c17 + v9 * v237 - (p14 * (v17 * c15 * v229) + v17 * c16)) - c1)
             / v199;
-        vals[1] = (c18 - v17 * c14
-            + (v44 * (v9 * (v64 * p12) - (-(p13 * v149) - p14 * (v231 * (c5 * v149))))
-                - v147 * v193)) / v199
-            - (-(v146 * v147) - v44 * v239)
-                * ((v44 * v193 + (-(s1 * p6) - s0 * c1 - v28 * c14)) / v199 / v199);
-        vals[2] = v17 * c19 / v199;
-        vals[3] = -(v17 * c20 / v199);
+        vals[1] = (v44
+            * (v9 * (v64 * p12) - (-(p13 * v149) - p14 * (v229 * (c5 * v149))))
+            - v147 * v193 - p6 - v17 * c14) / v199
+            - (-(v146 * v147) - v44 * v237)
+                * ((v44 * v193 - s1 * p6 - s0 * c1 - v28 * c14) / v199 / v199);
+        vals[2] = v17 * c18 / v199;
+        vals[3] = -(v17 * c19 / v199);
         vals[4] = c0;
-        vals[5] = -v289;
-        vals[6] = v291;
-        vals[7] = v289;
-        vals[8] = -v291;
+        vals[5] = -v286;
+        vals[6] = v288;
+        vals[7] = v286;
+        vals[8] = -v288;
         Ok(true)
     }
     fn jacobian(

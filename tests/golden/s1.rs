@@ -288,7 +288,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 34],
+    c: [f64; 33],
 }
 #[allow(
     clippy::approx_constant,
@@ -423,7 +423,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 34];
+        let mut c = [0.0_f64; 33];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -447,7 +447,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 34]) {
+    fn hoist(params: &Params, c: &mut [f64; 33]) {
         let p1 = params.rig__K_phi;
         let p4 = params.rig__valve__C_d;
         let p5 = params.rig__valve__w;
@@ -474,9 +474,9 @@ impl Model {
         let v117: f64 = p13 * p10;
         let v155: f64 = 1.0 / p9;
         let v179: f64 = p13 * 0.5;
-        let v316: f64 = p13 * 2.0;
-        let v325: f64 = p13 * v22;
-        let v412: f64 = p24 * v117;
+        let v315: f64 = p13 * 2.0;
+        let v324: f64 = p13 * v22;
+        let v411: f64 = p24 * v117;
         c[0] = p13 / p11;
         c[1] = v22;
         c[2] = p7 * p7;
@@ -498,19 +498,18 @@ impl Model {
         c[18] = p24 * p14 / p21;
         c[19] = 1.0 + p23 * (p23 * p22 / p21);
         c[20] = p23 * v112;
-        c[21] = v316 / p11;
-        c[22] = v325 / p11;
+        c[21] = v315 / p11;
+        c[22] = v324 / p11;
         c[23] = p10 * p24 / p21;
-        c[24] = v316 / p12;
-        c[25] = v325 / p12;
-        c[26] = v412 / p11;
-        c[27] = v412 / p12;
+        c[24] = v315 / p12;
+        c[25] = v324 / p12;
+        c[26] = v411 / p11;
+        c[27] = v411 / p12;
         c[28] = p24 / (p21 * p17);
         c[29] = p24 * p15 / p21;
         c[30] = p14 / p21;
-        c[31] = -p27;
-        c[32] = -p1;
-        c[33] = -v155;
+        c[31] = -p1;
+        c[32] = -v155;
     }
 }
 #[allow(
@@ -630,8 +629,8 @@ impl ::bg_runtime::Model for Model {
                 - v23 * v72 / (c2 + v72 * v72).sqrt().sqrt());
         dy[2] = (v51
             * (s0 * c7 - s1 * c8 + v55 * (p14 * (v55 * (p24 * v102)))
-                - (v56 * p15 + p16 * (v56 * c9).tanh()))
-            + (-(s3 * p27) - s2 * c5 - v102 * c20)) / (v51 * (v50 * c18) + c19);
+                - (v56 * p15 + p16 * (v56 * c9).tanh())) - s3 * p27 - s2 * c5
+            - v102 * c20) / (v51 * (v50 * c18) + c19);
         dy[3] = v55;
         dy[4] = (p8.min((p1 * (p0 * (t * 12.566370614359172).sin() - s3)).max(c10)) - s4)
             * c11;
@@ -696,7 +695,6 @@ impl ::bg_runtime::Model for Model {
         let c30 = self.c[30];
         let c31 = self.c[31];
         let c32 = self.c[32];
-        let c33 = self.c[33];
         let p0 = self.params.phi_amp;
         let p1 = self.params.rig__K_phi;
         let p2 = self.params.rig__valve__p_s;
@@ -740,45 +738,45 @@ impl ::bg_runtime::Model for Model {
         let v282: f64 = s0 * c7 - s1 * c8 + v55 * (p14 * v238)
             - (v56 * p15 + p16 * v133);
         let v288: f64 = v51 * v235 + c19;
-        let v355: f64 = v50 * c23;
-        let v357: f64 = p10 * v238;
-        let v361: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
-        let v362: f64 = c1 * v361;
-        let v366: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
-        let v367: f64 = c1 * v366;
-        let v427: f64 = 1.0 - v133 * v133;
-        let v435: f64 = v102 * c18;
-        let v475: f64 = if c10 <= v148 { c32 } else { 0.0 };
-        let v477: f64 = if p8 <= v148.max(c10) { 0.0 } else { v475 };
+        let v354: f64 = v50 * c23;
+        let v356: f64 = p10 * v238;
+        let v360: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v361: f64 = c1 * v360;
+        let v365: f64 = if s4 <= 0.0 { 0.0 } else { 1.0 };
+        let v366: f64 = c1 * v365;
+        let v425: f64 = 1.0 - v133 * v133;
+        let v433: f64 = v102 * c18;
+        let v472: f64 = if c10 <= v148 { c31 } else { 0.0 };
+        let v474: f64 = if p8 <= v148.max(c10) { 0.0 } else { v472 };
         vals[0] = v8 * c21 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
             * (v8 * v23 / v31 / v31) - v13 * c22 / v31
             - (v36 * c22 / v44
                 - v34 * c21 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
                     * (v34 * v39 / v44 / v44));
-        vals[1] = -v355;
-        vals[2] = v357;
-        vals[3] = v8 * v367 / v31 - v34 * v362 / v44;
+        vals[1] = -v354;
+        vals[2] = v356;
+        vals[3] = v8 * v366 / v31 - v34 * v361 / v44;
         vals[4] = v64 * c24 * (1.0 / (2.0 * v68)) * (1.0 / (2.0 * v69))
             * (v39 * v64 / v69 / v69) - v36 * c25 / v69
             - (v13 * c25 / v77
                 - v72 * c24 * (1.0 / (2.0 * v76)) * (1.0 / (2.0 * v77))
                     * (v23 * v72 / v77 / v77));
-        vals[5] = v355;
-        vals[6] = -v357;
-        vals[7] = v64 * v362 / v69 - v72 * v367 / v77;
+        vals[5] = v354;
+        vals[6] = -v356;
+        vals[7] = v64 * v361 / v69 - v72 * v366 / v77;
         vals[8] = v50 * c26 / v288;
         vals[9] = -(v50 * c27 / v288);
         vals[10] = (v51
-            * (v238 * c30 + v55 * v435 - (p16 * (v50 * c28 * v427) + v50 * c29)) - c5)
+            * (v238 * c30 + v55 * v433 - (p16 * (v50 * c28 * v425) + v50 * c29)) - c5)
             / v288;
-        vals[11] = (c31 - v50 * c20
-            + (v51 * (v55 * (v56 * p14) - (-(p15 * v238) - p16 * (v427 * (c9 * v238))))
-                - v236 * v282)) / v288
-            - (-(v235 * v236) - v51 * v435)
-                * ((v51 * v282 + (-(s3 * p27) - s2 * c5 - v102 * c20)) / v288 / v288);
+        vals[11] = (v51
+            * (v55 * (v56 * p14) - (-(p15 * v238) - p16 * (v425 * (c9 * v238))))
+            - v236 * v282 - p27 - v50 * c20) / v288
+            - (-(v235 * v236) - v51 * v433)
+                * ((v51 * v282 - s3 * p27 - s2 * c5 - v102 * c20) / v288 / v288);
         vals[12] = c3;
-        vals[13] = c11 * v477;
-        vals[14] = c33;
+        vals[13] = c11 * v474;
+        vals[14] = c32;
         Ok(true)
     }
     fn jacobian(

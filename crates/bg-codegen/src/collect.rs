@@ -297,6 +297,9 @@ impl Collector {
         for s in statics {
             acc = a.add(acc, s);
         }
+        // added terms before subtracted ones, so that the sum reads
+        // `a + b − c` rather than `−c + a + b`
+        others.sort_by_key(|&(sign, _)| sign < 0.0);
         for (sign, n) in others {
             acc = if sign < 0.0 {
                 a.sub(acc, n)
