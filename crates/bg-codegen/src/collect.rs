@@ -3,8 +3,9 @@
 //!
 //! [`collect_terms`] flattens a sum into its terms (through `+`, `−` and
 //! negation), each term into a coefficient, its parameter-only factors and
-//! its other factors (through products, negation, integer powers and
-//! division by parameter-only divisors), distributing one level over a sum
+//! its other factors (through products, negation and integer powers; a
+//! division by a parameter-only divisor is already a product with its
+//! reciprocal in the DAG), distributing one level over a sum
 //! factor; terms with the same factors are added, terms that cancel are
 //! dropped, and `sin²(x)` and `cos²(x)` terms with otherwise equal factors
 //! merge. A sum in which nothing combines is returned unchanged (the same
@@ -19,7 +20,7 @@
 
 use bg_lang::fxhash::FxHashMap as HashMap;
 
-use crate::expr::{Arena, ExprId, Node, Sym, F1, F2};
+use crate::expr::{Arena, ExprId, Node, F1, F2};
 
 /// Larger sums are left as they are.
 pub const MAX_TERMS: usize = 256;
@@ -37,31 +38,12 @@ struct Term {
 
 /// `e` with like terms collected (see the module documentation).
 pub fn collect_terms(a: &mut Arena, e: ExprId) -> ExprId {
-    let mut c = Collector {
-        stat: HashMap::default(),
-    };
-    c.run(a, e).unwrap_or(e)
+    Collector.run(a, e).unwrap_or(e)
 }
 
-struct Collector {
-    /// Memo: node → parameter-only.
-    stat: HashMap<ExprId, bool>,
-}
+struct Collector;
 
 impl Collector {
-    fn is_static(&mut self, a: &Arena, e: ExprId) -> bool {
-        if let Some(&s) = self.stat.get(&e) {
-            return s;
-        }
-        let s = match a.node(e) {
-            Node::Const(_) | Node::Sym(Sym::Param(_)) => true,
-            Node::Sym(_) => false,
-            _ => a.children(e).into_iter().all(|c| self.is_static(a, c)),
-        };
-        self.stat.insert(e, s);
-        s
-    }
-
     /// The terms of a sum with their signs; `false` if there are too many.
     fn sum_terms(a: &Arena, e: ExprId, sign: f64, out: &mut Vec<(f64, ExprId)>) -> bool {
         if out.len() > MAX_TERMS {
@@ -95,7 +77,7 @@ impl Collector {
         t: &mut Term,
         mut sums: Option<&mut Vec<ExprId>>,
     ) {
-        if self.is_static(a, e) {
+        if a.is_static(e) {
             match a.as_const(e) {
                 Some(c) => t.coef *= c,
                 None => t.stat.push(e),
@@ -110,13 +92,6 @@ impl Collector {
             Node::F2(F2::Mul, x, y) => {
                 self.product(a, x, t, sums.as_deref_mut());
                 self.product(a, y, t, sums);
-            }
-            Node::F2(F2::Div, x, y) if self.is_static(a, y) => {
-                self.product(a, x, t, sums);
-                let one = a.num(1.0);
-                let r = a.div(one, y);
-                self.stat.insert(r, true);
-                t.stat.push(r);
             }
             Node::F2(F2::Pow, x, k) if matches!(a.as_const(k), Some(2.0 | 3.0 | 4.0)) => {
                 let k = a.as_const(k).unwrap_or(1.0) as usize;
@@ -322,6 +297,7 @@ fn product_of(a: &mut Arena, fs: &[ExprId]) -> ExprId {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::expr::Sym;
 
     fn env(s: Sym) -> f64 {
         match s {

@@ -461,8 +461,6 @@ struct Builder<'a> {
     nodes: &'a [Node],
     /// Register of each reachable node (`u32::MAX` when unreachable).
     reg: Vec<u32>,
-    /// Depends on parameters and constants only.
-    stat: Vec<bool>,
     /// Number of uses (parent edges plus root references).
     uses: Vec<u32>,
     /// Scratch marks (collection and fusion).
@@ -494,7 +492,6 @@ impl<'a> Builder<'a> {
             sys,
             nodes,
             reg: vec![u32::MAX; len],
-            stat: vec![false; len],
             uses: vec![0; len],
             mark: vec![false; len],
             skip: vec![false; len],
@@ -540,19 +537,6 @@ impl<'a> Builder<'a> {
                     uses[c.idx()] += 1;
                 });
             }
-        }
-
-        // static (parameter-only) classification
-        for i in 0..len {
-            self.stat[i] = match self.nodes[i] {
-                Node::Const(_) | Node::Sym(Sym::Param(_)) => true,
-                Node::Sym(_) => false,
-                nd => {
-                    let mut s = true;
-                    children(nd, |c| s &= self.stat[c.idx()]);
-                    s
-                }
-            };
         }
 
         // register layout
@@ -610,7 +594,7 @@ impl<'a> Builder<'a> {
         // hoisted static nodes first, then dynamic ones
         for pass_static in [true, false] {
             for (i, &reached) in reach.iter().enumerate() {
-                if reached && self.reg[i] == u32::MAX && self.stat[i] == pass_static {
+                if reached && self.reg[i] == u32::MAX && self.is_static(i) == pass_static {
                     self.reg[i] = next;
                     next += 1;
                 }
@@ -619,7 +603,7 @@ impl<'a> Builder<'a> {
 
         // hoist program
         let hoist_nodes: Vec<usize> = (0..len)
-            .filter(|&i| reach[i] && self.stat[i] && self.is_op(i))
+            .filter(|&i| reach[i] && self.is_static(i) && self.is_op(i))
             .collect();
         let hoist = self.emit(&hoist_nodes);
 
@@ -717,6 +701,11 @@ impl<'a> Builder<'a> {
         c
     }
 
+    /// Parameter-only (hoisted), as the arena classifies it.
+    fn is_static(&self, i: usize) -> bool {
+        self.sys.arena.is_static(ExprId(i as u32))
+    }
+
     fn is_op(&self, i: usize) -> bool {
         !matches!(self.nodes[i], Node::Const(_) | Node::Sym(_))
     }
@@ -727,7 +716,7 @@ impl<'a> Builder<'a> {
         let mut stack: Vec<usize> = roots.iter().map(|r| r.idx()).collect();
         let mut list = Vec::new();
         while let Some(i) = stack.pop() {
-            if done[i] || self.stat[i] || !self.is_op(i) {
+            if done[i] || self.is_static(i) || !self.is_op(i) {
                 continue;
             }
             done[i] = true;

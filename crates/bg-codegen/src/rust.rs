@@ -513,18 +513,6 @@ impl<'a> Emitter<'a> {
         let sys = self.sys;
         let n = sys.states.len();
         let nodes = sys.arena.nodes();
-        // children always precede their parents in the arena
-        let mut stat = vec![false; nodes.len()];
-        for (i, &nd) in nodes.iter().enumerate() {
-            stat[i] = match nd {
-                Node::Const(_) | Node::Sym(Sym::Param(_)) => true,
-                Node::Sym(_) => false,
-                _ => {
-                    let (k, m) = kids(nd);
-                    k[..m].iter().all(|c| stat[c.idx()])
-                }
-            };
-        }
         let mut roots: Vec<ExprId> = sys.derivs.clone();
         if let Some(j) = &sys.jacobian {
             roots.extend(j.iter().filter(|e| e.0 < n && e.1 < n).map(|e| e.2));
@@ -544,7 +532,7 @@ impl<'a> Emitter<'a> {
                 continue;
             }
             seen[id.idx()] = true;
-            if stat[id.idx()] {
+            if sys.arena.is_static(id) {
                 hoisted.push(id);
             } else {
                 let nd = self.node(id);
