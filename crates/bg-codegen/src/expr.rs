@@ -253,6 +253,24 @@ pub fn pow_eval(a: f64, b: f64) -> f64 {
     }
 }
 
+/// Start a new generation of a generation-stamped table (an entry is valid
+/// when its stamp equals the generation): bump the counter, clearing the
+/// stamps when it wraps, and grow the table to `len` entries. Returns
+/// whether it grew, so the caller grows its tables of values with it.
+fn next_generation(generation: &mut u32, stamp: &mut Vec<u32>, len: usize) -> bool {
+    *generation = generation.wrapping_add(1);
+    if *generation == 0 {
+        stamp.fill(0);
+        *generation = 1;
+    }
+    if stamp.len() < len {
+        stamp.resize(len, 0);
+        true
+    } else {
+        false
+    }
+}
+
 impl Arena {
     pub fn new() -> Self {
         Self::default()
@@ -676,13 +694,7 @@ impl Arena {
             return;
         }
         self.focus_on = true;
-        self.focus_gen = self.focus_gen.wrapping_add(1);
-        if self.focus_gen == 0 {
-            self.focus_stamp.fill(0);
-            self.focus_gen = 1;
-        }
-        if self.focus_stamp.len() < self.nodes.len() {
-            self.focus_stamp.resize(self.nodes.len(), 0);
+        if next_generation(&mut self.focus_gen, &mut self.focus_stamp, self.nodes.len()) {
             self.focus_mask.resize(self.nodes.len(), 0);
         }
         // post-order: children (smaller ids) before their parents
@@ -769,13 +781,7 @@ impl Arena {
             return d;
         }
         self.cur = std::mem::take(&mut self.diff_memo[slot]);
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.fill(0);
-            self.generation = 1;
-        }
-        if self.stamp.len() < self.nodes.len() {
-            self.stamp.resize(self.nodes.len(), 0);
+        if next_generation(&mut self.generation, &mut self.stamp, self.nodes.len()) {
             self.local.resize(self.nodes.len(), PENDING);
         }
         // iterative post-order to avoid deep recursion on long chains
