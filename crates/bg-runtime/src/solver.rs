@@ -568,6 +568,12 @@ const UNDERFLOW: f64 = 1e-14;
 // ---------------------------------------------------------------------------
 // Work space
 
+/// The error scale of one component, `atol + rtol·max(|a|, |b|)`.
+#[inline(always)]
+fn err_scale(atol: f64, rtol: f64, a: f64, b: f64) -> f64 {
+    atol + rtol * a.abs().max(b.abs())
+}
+
 /// A quick test that `v` holds no NaN or infinity: a NaN or an infinity
 /// makes the sum non-finite. A finite sum proves every entry finite; a
 /// non-finite one (also when large finite entries overflow) only means
@@ -796,7 +802,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
     }
 
     fn sk(&self, i: usize, a: f64, b: f64) -> f64 {
-        self.atol[i] + self.rtol * a.abs().max(b.abs())
+        err_scale(self.atol[i], self.rtol, a, b)
     }
 
     /// RMS of `e_i / (atol_i + rtol·max(|y0_i|, |y1_i|))`.
@@ -808,7 +814,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         let (e, y0, y1, atol) = (&e[..n], &y0[..n], &y1[..n], &self.atol[..n]);
         let mut s = 0.0;
         for i in 0..n {
-            let q = e[i] / (atol[i] + self.rtol * y0[i].abs().max(y1[i].abs()));
+            let q = e[i] / err_scale(atol[i], self.rtol, y0[i], y1[i]);
             s += q * q;
         }
         (s / n as f64).sqrt()
