@@ -51,74 +51,176 @@ impl DenseLu {
     /// Factorise in place; `false` when the matrix is singular (a column
     /// with no non-zero pivot candidate).
     pub fn factor(&mut self) -> bool {
-        let n = self.n;
         self.swaps.clear();
-        let a = &mut self.a;
-        for i in 0..n {
-            // first entry of largest magnitude in column i, rows i..
-            let mut piv = i;
-            let mut best = a[i * n + i].abs();
-            for r in i + 1..n {
-                let v = a[i * n + r].abs();
-                if v > best {
-                    best = v;
-                    piv = r;
+        macro_rules! fixed {
+            ($($k:literal)*) => {
+                match self.n {
+                    $($k => factor_cols::<$k>(&mut self.a, &mut self.swaps),)*
+                    _ => factor_dyn(self.n, &mut self.a, &mut self.swaps),
                 }
-            }
-            let diag = a[i * n + piv];
-            if diag == 0.0 {
-                return false;
-            }
-            if piv != i {
-                self.swaps.push((i, piv));
-                for c in 0..n {
-                    a.swap(c * n + i, c * n + piv);
-                }
-            }
-            let inv = 1.0 / diag;
-            let (left, right) = a.split_at_mut((i + 1) * n);
-            let coeffs = &mut left[i * n + i + 1..];
-            for l in coeffs.iter_mut() {
-                *l *= inv;
-            }
-            for c in 0..n - i - 1 {
-                let col = &mut right[c * n..(c + 1) * n];
-                let u = -col[i];
-                for (y, &l) in col[i + 1..].iter_mut().zip(coeffs.iter()) {
-                    *y += u * l;
-                }
-            }
+            };
         }
-        true
+        fixed!(1 2 3 4 5 6 7 8 9 10 11 12)
     }
 
     /// Solve `A x = b` in place with the factors; `false` on a zero pivot.
     pub fn solve(&self, b: &mut [f64]) -> bool {
-        let n = self.n;
-        let a = &self.a;
         for &(i, p) in &self.swaps {
             b.swap(i, p);
         }
-        for i in 0..n.saturating_sub(1) {
-            let c = -b[i];
-            for (y, &l) in b[i + 1..].iter_mut().zip(&a[i * n + i + 1..(i + 1) * n]) {
-                *y += c * l;
-            }
+        macro_rules! fixed {
+            ($($k:literal)*) => {
+                match self.n {
+                    $($k => solve_cols::<$k>(&self.a, b),)*
+                    _ => solve_dyn(self.n, &self.a, b),
+                }
+            };
         }
-        for i in (0..n).rev() {
-            let d = a[i * n + i];
-            if d == 0.0 {
-                return false;
-            }
-            let c = b[i] / d;
-            b[i] = c;
-            let c = -c;
-            for (y, &u) in b[..i].iter_mut().zip(&a[i * n..i * n + i]) {
-                *y += c * u;
-            }
-        }
-        true
+        fixed!(1 2 3 4 5 6 7 8 9 10 11 12)
     }
+}
+
+// The LU kernels. `factor_dyn`/`solve_dyn` work for any order; the
+// `*_cols::<N>` copies are the same operations in the same order for a
+// fixed order N ≤ 12, which the compiler unrolls: the models of the paper
+// have 5 and 8 states, and at that size the loop overhead of the general
+// kernels (slices of length 1..N, vectorised bodies with their prologues)
+// was most of a RODAS step (H1: 40 % of its instructions in `factor` and
+// `solve`). Results are bit-identical between the two.
+
+fn factor_dyn(n: usize, a: &mut [f64], swaps: &mut Vec<(usize, usize)>) -> bool {
+    for i in 0..n {
+        // first entry of largest magnitude in column i, rows i..
+        let mut piv = i;
+        let mut best = a[i * n + i].abs();
+        for r in i + 1..n {
+            let v = a[i * n + r].abs();
+            if v > best {
+                best = v;
+                piv = r;
+            }
+        }
+        let diag = a[i * n + piv];
+        if diag == 0.0 {
+            return false;
+        }
+        if piv != i {
+            swaps.push((i, piv));
+            for c in 0..n {
+                a.swap(c * n + i, c * n + piv);
+            }
+        }
+        let inv = 1.0 / diag;
+        let (left, right) = a.split_at_mut((i + 1) * n);
+        let coeffs = &mut left[i * n + i + 1..];
+        for l in coeffs.iter_mut() {
+            *l *= inv;
+        }
+        for c in 0..n - i - 1 {
+            let col = &mut right[c * n..(c + 1) * n];
+            let u = -col[i];
+            for (y, &l) in col[i + 1..].iter_mut().zip(coeffs.iter()) {
+                *y += u * l;
+            }
+        }
+    }
+    true
+}
+
+fn solve_dyn(n: usize, a: &[f64], b: &mut [f64]) -> bool {
+    for i in 0..n.saturating_sub(1) {
+        let c = -b[i];
+        for (y, &l) in b[i + 1..].iter_mut().zip(&a[i * n + i + 1..(i + 1) * n]) {
+            *y += c * l;
+        }
+    }
+    for i in (0..n).rev() {
+        let d = a[i * n + i];
+        if d == 0.0 {
+            return false;
+        }
+        let c = b[i] / d;
+        b[i] = c;
+        let c = -c;
+        for (y, &u) in b[..i].iter_mut().zip(&a[i * n..i * n + i]) {
+            *y += c * u;
+        }
+    }
+    true
+}
+
+/// `factor_dyn` for the fixed order `N` (columns as arrays).
+// Index loops: the same operations, written as the general kernels are.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn factor_cols<const N: usize>(a: &mut [f64], swaps: &mut Vec<(usize, usize)>) -> bool {
+    let (cols, _) = a.as_chunks_mut::<N>();
+    let cols = &mut cols[..N];
+    for i in 0..N {
+        let mut piv = i;
+        let mut best = cols[i][i].abs();
+        for r in i + 1..N {
+            let v = cols[i][r].abs();
+            if v > best {
+                best = v;
+                piv = r;
+            }
+        }
+        let diag = cols[i][piv];
+        if diag == 0.0 {
+            return false;
+        }
+        if piv != i {
+            swaps.push((i, piv));
+            for col in cols.iter_mut() {
+                col.swap(i, piv);
+            }
+        }
+        let inv = 1.0 / diag;
+        for r in i + 1..N {
+            cols[i][r] *= inv;
+        }
+        let l = cols[i];
+        for col in cols[i + 1..].iter_mut() {
+            let u = -col[i];
+            for r in i + 1..N {
+                col[r] += u * l[r];
+            }
+        }
+    }
+    true
+}
+
+/// `solve_dyn` for the fixed order `N`.
+// Index loops: the same operations, written as the general kernels are.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn solve_cols<const N: usize>(a: &[f64], b: &mut [f64]) -> bool {
+    let (cols, _) = a.as_chunks::<N>();
+    let cols = &cols[..N];
+    let out: &mut [f64; N] = (&mut b[..N]).try_into().expect("length N");
+    // a local copy the unrolled loops keep in registers
+    let mut b = *out;
+    for i in 0..N {
+        let c = -b[i];
+        for r in i + 1..N {
+            b[r] += c * cols[i][r];
+        }
+    }
+    for i in (0..N).rev() {
+        let d = cols[i][i];
+        if d == 0.0 {
+            return false;
+        }
+        let c = b[i] / d;
+        b[i] = c;
+        let c = -c;
+        for r in 0..i {
+            b[r] += c * cols[i][r];
+        }
+    }
+    *out = b;
+    true
 }
 
 /// Banded `n × n` LU with partial pivoting (LAPACK `dgbtrf`/`dgbtrs` style).
@@ -566,11 +668,12 @@ mod tests {
         assert!(!z.factor());
     }
 
-    /// The dense LU does what nalgebra's does, bit for bit.
+    /// The dense LU does what nalgebra's does, bit for bit: every order
+    /// with a fixed-size kernel (1..=12), the general kernel beyond.
     #[test]
     fn dense_lu_is_nalgebra_bit_for_bit() {
         let mut rng = Rng(12345);
-        for n in [0usize, 1, 2, 3, 8, 33, 90] {
+        for n in (0usize..=13).chain([33, 90]) {
             for rep in 0..3 {
                 let mut a = DMatrix::<f64>::zeros(n, n);
                 for i in 0..n {

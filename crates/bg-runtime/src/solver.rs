@@ -1339,80 +1339,85 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         let ft = std::mem::take(&mut self.ft);
         let hi = 1.0 / h;
         let r = (|| -> Result<bool, RhsError> {
+            // every vector as a slice of length n, so the stage loops
+            // below carry no bounds checks
+            let [k0, k1, k2, k3, k4, k5] = &mut k[..] else {
+                unreachable!("rodas keeps six stage vectors")
+            };
+            let (k0, k1, k2) = (&mut k0[..n], &mut k1[..n], &mut k2[..n]);
+            let (k3, k4, k5) = (&mut k3[..n], &mut k4[..n], &mut k5[..n]);
+            let (y, f0, ft) = (&y[..n], &f0[..n], &ft[..n]);
+            let (yt, ftmp, rv) = (&mut yt[..n], &mut ftmp[..n], &mut rv[..n]);
+            let ynew = &mut ynew[..n];
             macro_rules! solve_into {
                 ($dst:expr) => {{
-                    if !lin.solve(&mut rv) {
+                    if !lin.solve(rv) {
                         return Ok(false);
                     }
-                    $dst.copy_from_slice(&rv);
+                    $dst.copy_from_slice(rv);
                 }};
             }
             // stage 1
             for i in 0..n {
                 rv[i] = f0[i] + h * RO_D1 * ft[i];
             }
-            solve_into!(k[0]);
+            solve_into!(k0);
             // stage 2
             for i in 0..n {
-                yt[i] = y[i] + RO_A21 * k[0][i];
+                yt[i] = y[i] + RO_A21 * k0[i];
             }
-            self.eval(t + RO_C2 * h, &yt, &mut ftmp)?;
+            self.eval(t + RO_C2 * h, yt, ftmp)?;
             for i in 0..n {
-                rv[i] = ftmp[i] + h * RO_D2 * ft[i] + RO_C21 * k[0][i] * hi;
+                rv[i] = ftmp[i] + h * RO_D2 * ft[i] + RO_C21 * k0[i] * hi;
             }
-            solve_into!(k[1]);
+            solve_into!(k1);
             // stage 3
             for i in 0..n {
-                yt[i] = y[i] + RO_A31 * k[0][i] + RO_A32 * k[1][i];
+                yt[i] = y[i] + RO_A31 * k0[i] + RO_A32 * k1[i];
             }
-            self.eval(t + RO_C3 * h, &yt, &mut ftmp)?;
+            self.eval(t + RO_C3 * h, yt, ftmp)?;
             for i in 0..n {
-                rv[i] = ftmp[i] + h * RO_D3 * ft[i] + (RO_C31 * k[0][i] + RO_C32 * k[1][i]) * hi;
+                rv[i] = ftmp[i] + h * RO_D3 * ft[i] + (RO_C31 * k0[i] + RO_C32 * k1[i]) * hi;
             }
-            solve_into!(k[2]);
+            solve_into!(k2);
             // stage 4
             for i in 0..n {
-                yt[i] = y[i] + RO_A41 * k[0][i] + RO_A42 * k[1][i] + RO_A43 * k[2][i];
+                yt[i] = y[i] + RO_A41 * k0[i] + RO_A42 * k1[i] + RO_A43 * k2[i];
             }
-            self.eval(t + RO_C4 * h, &yt, &mut ftmp)?;
+            self.eval(t + RO_C4 * h, yt, ftmp)?;
             for i in 0..n {
                 rv[i] = ftmp[i]
                     + h * RO_D4 * ft[i]
-                    + (RO_C41 * k[0][i] + RO_C42 * k[1][i] + RO_C43 * k[2][i]) * hi;
+                    + (RO_C41 * k0[i] + RO_C42 * k1[i] + RO_C43 * k2[i]) * hi;
             }
-            solve_into!(k[3]);
+            solve_into!(k3);
             // stage 5
             for i in 0..n {
-                yt[i] = y[i]
-                    + RO_A51 * k[0][i]
-                    + RO_A52 * k[1][i]
-                    + RO_A53 * k[2][i]
-                    + RO_A54 * k[3][i];
+                yt[i] = y[i] + RO_A51 * k0[i] + RO_A52 * k1[i] + RO_A53 * k2[i] + RO_A54 * k3[i];
             }
-            self.eval(t + h, &yt, &mut ftmp)?;
+            self.eval(t + h, yt, ftmp)?;
             for i in 0..n {
                 rv[i] = ftmp[i]
-                    + (RO_C51 * k[0][i] + RO_C52 * k[1][i] + RO_C53 * k[2][i] + RO_C54 * k[3][i])
-                        * hi;
+                    + (RO_C51 * k0[i] + RO_C52 * k1[i] + RO_C53 * k2[i] + RO_C54 * k3[i]) * hi;
             }
-            solve_into!(k[4]);
+            solve_into!(k4);
             // stage 6 (embedded error)
             for i in 0..n {
-                yt[i] += k[4][i];
+                yt[i] += k4[i];
             }
-            self.eval(t + h, &yt, &mut ftmp)?;
+            self.eval(t + h, yt, ftmp)?;
             for i in 0..n {
                 rv[i] = ftmp[i]
-                    + (RO_C61 * k[0][i]
-                        + RO_C62 * k[1][i]
-                        + RO_C63 * k[2][i]
-                        + RO_C64 * k[3][i]
-                        + RO_C65 * k[4][i])
+                    + (RO_C61 * k0[i]
+                        + RO_C62 * k1[i]
+                        + RO_C63 * k2[i]
+                        + RO_C64 * k3[i]
+                        + RO_C65 * k4[i])
                         * hi;
             }
-            solve_into!(k[5]);
+            solve_into!(k5);
             for i in 0..n {
-                ynew[i] = yt[i] + k[5][i];
+                ynew[i] = yt[i] + k5[i];
             }
             self.eval(t + h, ynew, fnew)?;
             Ok(true)
