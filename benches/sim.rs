@@ -413,6 +413,10 @@ fn main() {
     let bench = common::bench_mode();
     let r_p1 = reference_of(Case::Pendulum(Scenario::P1));
     let r_h1 = reference_of(Case::H1);
+    if common::flag("--study") {
+        study::run(&gen_p1::Model::default(), &gen_h1::Model::default());
+        return;
+    }
     if common::flag("--write-ref") {
         write_ref("p1", Case::Pendulum(Scenario::P1), &r_p1);
         write_ref("h1", Case::H1, &r_h1);
@@ -475,5 +479,171 @@ fn main() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-results");
         let _ = std::fs::create_dir_all(&dir);
         let _ = std::fs::write(dir.join("rust.txt"), lines.join("\n") + "\n");
+    }
+}
+
+/// `--study`: why the explicit methods need the tolerances they do on P1
+/// and H1 (docs/performance.md §3, "Where Tsit5's error comes from").
+mod study {
+    use super::common;
+    use bg_runtime::{simulate, Method, Model, OutputTimes, RhsError, SolverOptions};
+
+    /// A model with extra restart times: the driver restarts the method
+    /// exactly there, as it does at the model's own input steps.
+    struct WithBreaks<'a, M> {
+        m: &'a M,
+        extra: Vec<f64>,
+    }
+
+    impl<M: Model> Model for WithBreaks<'_, M> {
+        fn name(&self) -> &str {
+            self.m.name()
+        }
+        fn n_states(&self) -> usize {
+            self.m.n_states()
+        }
+        fn state_names(&self) -> Vec<String> {
+            self.m.state_names()
+        }
+        fn initial_state(&self, y: &mut [f64]) {
+            self.m.initial_state(y)
+        }
+        fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
+            self.m.rhs(t, y, dy)
+        }
+        fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
+            self.m.jacobian(t, y, jac)
+        }
+        fn discontinuities(&self) -> Vec<f64> {
+            let mut d = self.m.discontinuities();
+            d.extend(&self.extra);
+            d
+        }
+    }
+
+    fn grid(t_end: f64, dt: f64) -> Vec<f64> {
+        (0..=(t_end / dt).round() as usize)
+            .map(|i| i as f64 * dt)
+            .collect()
+    }
+
+    fn tight<M: Model>(m: &M, t_end: f64, times: Vec<f64>) -> Vec<Vec<f64>> {
+        let o = SolverOptions::new(Method::Rodas, 0.0, t_end)
+            .tol(1e-11, 1e-17)
+            .output(OutputTimes::Times(times));
+        simulate(m, &o).traj.states
+    }
+
+    /// Tsit5 at `rtol` (atol from the ranges, as in the bench): steps,
+    /// rejections, rhs calls, the largest error of range at the 1 ms samples
+    /// and where it is, and the share of steps whose h·ρ(J) at the step's
+    /// start exceeds 2 (near Tsit5's stability limit of about 3.5).
+    fn tsit5_run<M: Model>(
+        name: &str,
+        m: &M,
+        t_end: f64,
+        rtol: f64,
+        scale: &[f64],
+        r: &[Vec<f64>],
+    ) {
+        let n = m.n_states();
+        let samples = grid(t_end, 1e-3);
+        let mut o = SolverOptions::new(Method::Tsit5, 0.0, t_end).output(OutputTimes::Steps);
+        o.rtol = rtol;
+        o.atol = common::atol_from_scale(rtol, scale);
+        let st = simulate(m, &o);
+        let (ts, ys) = (&st.traj.times, &st.traj.states);
+        let mut jac = vec![0.0; n * n];
+        let mut bound = 0;
+        for k in 1..ts.len() {
+            m.jacobian(ts[k - 1], &ys[k - 1], &mut jac).unwrap();
+            let j = nalgebra::DMatrix::from_row_slice(n, n, &jac);
+            let rho = j
+                .complex_eigenvalues()
+                .iter()
+                .map(|c| c.norm())
+                .fold(0.0, f64::max);
+            if (ts[k] - ts[k - 1]) * rho > 2.0 {
+                bound += 1;
+            }
+        }
+        o.output = OutputTimes::Times(samples.clone());
+        let ss = simulate(m, &o);
+        let (mut worst, mut at, mut which) = (0.0, 0.0, 0);
+        for (i, (a, b)) in r.iter().zip(&ss.traj.states).enumerate() {
+            for s in 0..n {
+                let e = (a[s] - b[s]).abs() / scale[s];
+                if e > worst {
+                    (worst, at, which) = (e, samples[i], s);
+                }
+            }
+        }
+        println!(
+            "| {name} | {rtol:.0e} | {} | {} | {} | {worst:.1e} | t = {at:.3} s, `{}` | {:.0} % |",
+            st.stats.steps,
+            st.stats.rejected,
+            st.stats.rhs_evals,
+            m.state_names()[which],
+            100.0 * bound as f64 / (ts.len() - 1) as f64
+        );
+    }
+
+    /// Times where P1's switching functions change sign on the tight run:
+    /// the spool crossing zero (`max(±x_v, 0)` of the throttles) and the
+    /// command entering or leaving saturation (`sat(u, x_v,max)`).
+    fn p1_kinks(m: &super::gen_p1::Model) -> Vec<f64> {
+        let p = m.params();
+        let (k, xmax) = (p.rig__K_phi, p.rig__valve__xv_max);
+        let times = grid(0.5, 1e-5);
+        let ys = tight(m, 0.5, times.clone());
+        let names = m.output_names();
+        let col = |s: &str| names.iter().position(|o| o == s).unwrap();
+        let (phi, phi_ref, xv) = (col("phi"), col("phi_ref"), col("xv"));
+        let mut o = vec![0.0; names.len()];
+        let mut prev: Option<([f64; 3], f64)> = None;
+        let mut kinks = Vec::new();
+        for (&t, y) in times.iter().zip(&ys) {
+            m.outputs(t, y, &mut o).unwrap();
+            let u = k * (o[phi_ref] - o[phi]);
+            let g = [o[xv], u - xmax, u + xmax];
+            if let Some((gp, tp)) = prev {
+                for j in 0..3 {
+                    if tp > 0.02 && (gp[j] > 0.0) != (g[j] > 0.0) {
+                        // linear interpolation of the crossing
+                        kinks.push(tp + (t - tp) * gp[j] / (gp[j] - g[j]));
+                    }
+                }
+            }
+            prev = Some((g, t));
+        }
+        kinks
+    }
+
+    fn sweep<M: Model>(name: &str, m: &M, t_end: f64) {
+        let r = tight(m, t_end, grid(t_end, 1e-3));
+        let scale = common::ranges(&r);
+        for rtol in [1e-6, 3e-7, 1e-7, 3e-8] {
+            tsit5_run(name, m, t_end, rtol, &scale, &r);
+        }
+    }
+
+    pub fn run(p1: &super::gen_p1::Model, h1: &super::gen_h1::Model) {
+        println!("| model | rtol | steps | rejected | rhs | largest error | where | steps with h·ρ > 2 |");
+        println!("|---|---|---|---|---|---|---|---|");
+        sweep("P1", p1, 0.5);
+        sweep("H1", h1, 0.3);
+        let kinks = p1_kinks(p1);
+        println!("\nP1 with restarts at its switching points {kinks:.5?}:\n");
+        println!("| model | rtol | steps | rejected | rhs | largest error | where | steps with h·ρ > 2 |");
+        println!("|---|---|---|---|---|---|---|---|");
+        let r = tight(p1, 0.5, grid(0.5, 1e-3));
+        let scale = common::ranges(&r);
+        let wb = WithBreaks {
+            m: p1,
+            extra: kinks,
+        };
+        for rtol in [1e-6, 3e-7, 1e-7, 3e-8] {
+            tsit5_run("P1 + restarts", &wb, 0.5, rtol, &scale, &r);
+        }
     }
 }
