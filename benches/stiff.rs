@@ -6,7 +6,8 @@
 //! (Jacobian, factorisation, solves, right-hand sides). Prints the ratios
 //! of time per step between sizes beside the size ratios (linearity).
 //!
-//! `cargo bench --bench stiff` (`-- --n 300,3000` for chosen sizes,
+//! `cargo bench --bench stiff` (`-- --n 300,3000` for chosen sizes, `-- --tree`
+//! for a binary tree of cells, which takes the sparse LU,
 //! `-- --dense-max 1000` for the largest dense comparison).
 
 // Index loops over small fixed-size state vectors read best as they are.
@@ -14,7 +15,7 @@
 
 mod common;
 
-use bg_runtime::linalg::{bandwidth, invert, rcm, BandLu, DenseLu};
+use bg_runtime::linalg::{bandwidth, invert, rcm, BandLu, DenseLu, SparseLu};
 use bg_runtime::{
     simulate, Energy, LinearSolver, Method, Model, OutputTimes, RhsError, SimResult, SolverOptions,
 };
@@ -24,8 +25,10 @@ use std::hint::black_box;
 use std::time::Instant;
 
 /// The chain of `benches/pipeline.rs` (kept in step by hand: stiff springs
-/// here, so that the problem is stiff).
-fn chain_text(n: usize) -> String {
+/// here, so that the problem is stiff); with `tree`, cell `i` hangs from
+/// cell `(i − 1) / 2` instead of `i − 1` (a binary tree, whose band is as
+/// wide as its widest level: the sparse LU).
+fn chain_text(n: usize, tree: bool) -> String {
     let mut s = String::with_capacity(n * 120);
     s.push_str("param F0 = 1 [N]\nparam b = 50 [N*s/m]\nparam k = 1e7 [N/m]\nSe F = F0\n");
     for i in 0..n {
@@ -34,10 +37,10 @@ fn chain_text(n: usize) -> String {
             "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} = b\nC k{i} = 1 / k",
             1 + i % 7
         );
-        let parent = if i == 0 {
-            "F".to_string()
-        } else {
-            format!("n{}", i - 1)
+        let parent = match i {
+            0 => "F".to_string(),
+            _ if tree => format!("n{}", (i - 1) / 2),
+            _ => format!("n{}", i - 1),
         };
         let _ = writeln!(
             s,
@@ -47,8 +50,8 @@ fn chain_text(n: usize) -> String {
     s
 }
 
-fn build(n: usize) -> bg_codegen::eval::Compiled {
-    let (model, _) = match bg_lang::load_str("stiff_chain.bg", &chain_text(n), None) {
+fn build(n: usize, tree: bool) -> bg_codegen::eval::Compiled {
+    let (model, _) = match bg_lang::load_str("stiff_chain.bg", &chain_text(n, tree), None) {
         Ok(m) => m,
         Err((src, d)) => panic!("{}", bg_lang::diag::render(&src, &d)),
     };
@@ -154,6 +157,38 @@ fn pieces_banded(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
     [t_jac, t_lu, 6.0 * t_solve, 6.0 * t_rhs]
 }
 
+fn pieces_sparse(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
+    let n = m.n_states();
+    let mut y = vec![0.0; n];
+    m.initial_state(&mut y);
+    let mut dy = vec![0.0; n];
+    let t_rhs = common::time_runs(reps, || m.rhs(0.0, &y, &mut dy).is_ok());
+    let pat = m.jacobian_pattern().expect("pattern");
+    let mut vals = vec![0.0; pat.len()];
+    let t_jac = common::time_runs(reps, || m.jacobian_values(0.0, &y, &mut vals).is_ok());
+    let mut lu = SparseLu::analyse(n, &pat, usize::MAX).expect("sparse");
+    let pos: Vec<usize> = pat.iter().map(|&(i, j)| lu.index(i, j).unwrap()).collect();
+    let dpos: Vec<usize> = (0..n).map(|a| lu.index(a, a).unwrap()).collect();
+    let t_lu = common::time_runs(reps, || {
+        lu.clear();
+        let w = lu.values_mut();
+        for (&p, &v) in pos.iter().zip(&vals) {
+            w[p] = -v;
+        }
+        for &p in &dpos {
+            w[p] += 1e4;
+        }
+        lu.factor()
+    });
+    let mut b = vec![1.0; n];
+    let t_solve = common::time_runs(reps, || {
+        b.fill(1.0);
+        lu.solve(&mut b)
+    });
+    black_box(&b);
+    [t_jac, t_lu, 6.0 * t_solve, 6.0 * t_rhs]
+}
+
 fn pieces_dense(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
     let n = m.n_states();
     let mut y = vec![0.0; n];
@@ -186,6 +221,7 @@ fn solver_name(s: LinearSolver) -> String {
         LinearSolver::None => "none".into(),
         LinearSolver::Dense => "dense".into(),
         LinearSolver::Banded { lower, upper } => format!("banded ({lower}, {upper})"),
+        LinearSolver::Sparse { fill } => format!("sparse ({fill} in L, U)"),
     }
 }
 
@@ -203,11 +239,13 @@ fn main() {
     let dense_max: usize = common::arg("--dense-max")
         .map(|s| s.parse().expect("--dense-max N"))
         .unwrap_or(if bench { 1_000 } else { 40 });
+    let tree = common::flag("--tree");
+    let shape = if tree { "tree" } else { "chain" };
     let mut rows = Vec::new();
     let mut per_step = Vec::new(); // (cells, banded time/step, dense time/step)
     for &cells in &sizes {
         let t0 = Instant::now();
-        let m = build(cells);
+        let m = build(cells, tree);
         let t_build = t0.elapsed().as_secs_f64();
         let n = m.n_states();
         let nnz = m.jacobian_pattern().map_or(0, |p| p.len());
@@ -230,7 +268,10 @@ fn main() {
             black_box(bandwidth(&pat, Some(&inv)));
             t0.elapsed().as_secs_f64()
         };
-        let pb = pieces_banded(&m, reps);
+        let pb = match rb.stats.linear_solver {
+            LinearSolver::Sparse { .. } => pieces_sparse(&m, reps),
+            _ => pieces_banded(&m, reps),
+        };
         let mut dense = None;
         if cells <= dense_max {
             let dsteps = if !bench {
@@ -267,14 +308,14 @@ fn main() {
             row("dense".into(), *td, *pd, rd.stats.steps);
         }
         eprintln!(
-            "N = {cells}: model built in {}, pattern + RCM once {}, banded {} / step ({:?}), peak RSS {mem}",
+            "N = {cells}: model built in {}, pattern + RCM once {}, {} / step ({:?}), peak RSS {mem}",
             fmt_time(t_build),
             fmt_time(t_setup),
             fmt_time(tb),
             rb.stats.linear_solver
         );
     }
-    println!("## RODAS4 on a chain of N cells (fixed steps h = 1e-4)\n");
+    println!("## RODAS4 on a {shape} of N cells (fixed steps h = 1e-4)\n");
     table(
         &[
             "N cells",
@@ -304,7 +345,8 @@ fn main() {
             ]);
         }
         println!(
-            "## Banded: time per step between sizes (linear: ratio = size ratio, exponent 1)\n"
+            "## {}: time per step between sizes (linear: ratio = size ratio, exponent 1)\n",
+            if tree { "Sparse" } else { "Banded" }
         );
         table(
             &["sizes", "size ratio", "time / step ratio", "exponent"],
@@ -317,8 +359,11 @@ fn main() {
             }
         }
         if !d.is_empty() {
-            println!("## Dense / banded time per step, same model\n");
-            table(&["N cells", "dense / banded"], &d);
+            println!(
+                "## Dense / {} time per step, same model\n",
+                if tree { "sparse" } else { "banded" }
+            );
+            table(&["N cells", "dense / pattern"], &d);
         }
     }
 }

@@ -305,6 +305,9 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
             bg_runtime::LinearSolver::Banded { lower, upper } => {
                 format!(" (banded LU, {lower} below and {upper} above the diagonal)")
             }
+            bg_runtime::LinearSolver::Sparse { fill } => {
+                format!(" (sparse LU, {fill} entries in L and U)")
+            }
         };
         eprintln!(
             "{}: {} steps ({} rejected), {} rhs and {} Jacobian evaluations, {} factorisations{lu}, {:.3} s",

@@ -502,3 +502,38 @@ fn sweep_is_interrupted_by_sigint() {
         .iter()
         .any(|r| r.contains("interrupted") || r.contains("cancel")));
 }
+
+#[test]
+fn run_says_which_lu_a_tree_of_cells_gets() {
+    // 40 mass–spring–damper cells, cell i hanging from cell (i − 1) / 2: 80
+    // states coupled as a tree (p_i–q_i, q_parent–p_i), so RODAS takes the
+    // sparse LU with no fill: 2·79 entries in L and U
+    let mut text = String::from("param k = 1e7 [N/m]\nSe F = 1\n");
+    for i in 0..40 {
+        let parent = if i == 0 {
+            "F".to_string()
+        } else {
+            format!("n{}", (i - 1) / 2)
+        };
+        text.push_str(&format!(
+            "1 v{i}\n0 n{i}\nI m{i} = 1\nR b{i} = 50\nC k{i} = 1 / k\n\
+             {parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}\nv{i} -> n{i} -> k{i}\n"
+        ));
+    }
+    let model = write("tree40.bg", &text);
+    let out = bgc()
+        .args([
+            "run",
+            model.to_str().unwrap(),
+            "--solver",
+            "rodas",
+            "--t-end",
+            "1e-3",
+        ])
+        .args(["-o", tmp("tree40.csv").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("(sparse LU, 158 entries in L and U)"), "{err}");
+}

@@ -19,8 +19,9 @@ fn mass(i: usize) -> f64 {
 }
 
 /// The chain of `benches/stiff.rs`: a force on the first of `n` cells, each
-/// a mass and a damper on one velocity, joined to the next by a spring.
-fn chain_text(n: usize) -> String {
+/// a mass and a damper on one velocity, joined to the next by a spring;
+/// with `tree`, cell `i` hangs from cell `(i − 1) / 2` (a binary tree).
+fn chain_text(n: usize, tree: bool) -> String {
     let mut s =
         format!("param F0 = {F0} [N]\nparam b = {B} [N*s/m]\nparam k = {K} [N/m]\nSe F = F0\n");
     for i in 0..n {
@@ -29,10 +30,10 @@ fn chain_text(n: usize) -> String {
             "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} = b\nC k{i} = 1 / k",
             mass(i)
         );
-        let parent = if i == 0 {
-            "F".to_string()
-        } else {
-            format!("n{}", i - 1)
+        let parent = match i {
+            0 => "F".to_string(),
+            _ if tree => format!("n{}", (i - 1) / 2),
+            _ => format!("n{}", i - 1),
         };
         let _ = writeln!(
             s,
@@ -43,7 +44,11 @@ fn chain_text(n: usize) -> String {
 }
 
 fn build(n: usize) -> Compiled {
-    let (model, _) = match bg_lang::load_str("chain.bg", &chain_text(n), None) {
+    build_shape(n, false)
+}
+
+fn build_shape(n: usize, tree: bool) -> Compiled {
+    let (model, _) = match bg_lang::load_str("chain.bg", &chain_text(n, tree), None) {
         Ok(m) => m,
         Err((src, d)) => panic!("{}", bg_lang::diag::render(&src, &d)),
     };
@@ -114,18 +119,14 @@ fn pattern_and_values_agree_with_the_dense_jacobian() {
     assert!(pat.len() <= 6 * 30, "{} entries", pat.len());
 }
 
-#[test]
-fn banded_chain_equals_the_dense_chain() {
-    let m = build(100);
+/// RODAS4 with the model's pattern against the same model without it (the
+/// dense LU): the largest difference of the samples, of each state's range.
+fn pattern_vs_dense(m: &Compiled) -> (LinearSolver, f64) {
     let o = opts(2e-3, 1e-8);
-    let rb = simulate(&m, &o);
-    let rd = simulate(&NoPattern(&m), &o);
+    let rb = simulate(m, &o);
+    let rd = simulate(&NoPattern(m), &o);
     assert!(rb.is_ok() && rd.is_ok(), "{:?} {:?}", rb.error, rd.error);
-    eprintln!("banded: {:?}\ndense:  {:?}", rb.stats, rd.stats);
-    assert!(matches!(
-        rb.stats.linear_solver,
-        LinearSolver::Banded { lower, upper } if lower <= 4 && upper <= 4
-    ));
+    eprintln!("pattern: {:?}\ndense:  {:?}", rb.stats, rd.stats);
     assert_eq!(rd.stats.linear_solver, LinearSolver::Dense);
     let scale: Vec<f64> = (0..m.n_states())
         .map(|j| {
@@ -143,7 +144,33 @@ fn banded_chain_equals_the_dense_chain() {
             worst = worst.max((a[j] - b[j]).abs() / scale[j]);
         }
     }
-    eprintln!("largest banded − dense difference: {worst:e} of the state's range");
+    eprintln!("largest pattern − dense difference: {worst:e} of the state's range");
+    (rb.stats.linear_solver, worst)
+}
+
+#[test]
+fn banded_chain_equals_the_dense_chain() {
+    let (solver, worst) = pattern_vs_dense(&build(100));
+    assert!(matches!(
+        solver,
+        LinearSolver::Banded { lower, upper } if lower <= 4 && upper <= 4
+    ));
+    assert!(worst < 1e-9, "{worst:e}");
+}
+
+#[test]
+fn sparse_tree_equals_the_dense_tree() {
+    // a binary tree of 100 cells: the band is too wide, the sparse LU has
+    // no fill (L and U hold the pattern's off-diagonal entries)
+    let m = build_shape(100, true);
+    let offdiag = m
+        .jacobian_pattern()
+        .unwrap()
+        .iter()
+        .filter(|(i, j)| i != j)
+        .count();
+    let (solver, worst) = pattern_vs_dense(&m);
+    assert_eq!(solver, LinearSolver::Sparse { fill: offdiag });
     assert!(worst < 1e-9, "{worst:e}");
 }
 

@@ -4,9 +4,9 @@
 //! evaluator of `bgc run`) and integrates it with [`simulate`]: fixed-step
 //! RK4, Dormand–Prince 5(4) with PI step control and dense output, and the
 //! stiff Rosenbrock method RODAS4 using the model's Jacobian (or finite
-//! differences), factorised densely, or with a banded LU in reverse
-//! Cuthill–McKee order when the model gives its sparsity pattern
-//! ([`linalg`]). Hands back a [`SimResult`]: a [`Trajectory`] sampled at the
+//! differences), factorised densely, or, when the model gives its sparsity
+//! pattern, with a banded LU in reverse Cuthill–McKee order or a sparse LU
+//! in minimum-degree order ([`linalg`]). Hands back a [`SimResult`]: a [`Trajectory`] sampled at the
 //! requested output times, solver [`Stats`], and on failure a [`SimError`]
 //! that says where and why, together with the trajectory computed up to that
 //! point. Declared input discontinuities are hit exactly and the method is

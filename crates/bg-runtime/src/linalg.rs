@@ -10,6 +10,10 @@
 //!   `dgbtrf`/`dgbtrs`: `kl` sub- and `ku` superdiagonals, room for the
 //!   upper bandwidth to grow to `kl + ku` by row interchanges. Cost
 //!   `O(n·kl·(kl + ku))` per factorisation, `O(n·(2kl + ku))` per solve.
+//! * [`SparseLu`]: sparse LU for patterns a band does not fit (trees,
+//!   meshes): a [`min_degree`] ordering of the symmetrised pattern, the
+//!   fill computed once, pivots on the diagonal with a size check, a
+//!   factorisation of precomputed update triples. A tree has no fill.
 //! * [`rcm`]: reverse Cuthill–McKee ordering of the symmetrised pattern,
 //!   which brings chains and thin graphs to a small bandwidth.
 //! * [`bandwidth`] of a pattern under an ordering, and [`color_columns`]: the
@@ -221,6 +225,245 @@ fn solve_cols<const N: usize>(a: &[f64], b: &mut [f64]) -> bool {
     }
     *out = b;
     true
+}
+
+/// Sparse LU of a matrix with a fixed sparsity pattern, for the patterns a
+/// band does not fit (trees of cells, meshes): a minimum-degree ordering
+/// of the symmetrised pattern, the fill computed once, and per
+/// factorisation a right-looking elimination over precomputed update
+/// triples.
+///
+/// Pivots are taken on the (reordered) diagonal, without row interchanges,
+/// so the structure is fixed: a pivot smaller than `1e-12` times the
+/// largest entry of its column and row makes [`SparseLu::factor`] report
+/// failure instead of going on with a large growth. RODAS's iteration
+/// matrix `W = I/(γh) − J` is dominated by its diagonal for small `h`, so
+/// the integrator answers a failure by a smaller step.
+#[derive(Clone, Debug, Default)]
+pub struct SparseLu {
+    n: usize,
+    /// `perm[k]` = original index of the k-th pivot; `pos` its inverse.
+    perm: Vec<usize>,
+    pos: Vec<usize>,
+    /// Pivot k's neighbours at its elimination (later pivots, ascending):
+    /// rows of L's column k and columns of U's row k, `idx[start[k]..start[k + 1]]`.
+    start: Vec<usize>,
+    idx: Vec<u32>,
+    /// Values: the diagonal (n), then L (one per `idx` entry), then U.
+    vals: Vec<f64>,
+    /// Per pivot, `upd[ustart[k]..ustart[k + 1]]`: (target, L entry, U entry).
+    ustart: Vec<usize>,
+    upd: Vec<[u32; 3]>,
+    tmp: Vec<f64>,
+}
+
+impl SparseLu {
+    /// The ordering and fill of the pattern (entries `(i, j)` with
+    /// `i, j < n`; the diagonal is always included). `None` when the
+    /// factor would need more than `max_updates` update operations per
+    /// factorisation (or indices beyond `u32`).
+    pub fn analyse(n: usize, pattern: &[(usize, usize)], max_updates: usize) -> Option<Self> {
+        let perm = min_degree(n, pattern);
+        let pos = invert(&perm);
+        // symmetrised adjacency in pivot positions
+        let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for &(i, j) in pattern {
+            if i < n && j < n && i != j {
+                let (a, b) = (pos[i], pos[j]);
+                adj[a].push(b as u32);
+                adj[b].push(a as u32);
+            }
+        }
+        // elimination in pivot order: the later neighbours of k form a clique
+        let mut start = vec![0usize; n + 1];
+        let mut idx: Vec<u32> = Vec::new();
+        for k in 0..n {
+            let mut nb = std::mem::take(&mut adj[k]);
+            nb.retain(|&v| v as usize > k);
+            nb.sort_unstable();
+            nb.dedup();
+            for (x, &a) in nb.iter().enumerate() {
+                // a's later neighbours gain the rest of the clique
+                let rest = nb[x + 1..].iter().chain(&nb[..x]);
+                adj[a as usize].extend(rest);
+            }
+            idx.extend_from_slice(&nb);
+            start[k + 1] = idx.len();
+            let updates: usize = nb.len() * nb.len();
+            if idx.len() > u32::MAX as usize / 4 || updates > max_updates {
+                return None;
+            }
+        }
+        let nnz = idx.len();
+        let mut lu = SparseLu {
+            n,
+            perm,
+            pos,
+            start,
+            idx,
+            vals: vec![0.0; n + 2 * nnz],
+            ustart: vec![0; n + 1],
+            upd: Vec::new(),
+            tmp: vec![0.0; n],
+        };
+        let mut total = 0usize;
+        for k in 0..n {
+            let r = lu.start[k]..lu.start[k + 1];
+            total += r.len() * r.len();
+            if total > max_updates {
+                return None;
+            }
+            for pl in r.clone() {
+                for pu in r.clone() {
+                    let (a, b) = (lu.idx[pl] as usize, lu.idx[pu] as usize);
+                    let t = lu.slot(a, b).expect("fill closes the clique");
+                    lu.upd
+                        .push([t as u32, (n + pl) as u32, (n + nnz + pu) as u32]);
+                }
+            }
+            lu.ustart[k + 1] = lu.upd.len();
+        }
+        Some(lu)
+    }
+
+    /// Order of the matrix.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Entries of L and U (below and above the diagonal).
+    pub fn fill(&self) -> usize {
+        2 * self.idx.len()
+    }
+
+    /// Storage index of entry (a, b) in pivot positions.
+    fn slot(&self, a: usize, b: usize) -> Option<usize> {
+        let nnz = self.idx.len();
+        if a == b {
+            return Some(a);
+        }
+        let (k, other, base) = if a < b {
+            (a, b, self.n + nnz)
+        } else {
+            (b, a, self.n)
+        };
+        let r = &self.idx[self.start[k]..self.start[k + 1]];
+        r.binary_search(&(other as u32))
+            .ok()
+            .map(|p| base + self.start[k] + p)
+    }
+
+    /// Storage index (into [`SparseLu::values_mut`]) of entry `(i, j)` of
+    /// the original matrix; `None` outside the pattern's fill.
+    pub fn index(&self, i: usize, j: usize) -> Option<usize> {
+        self.slot(self.pos[i], self.pos[j])
+    }
+
+    /// All stored values (set them through [`SparseLu::index`]).
+    pub fn values_mut(&mut self) -> &mut [f64] {
+        &mut self.vals
+    }
+
+    /// Zero every stored value.
+    pub fn clear(&mut self) {
+        self.vals.fill(0.0);
+    }
+
+    /// Factorise in place; `false` on a zero or too small pivot.
+    pub fn factor(&mut self) -> bool {
+        let (n, nnz) = (self.n, self.idx.len());
+        let vals = &mut self.vals;
+        for k in 0..n {
+            let (l0, l1) = (n + self.start[k], n + self.start[k + 1]);
+            let (u0, u1) = (l0 + nnz, l1 + nnz);
+            let d = vals[k];
+            let big = vals[l0..l1]
+                .iter()
+                .chain(&vals[u0..u1])
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            // (false for a NaN too)
+            let pivot_ok = d.is_finite() && d.abs() > 1e-12 * big;
+            if !pivot_ok {
+                return false;
+            }
+            let inv = 1.0 / d;
+            for v in &mut vals[l0..l1] {
+                *v *= inv;
+            }
+            for &[t, pl, pu] in &self.upd[self.ustart[k]..self.ustart[k + 1]] {
+                let u = vals[pl as usize] * vals[pu as usize];
+                vals[t as usize] -= u;
+            }
+        }
+        true
+    }
+
+    /// Solve `A x = b` in place with the factors.
+    pub fn solve(&mut self, b: &mut [f64]) {
+        let (n, nnz) = (self.n, self.idx.len());
+        let y = &mut self.tmp;
+        for (k, &p) in self.perm.iter().enumerate() {
+            y[k] = b[p];
+        }
+        let (vals, idx, start) = (&self.vals, &self.idx, &self.start);
+        for k in 0..n {
+            let c = y[k];
+            for p in start[k]..start[k + 1] {
+                y[idx[p] as usize] -= vals[n + p] * c;
+            }
+        }
+        for k in (0..n).rev() {
+            let mut s = y[k];
+            for p in start[k]..start[k + 1] {
+                s -= vals[n + nnz + p] * y[idx[p] as usize];
+            }
+            y[k] = s / vals[k];
+        }
+        for (k, &p) in self.perm.iter().enumerate() {
+            b[p] = y[k];
+        }
+    }
+}
+
+/// Minimum-degree ordering of the symmetrised pattern, by explicit
+/// elimination (each eliminated node joins its neighbours into a clique),
+/// the smallest current degree first, ties to the smallest index.
+/// Eliminates the leaves of a tree first, so a tree gets no fill.
+pub fn min_degree(n: usize, pattern: &[(usize, usize)]) -> Vec<usize> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for &(i, j) in pattern {
+        if i < n && j < n && i != j {
+            adj[i].push(j);
+            adj[j].push(i);
+        }
+    }
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let mut gone = vec![false; n];
+    let mut heap: BinaryHeap<Reverse<(usize, usize)>> =
+        (0..n).map(|v| Reverse((adj[v].len(), v))).collect();
+    let mut order = Vec::with_capacity(n);
+    while let Some(Reverse((d, v))) = heap.pop() {
+        if gone[v] || d != adj[v].len() {
+            continue;
+        }
+        gone[v] = true;
+        order.push(v);
+        let nb = std::mem::take(&mut adj[v]);
+        for &u in &nb {
+            let a = &mut adj[u];
+            a.retain(|&w| w != v);
+            a.extend(nb.iter().copied().filter(|&w| w != u));
+            a.sort_unstable();
+            a.dedup();
+            heap.push(Reverse((a.len(), u)));
+        }
+    }
+    order
 }
 
 /// Banded `n × n` LU with partial pivoting (LAPACK `dgbtrf`/`dgbtrs` style).
@@ -708,6 +951,117 @@ mod tests {
         *s.at(1, 0) = 1.0;
         *s.at(2, 2) = 1.0;
         assert!(!s.factor(), "column 1 is zero");
+    }
+
+    /// A random sparse matrix: a random tree, `extra` random entries (which
+    /// close cycles, so the factor fills in), some of them one-sided (an
+    /// unsymmetric pattern), and a diagonal large enough for pivots on the
+    /// diagonal.
+    fn random_sparse(rng: &mut Rng, n: usize, extra: usize) -> Vec<(usize, usize, f64)> {
+        let mut e = Vec::new();
+        for i in 1..n {
+            let p = rng.below(i);
+            e.push((i, p, rng.next()));
+            e.push((p, i, rng.next()));
+        }
+        for _ in 0..extra {
+            let (i, j) = (rng.below(n), rng.below(n));
+            if i != j {
+                e.push((i, j, rng.next()));
+            }
+        }
+        for i in 0..n {
+            e.push((i, i, 4.0 + rng.next()));
+        }
+        e
+    }
+
+    #[test]
+    fn sparse_lu_solves_like_dense_lu() {
+        let mut rng = Rng(777);
+        for (n, extra) in [(1usize, 0usize), (2, 1), (10, 0), (60, 20), (300, 150)] {
+            let e = random_sparse(&mut rng, n, extra);
+            let pattern: Vec<(usize, usize)> = e.iter().map(|&(i, j, _)| (i, j)).collect();
+            let mut lu = SparseLu::analyse(n, &pattern, usize::MAX).expect("analysed");
+            let mut a = DMatrix::<f64>::zeros(n, n);
+            for &(i, j, v) in &e {
+                a[(i, j)] += v;
+                let k = lu.index(i, j).expect("in the pattern");
+                lu.values_mut()[k] += v;
+            }
+            assert!(lu.factor(), "n = {n}");
+            let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+            let mut x = b.clone();
+            lu.solve(&mut x);
+            let xr = a
+                .clone()
+                .lu()
+                .solve(&DVector::from_vec(b))
+                .expect("regular");
+            let scale = xr.amax().max(1.0);
+            for (p, q) in x.iter().zip(xr.iter()) {
+                assert!((p - q).abs() <= 1e-12 * scale, "n = {n}: {p} vs {q}");
+            }
+            // factorising again from cleared values gives the same factors
+            let before = lu.vals.clone();
+            lu.clear();
+            for &(i, j, v) in &e {
+                let k = lu.index(i, j).unwrap();
+                lu.values_mut()[k] += v;
+            }
+            assert!(lu.factor());
+            assert_eq!(before, lu.vals);
+        }
+    }
+
+    #[test]
+    fn minimum_degree_gives_a_tree_no_fill() {
+        let mut rng = Rng(99);
+        let n = 500;
+        let e = random_sparse(&mut rng, n, 0);
+        let pattern: Vec<(usize, usize)> = e.iter().map(|&(i, j, _)| (i, j)).collect();
+        let lu = SparseLu::analyse(n, &pattern, usize::MAX).unwrap();
+        assert_eq!(lu.fill(), 2 * (n - 1));
+        let order = min_degree(n, &pattern);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..n).collect::<Vec<_>>(), "a permutation");
+        // a cycle fills: eliminating any node of a 4-cycle joins its two
+        // neighbours, one fill entry each way
+        let cycle = [
+            (0, 1),
+            (1, 2),
+            (2, 3),
+            (3, 0),
+            (1, 0),
+            (2, 1),
+            (3, 2),
+            (0, 3),
+        ];
+        assert_eq!(SparseLu::analyse(4, &cycle, usize::MAX).unwrap().fill(), 10);
+        // the update cap refuses a dense pattern
+        let dense: Vec<(usize, usize)> =
+            (0..40).flat_map(|i| (0..40).map(move |j| (i, j))).collect();
+        assert!(SparseLu::analyse(40, &dense, 1000).is_none());
+    }
+
+    #[test]
+    fn sparse_lu_refuses_a_zero_or_tiny_pivot() {
+        // [[0, 1], [1, 0]]: regular, but its diagonal pivots are zero
+        let p = [(0, 1), (1, 0)];
+        let mut lu = SparseLu::analyse(2, &p, usize::MAX).unwrap();
+        let (a, b) = (lu.index(0, 1).unwrap(), lu.index(1, 0).unwrap());
+        lu.values_mut()[a] = 1.0;
+        lu.values_mut()[b] = 1.0;
+        assert!(!lu.factor());
+        // a pivot of 1e-14 against entries of 1
+        let mut lu = SparseLu::analyse(2, &p, usize::MAX).unwrap();
+        let (d0, d1) = (lu.index(0, 0).unwrap(), lu.index(1, 1).unwrap());
+        lu.values_mut()[d0] = 1e-14;
+        lu.values_mut()[d1] = 1.0;
+        lu.values_mut()[a] = 1.0;
+        lu.values_mut()[b] = 1.0;
+        assert!(!lu.factor());
     }
 
     fn chain_pattern(n: usize) -> Vec<(usize, usize)> {

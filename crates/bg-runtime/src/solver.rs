@@ -25,9 +25,13 @@
 //!   narrow (`4·(2·kl + ku + 1) ≤ n`, `n ≥` [`BANDED_MIN_STATES`]) the
 //!   iteration matrix is factorised by a banded LU
 //!   ([`crate::linalg::BandLu`]): memory and cost per step linear in `n`,
-//!   no state limit. Otherwise the dense LU ([`crate::linalg::DenseLu`],
-//!   the same arithmetic as nalgebra's, in place) is used, up to
-//!   [`RODAS_MAX_STATES`] states. [`Stats::linear_solver`] says which.
+//!   no state limit. When the band is wide, a sparse LU in minimum-degree
+//!   order ([`crate::linalg::SparseLu`]) is used if its update count stays
+//!   below the dense LU's `n³/12` and [`SPARSE_MAX_UPDATES`] (a tree of
+//!   cells has no fill: linear in `n`). Otherwise the dense LU
+//!   ([`crate::linalg::DenseLu`], the same arithmetic as nalgebra's, in
+//!   place) is used, up to [`RODAS_MAX_STATES`] states.
+//!   [`Stats::linear_solver`] says which.
 //!
 //! The driver splits `[t_start, t_end]` at [`Model::discontinuities`] and
 //! restarts the method at each (fresh initial step, fresh `f(t, y)`), so no
@@ -37,7 +41,7 @@
 // Method coefficients are kept digit for digit as published.
 #![allow(clippy::excessive_precision)]
 
-use crate::linalg::{bandwidth, color_columns, invert, rcm, BandLu, DenseLu};
+use crate::linalg::{bandwidth, color_columns, invert, rcm, BandLu, DenseLu, SparseLu};
 use crate::model::{Model, RhsError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -306,6 +310,13 @@ pub enum LinearSolver {
         /// Superdiagonals.
         upper: usize,
     },
+    /// Sparse LU after a minimum-degree ordering of the pattern, pivots on
+    /// the diagonal (patterns a band does not fit: trees, meshes); `fill`
+    /// entries in L and U (none beyond the pattern for a tree).
+    Sparse {
+        /// Stored entries of L and U besides the diagonal.
+        fill: usize,
+    },
 }
 
 /// Why a simulation stopped early.
@@ -558,10 +569,15 @@ const RO_FACMAX: f64 = 6.0;
 /// Largest model RODAS takes with the dense LU: it stores two dense n×n
 /// matrices (the Jacobian and the iteration matrix) and factorises one per
 /// step. Models with a narrow-banded sparsity pattern
-/// ([`Model::jacobian_pattern`]) take the banded LU and have no such limit.
+/// ([`Model::jacobian_pattern`]) take the banded LU, and patterns of little
+/// fill the sparse LU; those have no such limit.
 pub const RODAS_MAX_STATES: usize = 5000;
 /// Smallest model for which RODAS considers the banded LU.
 pub const BANDED_MIN_STATES: usize = 32;
+
+/// Largest number of update operations per factorisation of RODAS's sparse
+/// LU (12 bytes of index each); beyond it, dense or an error.
+pub const SPARSE_MAX_UPDATES: usize = 50_000_000;
 /// Relative step-size floor: `h < UNDERFLOW·|t|` is an underflow.
 const UNDERFLOW: f64 = 1e-14;
 
@@ -635,6 +651,14 @@ enum Lin {
         dpos: Vec<usize>,
         tmp: Vec<f64>,
     },
+    /// Assembled from the pattern values into the sparse factor's storage.
+    Sparse {
+        lu: SparseLu,
+        /// Storage position of each pattern entry (`usize::MAX`: ignored).
+        pos: Vec<usize>,
+        /// Storage position of each diagonal entry.
+        dpos: Vec<usize>,
+    },
 }
 
 impl Lin {
@@ -653,7 +677,24 @@ impl Lin {
                 }
                 true
             }
+            Lin::Sparse { lu, .. } => {
+                lu.solve(b);
+                true
+            }
         }
+    }
+}
+
+/// `W = fac·I − J` into a factor's storage: the pattern's values at
+/// `pos` (`usize::MAX`: not stored), `fac` added at the diagonal's `dpos`.
+fn assemble_w(w: &mut [f64], pos: &[usize], dpos: &[usize], vals: &[f64], fac: f64) {
+    for (&p, &v) in pos.iter().zip(vals) {
+        if p != usize::MAX {
+            w[p] = -v;
+        }
+    }
+    for &p in dpos {
+        w[p] += fac;
     }
 }
 
@@ -667,7 +708,7 @@ fn setup_linear<M: Model + ?Sized>(
     let too_big = |n: usize| {
         format!(
             "rodas works with dense {n}×{n} matrices ({:.1} GB) and is limited to {RODAS_MAX_STATES} states \
-             unless the model's Jacobian pattern is banded; use dopri5 or rk4 for this model",
+             unless the model's Jacobian pattern is banded or sparse with little fill; use dopri5 or rk4 for this model",
             2.0 * 8.0 * (n as f64).powi(2) / 1e9
         )
     };
@@ -688,7 +729,15 @@ fn setup_linear<M: Model + ?Sized>(
     let width = 2 * kl + ku + 1;
     let banded = (n >= BANDED_MIN_STATES && 4 * width <= n)
         || (n > RODAS_MAX_STATES && width * n <= 2 * RODAS_MAX_STATES * RODAS_MAX_STATES);
-    if !banded && n > RODAS_MAX_STATES {
+    // beyond a band: a sparse LU when its fill keeps it cheaper than dense
+    let sparse = if !banded && n >= BANDED_MIN_STATES {
+        let dense_cost = (n as f64).powi(3) / 12.0;
+        let cap = (SPARSE_MAX_UPDATES as f64).min(dense_cost) as usize;
+        SparseLu::analyse(n, &valid, cap)
+    } else {
+        None
+    };
+    if !banded && sparse.is_none() && n > RODAS_MAX_STATES {
         return Err(too_big(n));
     }
     let order: Vec<usize> = if banded {
@@ -726,6 +775,26 @@ fn setup_linear<M: Model + ?Sized>(
         col_ent,
         dj: vec![0.0; n],
     };
+    if let Some(lu) = sparse {
+        let pos = sp
+            .pattern
+            .iter()
+            .map(|&(i, j)| {
+                if i < n && j < n {
+                    lu.index(i, j).expect("entry of the pattern")
+                } else {
+                    usize::MAX
+                }
+            })
+            .collect();
+        let dpos = (0..n).map(|a| lu.index(a, a).expect("diagonal")).collect();
+        let fill = lu.fill();
+        return Ok((
+            Lin::Sparse { lu, pos, dpos },
+            Some(sp),
+            LinearSolver::Sparse { fill },
+        ));
+    }
     if !banded {
         return Ok((Lin::Dense(DenseLu::new(n)), Some(sp), LinearSolver::Dense));
     }
@@ -1315,16 +1384,14 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             }
             Lin::Banded { lu, pos, dpos, .. } => {
                 lu.clear();
-                let w = lu.values_mut();
                 let vals = &self.sp.as_ref().expect("banded needs the pattern").vals;
-                for (&p, &v) in pos.iter().zip(vals) {
-                    if p != usize::MAX {
-                        w[p] = -v;
-                    }
-                }
-                for &p in dpos.iter() {
-                    w[p] += fac;
-                }
+                assemble_w(lu.values_mut(), pos, dpos, vals, fac);
+                lu.factor()
+            }
+            Lin::Sparse { lu, pos, dpos } => {
+                lu.clear();
+                let vals = &self.sp.as_ref().expect("sparse needs the pattern").vals;
+                assemble_w(lu.values_mut(), pos, dpos, vals, fac);
                 lu.factor()
             }
         };
