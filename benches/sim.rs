@@ -579,12 +579,13 @@ mod study {
             }
         }
         println!(
-            "| {name} | {rtol:.0e} | {} | {} | {} | {worst:.1e} | t = {at:.3} s, `{}` | {:.0} % |",
+            "| {name} | {rtol:.0e} | {} | {} | {} | {worst:.1e} | t = {at:.3} s, `{}` | {:.0} % | {:.0} % |",
             st.stats.steps,
             st.stats.rejected,
             st.stats.rhs_evals,
             m.state_names()[which],
-            100.0 * bound as f64 / (ts.len() - 1) as f64
+            100.0 * bound as f64 / (ts.len() - 1) as f64,
+            100.0 * st.stats.stiff_steps as f64 / st.stats.stiff_tests.max(1) as f64
         );
     }
 
@@ -628,14 +629,14 @@ mod study {
     }
 
     pub fn run(p1: &super::gen_p1::Model, h1: &super::gen_h1::Model) {
-        println!("| model | rtol | steps | rejected | rhs | largest error | where | steps with h·ρ > 2 |");
-        println!("|---|---|---|---|---|---|---|---|");
+        let head = "| model | rtol | steps | rejected | rhs | largest error | where | steps with h·ρ > 2 | `stiff_steps` |";
+        println!("{head}\n|---|---|---|---|---|---|---|---|---|");
         sweep("P1", p1, 0.5);
         sweep("H1", h1, 0.3);
         let kinks = p1_kinks(p1);
         println!("\nP1 with restarts at its switching points {kinks:.5?}:\n");
-        println!("| model | rtol | steps | rejected | rhs | largest error | where | steps with h·ρ > 2 |");
-        println!("|---|---|---|---|---|---|---|---|");
+        let head = "| model | rtol | steps | rejected | rhs | largest error | where | steps with h·ρ > 2 | `stiff_steps` |";
+        println!("{head}\n|---|---|---|---|---|---|---|---|---|");
         let r = tight(p1, 0.5, grid(0.5, 1e-3));
         let scale = common::ranges(&r);
         let wb = WithBreaks {

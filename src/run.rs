@@ -319,6 +319,9 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
             s.factorizations,
             elapsed.as_secs_f64()
         );
+        if let Some(note) = stiffness_note(opts.method.name(), s) {
+            eprintln!("{note}");
+        }
     }
     if let Some(err) = &result.error {
         if err.kind == bg_runtime::SimErrorKind::Cancelled {
@@ -542,4 +545,19 @@ impl ProgressBar {
             let _ = t.join();
         }
     }
+}
+
+/// A note when most of an explicit method's tested steps sat at its
+/// stability limit: the step size was set by stiffness, not by the tolerance.
+fn stiffness_note(method: &str, s: &bg_runtime::Stats) -> Option<String> {
+    if s.stiff_tests < 12 || 2 * s.stiff_steps <= s.stiff_tests {
+        return None;
+    }
+    Some(format!(
+        "note: {} % of {method}'s steps were at its stability limit (h·ρ ≥ {}): the model is stiff \
+         here and the step size was set by stability, not by the tolerance; `--solver rodas` is not \
+         limited so",
+        (100 * s.stiff_steps) / s.stiff_tests,
+        bg_runtime::STIFF_H_RHO
+    ))
 }

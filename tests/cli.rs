@@ -537,3 +537,34 @@ fn run_says_which_lu_a_tree_of_cells_gets() {
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(err.contains("(sparse LU, 158 entries in L and U)"), "{err}");
 }
+
+#[test]
+fn run_notes_when_an_explicit_method_is_stability_bound() {
+    // p' = −(b/m) p with b/m = 1e4: after a millisecond the mode has died
+    // out and Tsit5's steps sit at its stability limit h = 3.5/1e4 (about
+    // 300 steps over 0.1 s, whatever the tolerance)
+    let stiff = write(
+        "stiff_decay.bg",
+        "1 v\nI mass = 1e-4 { init p = 1 }\nR damper = 1\nv -> mass\nv -> damper\n\
+         sim { t_end = 0.1, solver = tsit5 }\n",
+    );
+    let out = bgc()
+        .args(["run", stiff.to_str().unwrap()])
+        .args(["-o", tmp("stiff_decay.csv").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("at its stability limit"), "{err}");
+    assert!(err.contains("--solver rodas"), "{err}");
+    // the oscillator (|λ| = 2 s⁻¹) is not stiff: no note
+    let osc = write("osc_tsit5.bg", OSC);
+    let out = bgc()
+        .args(["run", osc.to_str().unwrap(), "--solver", "tsit5"])
+        .args(["-o", tmp("osc_tsit5.csv").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("stability limit"), "{err}");
+}

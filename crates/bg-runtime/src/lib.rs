@@ -32,5 +32,5 @@ pub use output::{read_csv, write_csv, write_json, RunInfo};
 pub use plot::{plot, plot_runs, PlotError, PlotFormat, PlotLayout, PlotSpec, Series};
 pub use solver::{
     simulate, simulate_from, simulate_with, CancelFlag, LinearSolver, Method, OutputTimes,
-    Progress, SimError, SimErrorKind, SimResult, SolverOptions, Stats, Trajectory,
+    Progress, SimError, SimErrorKind, SimResult, SolverOptions, Stats, Trajectory, STIFF_H_RHO,
 };

@@ -288,6 +288,39 @@ pub struct Stats {
     /// Jacobian is analytic or not needed.
     #[serde(default)]
     pub fd_groups: usize,
+    /// DOPRI5 and Tsit5: accepted steps tested for stiffness (every
+    /// [`STIFF_TEST_EVERY`]-th; the test costs about 2 % of a step).
+    #[serde(default)]
+    pub stiff_tests: usize,
+    /// Of those, the steps whose size was at the method's stability limit,
+    /// `h·ρ ≥` [`STIFF_H_RHO`] with `ρ` estimated from the two stages at
+    /// `t + h` (Hairer's test). Most of them so: the model is stiff there,
+    /// the step size is set by stability rather than by the tolerance.
+    #[serde(default)]
+    pub stiff_steps: usize,
+}
+
+/// `h·ρ` from which an explicit step counts as stability-bound: about the
+/// real stability limit of DOPRI5 (3.3) and Tsit5 (3.5), Hairer's 3.25.
+pub const STIFF_H_RHO: f64 = 3.25;
+
+/// DOPRI5 and Tsit5 run the stiffness test on every this many accepted steps.
+pub const STIFF_TEST_EVERY: usize = 4;
+
+/// Hairer's stiffness test from two stages at the same time `t + h`:
+/// whether `h·‖f(y₁) − f(y₂)‖ / ‖y₁ − y₂‖ ≥` [`STIFF_H_RHO`] (compared
+/// squared: no root or division in the explicit methods' hot path).
+#[inline]
+fn stability_bound(h: f64, f1: &[f64], f2: &[f64], y1: &[f64], y2: &[f64]) -> bool {
+    let n = f1.len();
+    let (f2, y1, y2) = (&f2[..n], &y1[..n], &y2[..n]);
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..n {
+        let (df, dy) = (f1[i] - f2[i], y1[i] - y2[i]);
+        num += df * df;
+        den += dy * dy;
+    }
+    den > 0.0 && h * h * num >= STIFF_H_RHO * STIFF_H_RHO * den
 }
 
 /// How RODAS solves with its iteration matrix `W = I/(γh) − J`.
@@ -854,6 +887,10 @@ struct Work<'m, M: Model + ?Sized> {
     t_cap: f64,
     /// States with non-finite derivatives in the current attempt.
     bad_f: Vec<usize>,
+    /// Whether the next DOPRI5/Tsit5 attempt runs [`stability_bound`]
+    /// (every [`STIFF_TEST_EVERY`]-th accepted step), and its answer.
+    test_stiff: bool,
+    stiff: bool,
 }
 
 impl<'m, M: Model + ?Sized> Work<'m, M> {
@@ -1038,6 +1075,10 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
                         + DP_A76 * k[5][i]);
             }
             self.eval(t + h, ynew, fnew)?;
+            // stages 6 and 7 are both at t + h
+            if self.test_stiff {
+                self.stiff = stability_bound(h, &fnew[..n], &k[5][..n], &ynew[..n], &yt[..n]);
+            }
             // error estimate into yt
             for i in 0..n {
                 yt[i] = h
@@ -1133,6 +1174,10 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             }
             self.eval(t + h, ynew, fnew)?;
             let (fnew, e) = (&fnew[..n], &TS_E);
+            // stages 6 and 7 are both at t + h
+            if self.test_stiff {
+                self.stiff = stability_bound(h, fnew, k5, &ynew[..n], yt);
+            }
             for i in 0..n {
                 yt[i] = h
                     * (e[0] * f0[i]
@@ -1889,6 +1934,8 @@ fn drive<M: Model + ?Sized, S: Sink>(
         analytic_jac: None,
         t_cap: f64::INFINITY,
         bad_f: Vec::new(),
+        test_stiff: false,
+        stiff: false,
     };
     // the state names, asked of the model only for a message
     let name_list = |idx: &[usize]| -> Vec<String> {
@@ -2220,6 +2267,11 @@ fn drive<M: Model + ?Sized, S: Sink>(
             std::mem::swap(&mut f0, &mut fnew);
             t = t_new;
             wk.stats.steps += 1;
+            if wk.test_stiff && matches!(method, Method::Dopri5 | Method::Tsit5) {
+                wk.stats.stiff_tests += 1;
+                wk.stats.stiff_steps += usize::from(wk.stiff);
+            }
+            wk.test_stiff = wk.stats.steps.is_multiple_of(STIFF_TEST_EVERY);
             wk.jac_current = false;
             last_reason = None;
             // new step size

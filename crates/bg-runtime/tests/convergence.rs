@@ -3,7 +3,7 @@
 
 mod common;
 
-use bg_runtime::{simulate, Method, OutputTimes, SolverOptions};
+use bg_runtime::{simulate, Method, OutputTimes, RhsError, SolverOptions};
 use common::{FnModel, Linear};
 
 const T_END: f64 = 2.0;
@@ -219,4 +219,46 @@ fn tolerance_proportionality() {
             prev = e;
         }
     }
+}
+
+/// Hairer's stiffness test: on `y' = −λ y` with `λ = 1e4` the mode dies
+/// out within a millisecond, and from then on DOPRI5's and Tsit5's steps
+/// sit at their real stability limits (h·λ ≈ 3.3 and 3.5), so nearly every
+/// step of the 0.1 s run counts as stiff; on `λ = 1` none does.
+#[test]
+fn explicit_methods_count_their_stability_bound_steps() {
+    fn fast(_: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
+        dy[0] = -1e4 * y[0];
+        Ok(())
+    }
+    fn slow(_: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
+        dy[0] = -y[0];
+        Ok(())
+    }
+    let model = |f: common::RhsFn| FnModel {
+        name: "decay",
+        names: vec!["y"],
+        y0: vec![1.0],
+        f,
+        disc: vec![],
+    };
+    for method in [Method::Dopri5, Method::Tsit5] {
+        let o = SolverOptions::new(method.clone(), 0.0, 0.1).tol(1e-6, 1e-9);
+        let r = simulate(&model(fast), &o);
+        assert!(r.is_ok());
+        let (stiff, tests, steps) = (r.stats.stiff_steps, r.stats.stiff_tests, r.stats.steps);
+        // the steps after the transient: about 0.1 · 1e4 / 3.4 ≈ 290, every
+        // fourth of them tested
+        assert!(
+            steps > 250 && tests == steps / 4,
+            "{method:?}: {tests} of {steps}"
+        );
+        assert!(10 * stiff > 8 * tests, "{method:?}: {stiff} of {tests}");
+        let r = simulate(&model(slow), &o.clone());
+        assert!(r.is_ok());
+        assert_eq!(r.stats.stiff_steps, 0, "{method:?}");
+    }
+    // RODAS does not count them
+    let o = SolverOptions::new(Method::Rodas, 0.0, 0.1).tol(1e-6, 1e-9);
+    assert_eq!(simulate(&model(fast), &o).stats.stiff_steps, 0);
 }
