@@ -112,7 +112,12 @@ fn run(m: &dyn Model, steps: usize) -> (SimResult, f64) {
 /// Where a step's time goes: (Jacobian values, assemble + factorise,
 /// 6 solves, 6 rhs), measured at the initial state with the solver's own
 /// pieces.
-fn pieces_banded(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
+/// The rhs and the Jacobian's values timed at the initial state: (rhs,
+/// values, the pattern, the values).
+fn rhs_and_values(
+    m: &bg_codegen::eval::Compiled,
+    reps: usize,
+) -> (f64, f64, Vec<(usize, usize)>, Vec<f64>) {
     let n = m.n_states();
     let mut y = vec![0.0; n];
     m.initial_state(&mut y);
@@ -121,6 +126,34 @@ fn pieces_banded(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
     let pat = m.jacobian_pattern().expect("pattern");
     let mut vals = vec![0.0; pat.len()];
     let t_jac = common::time_runs(reps, || m.jacobian_values(0.0, &y, &mut vals).is_ok());
+    (t_rhs, t_jac, pat, vals)
+}
+
+/// `W = 1e4·I − J` into a factor's storage, as RODAS assembles it.
+fn assemble(w: &mut [f64], pos: &[usize], dpos: &[usize], vals: &[f64]) {
+    for (&p, &v) in pos.iter().zip(vals) {
+        w[p] = -v;
+    }
+    for &p in dpos {
+        w[p] += 1e4;
+    }
+}
+
+/// One solve with a vector of ones (refilled each time: repeated solves
+/// would shrink it to subnormals).
+fn solve_time(reps: usize, n: usize, mut solve: impl FnMut(&mut [f64])) -> f64 {
+    let mut b = vec![1.0; n];
+    let t = common::time_runs(reps, || {
+        b.fill(1.0);
+        solve(&mut b)
+    });
+    black_box(&b);
+    t
+}
+
+fn pieces_banded(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
+    let n = m.n_states();
+    let (t_rhs, t_jac, pat, vals) = rhs_and_values(m, reps);
     let perm = rcm(n, &pat);
     let inv = invert(&perm);
     let (kl, ku) = bandwidth(&pat, Some(&inv));
@@ -132,13 +165,7 @@ fn pieces_banded(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
     let dpos: Vec<usize> = (0..n).map(|a| lu.index(a, a).unwrap()).collect();
     let t_lu = common::time_runs(reps, || {
         lu.clear();
-        let w = lu.values_mut();
-        for (&p, &v) in pos.iter().zip(&vals) {
-            w[p] = -v;
-        }
-        for &p in &dpos {
-            w[p] += 1e4;
-        }
+        assemble(lu.values_mut(), &pos, &dpos, &vals);
         lu.factor()
     });
     let mut b = vec![1.0; n];
@@ -159,33 +186,18 @@ fn pieces_banded(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
 
 fn pieces_sparse(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
     let n = m.n_states();
-    let mut y = vec![0.0; n];
-    m.initial_state(&mut y);
-    let mut dy = vec![0.0; n];
-    let t_rhs = common::time_runs(reps, || m.rhs(0.0, &y, &mut dy).is_ok());
-    let pat = m.jacobian_pattern().expect("pattern");
-    let mut vals = vec![0.0; pat.len()];
-    let t_jac = common::time_runs(reps, || m.jacobian_values(0.0, &y, &mut vals).is_ok());
+    let (t_rhs, t_jac, pat, vals) = rhs_and_values(m, reps);
     let mut lu = SparseLu::analyse(n, &pat, usize::MAX).expect("sparse");
     let pos: Vec<usize> = pat.iter().map(|&(i, j)| lu.index(i, j).unwrap()).collect();
     let dpos: Vec<usize> = (0..n).map(|a| lu.index(a, a).unwrap()).collect();
     let t_lu = common::time_runs(reps, || {
         lu.clear();
-        let w = lu.values_mut();
-        for (&p, &v) in pos.iter().zip(&vals) {
-            w[p] = -v;
-        }
-        for &p in &dpos {
-            w[p] += 1e4;
-        }
+        assemble(lu.values_mut(), &pos, &dpos, &vals);
         lu.factor()
     });
-    let mut b = vec![1.0; n];
-    let t_solve = common::time_runs(reps, || {
-        b.fill(1.0);
-        lu.solve(&mut b)
+    let t_solve = solve_time(reps, n, |b| {
+        lu.solve(b);
     });
-    black_box(&b);
     [t_jac, t_lu, 6.0 * t_solve, 6.0 * t_rhs]
 }
 
@@ -207,12 +219,9 @@ fn pieces_dense(m: &bg_codegen::eval::Compiled, reps: usize) -> [f64; 4] {
         }
         lu.factor()
     });
-    let mut b = vec![1.0; n];
-    let t_solve = common::time_runs(reps, || {
-        b.fill(1.0);
-        lu.solve(&mut b)
+    let t_solve = solve_time(reps, n, |b| {
+        lu.solve(b);
     });
-    black_box(&b);
     [t_jac, t_lu, 6.0 * t_solve, 6.0 * t_rhs]
 }
 

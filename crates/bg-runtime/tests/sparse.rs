@@ -22,6 +22,15 @@ struct Tree {
 }
 
 impl Tree {
+    /// With its sparsity pattern.
+    fn new(n: usize, c: f64, g: f64) -> Self {
+        Tree {
+            n,
+            c,
+            g,
+            pattern: true,
+        }
+    }
     /// `(i, j, value)` of `A`, each edge both ways, and the diagonal.
     fn entries(&self) -> Vec<(usize, usize, f64)> {
         let mut e = Vec::new();
@@ -122,12 +131,7 @@ fn run(m: &Tree, t_end: f64, rtol: f64) -> bg_runtime::SimResult {
 #[test]
 fn sparse_heat_tree_matches_the_closed_form() {
     // n = 255 (8 levels), c = 1e4: eigenvalues about −1e2 … −5e4 (stiff)
-    let m = Tree {
-        n: 255,
-        c: 1e4,
-        g: 0.01,
-        pattern: true,
-    };
+    let m = Tree::new(255, 1e4, 0.01);
     let r = run(&m, 0.05, 1e-8);
     assert!(r.is_ok(), "{:?}", r.error);
     // a tree: L and U hold the pattern's off-diagonal entries, no fill
@@ -148,12 +152,7 @@ fn sparse_heat_tree_matches_the_closed_form() {
 
 #[test]
 fn sparse_and_dense_agree() {
-    let sparse = Tree {
-        n: 127,
-        c: 1e3,
-        g: 0.1,
-        pattern: true,
-    };
+    let sparse = Tree::new(127, 1e3, 0.1);
     let dense = Tree {
         pattern: false,
         ..sparse
@@ -178,12 +177,7 @@ fn sparse_and_dense_agree() {
 #[test]
 fn a_large_tree_needs_no_state_limit() {
     // 8191 nodes: beyond the dense path's limit of 5000 states
-    let m = Tree {
-        n: 8191,
-        c: 1e3,
-        g: 0.1,
-        pattern: true,
-    };
+    let m = Tree::new(8191, 1e3, 0.1);
     let r = run(&m, 0.01, 1e-6);
     assert!(r.is_ok(), "{:?}", r.error);
     assert!(matches!(r.stats.linear_solver, LinearSolver::Sparse { .. }));
