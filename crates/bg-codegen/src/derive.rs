@@ -11,7 +11,11 @@
 //!   `z − expr(z) = 0`. A law written in the direction causality does not
 //!   provide (`R { f = g(e) }` asked for `e`) gives an unknown the same way.
 //!   Residuals affine in their unknown are solved symbolically; the others
-//!   become [`NewtonBlock`]s solved at each evaluation.
+//!   are solved at each evaluation, in dependency order: an unknown whose
+//!   residual reads only earlier unknowns is a scalar [`NewtonBlock`];
+//!   unknowns that read each other (a strongly connected component of
+//!   "residual k reads unknown j") form one [`CoupledBlock`] with its
+//!   symbolic m × m ∂R/∂z.
 //! - **Derivative causality**: a storage element whose input is imposed
 //!   outputs the time derivative of its energy variable, `λ = d/dt g(x, t)`,
 //!   with g built from the states. With the state derivatives affine in λ,
@@ -1454,6 +1458,7 @@ impl Deriver<'_> {
         // Newton unknowns, ordered so each depends only on earlier ones.
         let newton_ids: Vec<u32> = newton_raw.iter().map(|n| n.0).collect();
         let mut newton: Vec<NewtonBlock> = Vec::new();
+        let mut coupled: Vec<CoupledBlock> = Vec::new();
         {
             let mut remaining = newton_raw;
             let mut done: Vec<u32> = Vec::new();
@@ -1483,16 +1488,16 @@ impl Deriver<'_> {
                         done.push(k);
                     }
                     None => {
-                        let (_, _, name, span) = &remaining[0];
-                        self.errors.push(
-                            Diagnostic::error(
-                                "E0522",
-                                format!("{name}: coupled nonlinear algebraic loops are not supported yet"),
-                                *span,
-                            )
-                            .with_help("add a small compliance (C) between the nonlinear resistors to break the loop"),
-                        );
-                        break;
+                        // every remaining residual reads another remaining
+                        // unknown: solve the first group that reads only
+                        // itself (and earlier blocks) together
+                        let group = self.coupled_group(&remaining);
+                        let block = self.coupled_block(&remaining, &group, newton.len());
+                        for &i in group.iter().rev() {
+                            remaining.remove(i);
+                        }
+                        done.extend(&block.unknowns);
+                        coupled.push(block);
                     }
                 }
             }
@@ -1657,9 +1662,22 @@ impl Deriver<'_> {
 
         // 3. Jacobian (analytic; chain rule through the Newton unknowns).
         let n = self.states.len();
+        // every unknown in the order solved, with dz/dx_j and dz/dt
+        let mut solved_u: Vec<u32> = Vec::new();
         let mut dz: Vec<Vec<ExprId>> = Vec::new(); // dz_k/dx_j
         let mut dzdt: Vec<ExprId> = Vec::new();
-        for (k, blk) in newton.iter().enumerate() {
+        let mut has_jacobian = true;
+        let before: Vec<usize> = coupled.iter().map(|c| c.before).collect();
+        for blk_ref in block_order(newton.len(), &before) {
+            let k = match blk_ref {
+                BlockRef::Scalar(k) => k,
+                BlockRef::Coupled(c) => {
+                    has_jacobian &=
+                        self.coupled_sensitivities(&coupled[c], &mut solved_u, &mut dz, &mut dzdt);
+                    continue;
+                }
+            };
+            let blk = &newton[k];
             let mut row = Vec::new();
             for j in 0..=n {
                 let s = if j < n {
@@ -1668,8 +1686,8 @@ impl Deriver<'_> {
                     Sym::Time
                 };
                 let mut acc = self.a.diff(blk.residual, s);
-                for (m, earlier) in newton.iter().enumerate().take(k) {
-                    let drm = self.a.diff(blk.residual, Sym::Unknown(earlier.unknown));
+                for (m, &earlier) in solved_u.iter().enumerate() {
+                    let drm = self.a.diff(blk.residual, Sym::Unknown(earlier));
                     let prev = if j < n { dz[m][j] } else { dzdt[m] };
                     let t = self.a.mul(drm, prev);
                     acc = self.a.add(acc, t);
@@ -1683,6 +1701,7 @@ impl Deriver<'_> {
                 }
             }
             dz.push(row);
+            solved_u.push(blk.unknown);
         }
         let mut jac = Vec::new();
         let mut dfdt = Vec::new();
@@ -1692,10 +1711,10 @@ impl Deriver<'_> {
             let syms = &all_syms[i];
             // the walks below visit only the nodes that depend on the symbol
             self.a.diff_focus(d, syms);
-            let dz_dep: Vec<usize> = newton
+            let dz_dep: Vec<usize> = solved_u
                 .iter()
                 .enumerate()
-                .filter(|(_, b)| syms.contains(&Sym::Unknown(b.unknown)))
+                .filter(|(_, &u)| syms.contains(&Sym::Unknown(u)))
                 .map(|(k, _)| k)
                 .collect();
             let mut cols: Vec<usize> = syms
@@ -1711,7 +1730,7 @@ impl Deriver<'_> {
             for j in cols {
                 let mut e = self.a.diff(d, Sym::State(j as u32));
                 for &k in &dz_dep {
-                    let dd = self.a.diff(d, Sym::Unknown(newton[k].unknown));
+                    let dd = self.a.diff(d, Sym::Unknown(solved_u[k]));
                     let t = self.a.mul(dd, dz[k][j]);
                     e = self.a.add(e, t);
                 }
@@ -1721,13 +1740,17 @@ impl Deriver<'_> {
             }
             let mut et = self.a.diff(d, Sym::Time);
             for &k in &dz_dep {
-                let dd = self.a.diff(d, Sym::Unknown(newton[k].unknown));
+                let dd = self.a.diff(d, Sym::Unknown(solved_u[k]));
                 let t = self.a.mul(dd, dzdt[k]);
                 et = self.a.add(et, t);
             }
             dfdt.push(et);
         }
         self.a.diff_unfocus();
+        if !has_jacobian {
+            // the sensitivities of a large coupled block are not derived
+            dfdt.clear();
+        }
 
         // 4. discontinuity times: comparisons of t with parameter-only expressions.
         let mut disc = Vec::new();
@@ -1778,10 +1801,11 @@ impl Deriver<'_> {
             states: self.states,
             params,
             newton,
+            coupled,
             derivs,
             outputs,
             named,
-            jacobian: Some(jac),
+            jacobian: has_jacobian.then_some(jac),
             dfdt,
             energy,
             discontinuities: disc,
@@ -1789,6 +1813,148 @@ impl Deriver<'_> {
             sim: self.m.sim.clone(),
         };
         (sys, errors)
+    }
+}
+
+/// Largest coupled block whose sensitivities dz/dx are derived in closed
+/// form (Cramer's rule on ∂R/∂z); larger blocks leave the model without an
+/// analytic Jacobian (the runtime then uses finite differences).
+const MAX_CRAMER: usize = 3;
+
+impl Deriver<'_> {
+    /// The first group of mutually dependent unknowns among `remaining`
+    /// (each `(unknown, residual, name, span)`) that reads no other remaining
+    /// unknown: a sink strongly connected component of the graph "residual k
+    /// reads unknown j". Indices into `remaining`, ascending.
+    fn coupled_group(&self, remaining: &[(u32, ExprId, String, Span)]) -> Vec<usize> {
+        let r = remaining.len();
+        let pos: HashMap<u32, usize> = remaining
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (x.0, i))
+            .collect();
+        let roots: Vec<ExprId> = remaining.iter().map(|x| x.1).collect();
+        let reads: Vec<Vec<usize>> = self
+            .a
+            .symbols_each(&roots)
+            .into_iter()
+            .map(|syms| {
+                syms.into_iter()
+                    .filter_map(|s| match s {
+                        Sym::Unknown(u) => pos.get(&u).copied(),
+                        _ => None,
+                    })
+                    .collect()
+            })
+            .collect();
+        // reach[i]: the unknowns residual i reads, directly or through others
+        let reach: Vec<Vec<bool>> = (0..r)
+            .map(|i| {
+                let mut seen = vec![false; r];
+                let mut stack = vec![i];
+                while let Some(k) = stack.pop() {
+                    for &j in &reads[k] {
+                        if !seen[j] {
+                            seen[j] = true;
+                            stack.push(j);
+                        }
+                    }
+                }
+                seen
+            })
+            .collect();
+        for (i, ri) in reach.iter().enumerate() {
+            // i's component: the unknowns that reach i back
+            let comp: Vec<usize> = (0..r)
+                .filter(|&j| j == i || (ri[j] && reach[j][i]))
+                .collect();
+            if (0..r).all(|j| !ri[j] || comp.contains(&j)) {
+                return comp;
+            }
+        }
+        // unreachable (a finite graph has a sink component); solve all together
+        (0..r).collect()
+    }
+
+    /// The coupled block of `remaining[group]`, solved before the scalar
+    /// block `before`.
+    fn coupled_block(
+        &mut self,
+        remaining: &[(u32, ExprId, String, Span)],
+        group: &[usize],
+        before: usize,
+    ) -> CoupledBlock {
+        let unknowns: Vec<u32> = group.iter().map(|&i| remaining[i].0).collect();
+        let residuals: Vec<ExprId> = group.iter().map(|&i| remaining[i].1).collect();
+        let mut jacobian = Vec::with_capacity(group.len() * group.len());
+        for &r in &residuals {
+            for &u in &unknowns {
+                let d = self.a.diff(r, Sym::Unknown(u));
+                jacobian.push(d);
+            }
+        }
+        let zero = self.a.num(0.0);
+        CoupledBlock {
+            unknowns,
+            residuals,
+            jacobian,
+            guesses: vec![zero; group.len()],
+            names: group.iter().map(|&i| remaining[i].2.clone()).collect(),
+            spans: group.iter().map(|&i| remaining[i].3).collect(),
+            before,
+        }
+    }
+
+    /// dz/dx_j and dz/dt of a coupled block by implicit differentiation,
+    /// ∂R/∂z · dz = −(∂R/∂x + Σ ∂R/∂z_e · dz_e) over the earlier unknowns
+    /// z_e, solved by Cramer's rule; appended to `solved_u`, `dz`, `dzdt`.
+    /// False (and NaN placeholders) for a block larger than [`MAX_CRAMER`].
+    // columns run over states and time (dz[e][j] or dzdt[e]); ranges read best
+    #[allow(clippy::needless_range_loop)]
+    fn coupled_sensitivities(
+        &mut self,
+        blk: &CoupledBlock,
+        solved_u: &mut Vec<u32>,
+        dz: &mut Vec<Vec<ExprId>>,
+        dzdt: &mut Vec<ExprId>,
+    ) -> bool {
+        let n = self.states.len();
+        let m = blk.unknowns.len();
+        if m > MAX_CRAMER {
+            let nan = self.a.num(f64::NAN);
+            for &u in &blk.unknowns {
+                solved_u.push(u);
+                dz.push(vec![nan; n]);
+                dzdt.push(nan);
+            }
+            return false;
+        }
+        let mut cols: Vec<Vec<ExprId>> = Vec::with_capacity(n + 1);
+        for j in 0..=n {
+            let s = if j < n {
+                Sym::State(j as u32)
+            } else {
+                Sym::Time
+            };
+            let mut rhs = Vec::with_capacity(m);
+            for &r in &blk.residuals {
+                let mut acc = self.a.diff(r, s);
+                for (e, &earlier) in solved_u.iter().enumerate() {
+                    let dre = self.a.diff(r, Sym::Unknown(earlier));
+                    let prev = if j < n { dz[e][j] } else { dzdt[e] };
+                    let t = self.a.mul(dre, prev);
+                    acc = self.a.add(acc, t);
+                }
+                rhs.push(self.a.neg(acc));
+            }
+            cols.push(solve_small(&mut self.a, &blk.jacobian, &rhs, m));
+        }
+        for (i, &u) in blk.unknowns.iter().enumerate() {
+            solved_u.push(u);
+            dz.push((0..n).map(|j| cols[j][i]).collect());
+            dzdt.push(cols[n][i]);
+        }
+        true
     }
 }
 

@@ -23,7 +23,10 @@
 //!
 //! - per Newton block, a *pre* segment (the nodes of residual, derivative and
 //!   guess that do not depend on the block's own unknown, run once) and an
-//!   *iter* segment (the nodes that do, run at every Newton step);
+//!   *iter* segment (the nodes that do, run at every Newton step); a coupled
+//!   block likewise, over its residuals, ∂R/∂z and all of its unknowns,
+//!   iterated by `bg_newton_vec` (`newton_vec.rs`, the source the Rust
+//!   emitter writes into generated code);
 //! - the right-hand side, the outputs, the Jacobian and the energy each get a
 //!   segment that reuses the Newton registers and computes everything else it
 //!   needs itself (so no work is spent on nodes it does not use).
@@ -40,7 +43,9 @@ use std::cell::RefCell;
 use bg_runtime::{Energy, Model, RhsError};
 
 use crate::expr::{f1_eval, f2_eval, pow_eval, ExprId, Node, Sym, TableData, F1, F2};
-use crate::system::EquationSystem;
+use crate::system::{BlockRef, EquationSystem};
+
+include!("newton_vec.rs");
 
 /// Maximum number of Newton steps per block and evaluation.
 const NEWTON_MAX_ITER: usize = 60;
@@ -162,6 +167,23 @@ struct NewtonProg {
     iter: Vec<Instr>,
 }
 
+/// A coupled block, compiled.
+#[derive(Clone, Debug)]
+struct CoupledProg {
+    /// The unknowns' names, for failure messages.
+    names: String,
+    /// Registers of the unknowns, their guesses, the residuals and ∂R/∂z
+    /// (row-major).
+    z: Vec<u32>,
+    guess: Vec<u32>,
+    res: Vec<u32>,
+    jac: Vec<u32>,
+    /// Nodes not depending on the block's unknowns (run once per evaluation).
+    pre: Vec<Instr>,
+    /// Nodes depending on them (run at every step).
+    iter: Vec<Instr>,
+}
+
 /// A segment: a program and the registers holding its results.
 #[derive(Clone, Debug, Default)]
 struct Segment {
@@ -207,6 +229,9 @@ pub struct Compiled {
     hoist: Vec<Instr>,
     init: Segment,
     newton: Vec<NewtonProg>,
+    coupled: Vec<CoupledProg>,
+    /// Solution order of `newton` and `coupled`.
+    order: Vec<BlockRef>,
     rhs: Segment,
     outputs: Segment,
     jac: Option<JacProg>,
@@ -264,8 +289,10 @@ impl Compiled {
         ProgramStats {
             registers: self.regs.borrow().len(),
             hoisted: self.hoist.len(),
-            newton_pre: self.newton.iter().map(|b| b.pre.len()).sum(),
-            newton_iter: self.newton.iter().map(|b| b.iter.len()).sum(),
+            newton_pre: self.newton.iter().map(|b| b.pre.len()).sum::<usize>()
+                + self.coupled.iter().map(|b| b.pre.len()).sum::<usize>(),
+            newton_iter: self.newton.iter().map(|b| b.iter.len()).sum::<usize>()
+                + self.coupled.iter().map(|b| b.iter.len()).sum::<usize>(),
             rhs: self.rhs.prog.len(),
             outputs: self.outputs.prog.len(),
             jacobian: self.jac.as_ref().map_or(0, |j| j.0.len()),
@@ -287,7 +314,51 @@ impl Compiled {
     }
 
     fn solve_newton(&self, r: &mut [f64], t: f64) -> Result<(), RhsError> {
+        if !self.coupled.is_empty() {
+            for &b in &self.order {
+                match b {
+                    BlockRef::Scalar(i) => self.solve_scalar(&self.newton[i], r, t)?,
+                    BlockRef::Coupled(i) => self.solve_coupled(&self.coupled[i], r, t)?,
+                }
+            }
+            return Ok(());
+        }
         for b in &self.newton {
+            self.solve_scalar(b, r, t)?;
+        }
+        Ok(())
+    }
+
+    /// One coupled block by `bg_newton_vec`, as the generated code solves it.
+    fn solve_coupled(&self, b: &CoupledProg, r: &mut [f64], t: f64) -> Result<(), RhsError> {
+        run(&b.pre, r, &self.tables);
+        let m = b.z.len();
+        let mut z: Vec<f64> = b.guess.iter().map(|&g| r[g as usize]).collect();
+        let mut work = vec![0.0; 2 * m * m + 4 * m];
+        let result = bg_newton_vec(&mut z, &mut work, |z, res, jac| {
+            for (&zr, &v) in b.z.iter().zip(z) {
+                r[zr as usize] = v;
+            }
+            run(&b.iter, r, &self.tables);
+            for (x, &k) in res.iter_mut().zip(&b.res) {
+                *x = r[k as usize];
+            }
+            for (x, &k) in jac.iter_mut().zip(&b.jac) {
+                *x = r[k as usize];
+            }
+        });
+        result.map_err(|norm| {
+            let z: Vec<String> = z.iter().map(|v| format!("{v:e}")).collect();
+            RhsError::Recoverable(format!(
+                "Newton iteration for the coupled loop ({}) did not converge at t = {t}: ‖R‖ = {norm:e} at z = [{}]",
+                b.names,
+                z.join(", ")
+            ))
+        })
+    }
+
+    fn solve_scalar(&self, b: &NewtonProg, r: &mut [f64], t: f64) -> Result<(), RhsError> {
+        {
             run(&b.pre, r, &self.tables);
             let (zr, rr, dr) = (b.z as usize, b.res as usize, b.dres as usize);
             let eval = |r: &mut [f64], z: f64| {
@@ -505,6 +576,9 @@ impl<'a> Builder<'a> {
         for b in &s.newton {
             roots.extend([b.guess, b.residual, b.dresidual]);
         }
+        for b in &s.coupled {
+            roots.extend(b.guesses.iter().chain(&b.residuals).chain(&b.jacobian));
+        }
         roots.extend(&s.derivs);
         roots.extend(s.outputs.iter().map(|o| o.expr));
         if let Some(j) = &s.jacobian {
@@ -545,10 +619,12 @@ impl<'a> Builder<'a> {
         let unknown_regs: Vec<(u32, u32)> = sys
             .newton
             .iter()
-            .map(|b| {
+            .map(|b| b.unknown)
+            .chain(sys.coupled.iter().flat_map(|b| b.unknowns.iter().copied()))
+            .map(|u| {
                 let r = next;
                 next += 1;
-                (b.unknown, r)
+                (u, r)
             })
             .collect();
         let mut n_params = sys.params.len();
@@ -610,7 +686,18 @@ impl<'a> Builder<'a> {
         // Newton blocks
         let mut done = vec![false; len];
         let mut newton = Vec::new();
-        for (k, b) in sys.newton.iter().enumerate() {
+        let mut coupled = Vec::new();
+        let order = sys.blocks();
+        for &blk in &order {
+            let k = match blk {
+                BlockRef::Scalar(k) => k,
+                BlockRef::Coupled(c) => {
+                    let prog = self.coupled_prog(&sys.coupled[c], &unknown_regs, &mut done);
+                    coupled.push(prog);
+                    continue;
+                }
+            };
+            let b = &sys.newton[k];
             let list = self.collect(&[b.guess, b.residual, b.dresidual], &mut done);
             let z_sym = b.unknown;
             let mut dep = vec![false; len];
@@ -690,6 +777,8 @@ impl<'a> Builder<'a> {
             hoist,
             init,
             newton,
+            coupled,
+            order,
             rhs,
             outputs,
             jac,
@@ -699,6 +788,54 @@ impl<'a> Builder<'a> {
         };
         c.rehoist();
         c
+    }
+
+    /// The programs of a coupled block: the nodes of its guesses, residuals
+    /// and ∂R/∂z not yet `done`, split by dependence on its unknowns.
+    fn coupled_prog(
+        &mut self,
+        b: &crate::system::CoupledBlock,
+        unknown_regs: &[(u32, u32)],
+        done: &mut [bool],
+    ) -> CoupledProg {
+        let roots: Vec<ExprId> = b
+            .guesses
+            .iter()
+            .chain(&b.residuals)
+            .chain(&b.jacobian)
+            .copied()
+            .collect();
+        let list = self.collect(&roots, done);
+        let mut dep = vec![false; self.nodes.len()];
+        let (mut pre_nodes, mut iter_nodes) = (Vec::new(), Vec::new());
+        for &i in &list {
+            let mut d = false;
+            children(self.nodes[i], |c| {
+                d |= dep[c.idx()]
+                    || matches!(self.nodes[c.idx()], Node::Sym(Sym::Unknown(u)) if b.unknowns.contains(&u))
+            });
+            dep[i] = d;
+            if d {
+                iter_nodes.push(i);
+            } else {
+                pre_nodes.push(i);
+            }
+        }
+        let reg_of = |u: u32| {
+            unknown_regs
+                .iter()
+                .find(|x| x.0 == u)
+                .map_or(u32::MAX, |x| x.1)
+        };
+        CoupledProg {
+            names: b.names.join(", "),
+            z: b.unknowns.iter().map(|&u| reg_of(u)).collect(),
+            guess: b.guesses.iter().map(|g| self.reg[g.idx()]).collect(),
+            res: b.residuals.iter().map(|e| self.reg[e.idx()]).collect(),
+            jac: b.jacobian.iter().map(|e| self.reg[e.idx()]).collect(),
+            pre: self.emit(&pre_nodes),
+            iter: self.emit(&iter_nodes),
+        }
     }
 
     /// Parameter-only (hoisted), as the arena classifies it.

@@ -4,7 +4,9 @@
 //! and hands on an equation system: states, parameters, and sorted
 //! assignments over a hash-consed expression DAG (constant folding and
 //! common-subexpression elimination by construction), with derivative
-//! causality and algebraic loops resolved; then its symbolic Jacobian,
+//! causality and algebraic loops resolved (Newton blocks of one unknown, and
+//! coupled blocks of several solved together with a dense LU); then its
+//! symbolic Jacobian,
 //! emitted Rust (for build.rs and the proc macro) or a compact program for
 //! direct evaluation by `bgc run` (module `eval`, the default feature `eval`,
 //! the only part that depends on `bg-runtime`).

@@ -13,7 +13,7 @@
 use std::fmt::Write;
 
 use crate::expr::{ExprId, Node, Sym, F1, F2};
-use crate::system::{EquationSystem, StateKind};
+use crate::system::{BlockRef, EquationSystem, StateKind};
 
 /// The equations as plain text.
 pub fn equations_text(sys: &EquationSystem) -> String {
@@ -106,6 +106,8 @@ struct Printer<'a> {
     /// Assignments already emitted.
     emitted: Vec<bool>,
     next_temp: usize,
+    /// Newton unknowns in the order solved: `z<k>` is `unknowns[k]`.
+    unknowns: Vec<u32>,
 }
 
 impl<'a> Printer<'a> {
@@ -118,6 +120,7 @@ impl<'a> Printer<'a> {
             is_temp: vec![false; len],
             emitted: vec![false; len],
             next_temp: 1,
+            unknowns: sys.unknown_order(),
         };
         p.choose_temps();
         p
@@ -129,6 +132,10 @@ impl<'a> Printer<'a> {
         for b in &s.newton {
             r.push(b.guess);
             r.push(b.residual);
+        }
+        for b in &s.coupled {
+            r.extend(&b.guesses);
+            r.extend(&b.residuals);
         }
         r.extend(&s.derivs);
         r.extend(s.outputs.iter().map(|o| o.expr));
@@ -223,7 +230,7 @@ impl<'a> Printer<'a> {
             },
             Sym::Time => "t".into(),
             Sym::Unknown(u) => {
-                let (base, k) = match sys.newton.iter().position(|b| b.unknown == u) {
+                let (base, k) = match self.unknowns.iter().position(|&x| x == u) {
                     Some(k) => ("z", k as u32),
                     None => ("u", u),
                 };
@@ -557,6 +564,9 @@ impl<'a> Printer<'a> {
                 let _ = writeln!(s, "    b[{r}] = {}", self.plain(b));
             }
         }
+        if !sys.coupled.is_empty() {
+            return self.text_coupled(s);
+        }
         if !sys.newton.is_empty() {
             let _ = writeln!(
                 s,
@@ -604,6 +614,102 @@ impl<'a> Printer<'a> {
         s
     }
 
+    /// The loops and the rest of the text report of a system with coupled
+    /// blocks (`s` holds what comes before the loops): each block in the
+    /// order solved, a coupled one with all its residuals.
+    fn text_coupled(&mut self, mut s: String) -> String {
+        let sys = self.sys;
+        let order = sys.blocks();
+        let _ = writeln!(
+            s,
+            "\nALGEBRAIC LOOPS (solved by Newton's method at each evaluation)"
+        );
+        let mut k = 0;
+        for &b in &order {
+            match b {
+                BlockRef::Scalar(i) => {
+                    let _ = writeln!(s, "  z{k}: {}", sys.newton[i].name);
+                    k += 1;
+                }
+                BlockRef::Coupled(c) => {
+                    let blk = &sys.coupled[c];
+                    let m = blk.unknowns.len();
+                    let _ = writeln!(
+                        s,
+                        "  z{k}..z{} (coupled, {m} unknowns solved together, dense LU of dR/dz):",
+                        k + m - 1
+                    );
+                    for name in &blk.names {
+                        let _ = writeln!(s, "    z{k}: {name}");
+                        k += 1;
+                    }
+                }
+            }
+        }
+        let mut assigns = Vec::new();
+        let mut lines: Vec<String> = Vec::new();
+        let mut k = 0;
+        for &b in &order {
+            match b {
+                BlockRef::Scalar(i) => {
+                    let b = &sys.newton[i];
+                    self.emit_needed(&[b.guess, b.residual], &mut assigns);
+                    lines.extend(assigns.drain(..).map(|(l, r)| format!("  {l} = {r}")));
+                    let mut line = format!(
+                        "  solve for z{k} ({}): 0 = {}",
+                        b.name,
+                        self.expr(b.residual, 0)
+                    );
+                    if sys.arena.as_const(b.guess) != Some(0.0) {
+                        let _ = write!(line, "  (initial guess {})", self.expr(b.guess, 0));
+                    }
+                    lines.push(line);
+                    k += 1;
+                }
+                BlockRef::Coupled(c) => {
+                    let blk = &sys.coupled[c];
+                    let m = blk.unknowns.len();
+                    let roots: Vec<ExprId> =
+                        blk.guesses.iter().chain(&blk.residuals).copied().collect();
+                    self.emit_needed(&roots, &mut assigns);
+                    lines.extend(assigns.drain(..).map(|(l, r)| format!("  {l} = {r}")));
+                    let zs: Vec<String> = (k..k + m).map(|i| format!("z{i}")).collect();
+                    lines.push(format!("  solve for {} together:", zs.join(", ")));
+                    for (i, &r) in blk.residuals.iter().enumerate() {
+                        let mut line = format!("    0 = {}", self.expr(r, 0));
+                        let g = blk.guesses[i];
+                        if sys.arena.as_const(g) != Some(0.0) {
+                            let _ = write!(line, "  (initial guess {})", self.expr(g, 0));
+                        }
+                        lines.push(line);
+                    }
+                    k += m;
+                }
+            }
+        }
+        let mut tail: Vec<ExprId> = sys.derivs.clone();
+        tail.extend(sys.outputs.iter().map(|o| o.expr));
+        self.emit_needed(&tail, &mut assigns);
+        lines.extend(assigns.drain(..).map(|(l, r)| format!("  {l} = {r}")));
+        if !lines.is_empty() {
+            let _ = writeln!(s, "\nASSIGNMENTS");
+            for l in lines {
+                let _ = writeln!(s, "{l}");
+            }
+        }
+        let _ = writeln!(s, "\nDERIVATIVES");
+        for (st, &d) in sys.states.iter().zip(&sys.derivs) {
+            let _ = writeln!(s, "  d/dt {} = {}", st.name, self.expr(d, 0));
+        }
+        if !sys.outputs.is_empty() {
+            let _ = writeln!(s, "\nOUTPUTS");
+            for o in &sys.outputs {
+                let _ = writeln!(s, "  {} = {}", o.name, self.expr(o.expr, 0));
+            }
+        }
+        s
+    }
+
     /// An expression printed without reference to temporaries (for the
     /// derivative-causality report, printed before any assignment).
     fn plain(&self, id: ExprId) -> String {
@@ -614,6 +720,7 @@ impl<'a> Printer<'a> {
             is_temp: vec![false; self.is_temp.len()],
             emitted: Vec::new(),
             next_temp: 1,
+            unknowns: self.unknowns.clone(),
         };
         p.expr(id, 0)
     }
@@ -632,8 +739,22 @@ impl<'a> Printer<'a> {
             }
             s.push('\n');
         }
-        for (k, b) in sys.newton.iter().enumerate() {
-            let _ = writeln!(s, "% z_{k}: {}", b.name);
+        if sys.coupled.is_empty() {
+            for (k, b) in sys.newton.iter().enumerate() {
+                let _ = writeln!(s, "% z_{k}: {}", b.name);
+            }
+        } else {
+            let names = sys.blocks().into_iter().flat_map(|b| match b {
+                BlockRef::Scalar(i) => vec![sys.newton[i].name.clone()],
+                BlockRef::Coupled(c) => sys.coupled[c]
+                    .names
+                    .iter()
+                    .map(|n| format!("{n} (coupled loop {c})"))
+                    .collect(),
+            });
+            for (k, name) in names.enumerate() {
+                let _ = writeln!(s, "% z_{k}: {name}");
+            }
         }
         let mut rows: Vec<String> = Vec::new();
         for st in &sys.states {
@@ -658,13 +779,34 @@ impl<'a> Printer<'a> {
             }
         }
         let mut assigns = Vec::new();
-        for (k, b) in sys.newton.iter().enumerate() {
-            self.emit_needed(&[b.guess, b.residual], &mut assigns);
+        let mut k = 0;
+        for blk in sys.blocks() {
+            let (res, guesses): (Vec<ExprId>, Vec<ExprId>) = match blk {
+                BlockRef::Scalar(i) => (vec![sys.newton[i].residual], vec![sys.newton[i].guess]),
+                BlockRef::Coupled(c) => (
+                    sys.coupled[c].residuals.clone(),
+                    sys.coupled[c].guesses.clone(),
+                ),
+            };
+            let roots: Vec<ExprId> = guesses.iter().chain(&res).copied().collect();
+            self.emit_needed(&roots, &mut assigns);
             rows.extend(assigns.drain(..).map(|(l, r)| format!("{l} &= {r}")));
-            rows.push(format!(
-                r"0 &= {} && \text{{solve for }} z_{{{k}}}",
-                self.expr(b.residual, 0)
-            ));
+            if res.len() == 1 {
+                rows.push(format!(
+                    r"0 &= {} && \text{{solve for }} z_{{{k}}}",
+                    self.expr(res[0], 0)
+                ));
+            } else {
+                let zs: Vec<String> = (k..k + res.len()).map(|i| format!("z_{{{i}}}")).collect();
+                for &r in &res {
+                    rows.push(format!(
+                        r"0 &= {} && \text{{solve for }} {} \text{{ together}}",
+                        self.expr(r, 0),
+                        zs.join(", ")
+                    ));
+                }
+            }
+            k += res.len();
         }
         let mut tail: Vec<ExprId> = sys.derivs.clone();
         tail.extend(sys.outputs.iter().map(|o| o.expr));

@@ -18,7 +18,9 @@
 //!   `jacobian_pattern`, `jacobian_values`, and `jacobian` as a dense
 //!   wrapper over them);
 //! - private `#[inline(always)]` helpers (comparisons, `sign`, non-constant
-//!   powers, tables) and `static` table data, only those used.
+//!   powers, tables, `bg_newton`) and `static` table data, only those used;
+//!   with a coupled algebraic loop, `bg_newton_vec` (not inlined: the source
+//!   of `newton_vec.rs`, which the direct evaluator compiles too).
 //!
 //! Scalar semantics are exactly those of [`f1_eval`](crate::expr::f1_eval),
 //! [`f2_eval`](crate::expr::f2_eval), [`pow_eval`](crate::expr::pow_eval)
@@ -47,7 +49,7 @@ use std::collections::{BTreeSet, HashSet};
 use std::fmt::Write as _;
 
 use crate::expr::{ExprId, Node, Sym, TableData, F1, F2};
-use crate::system::EquationSystem;
+use crate::system::{BlockRef, EquationSystem};
 
 /// Options of [`emit`].
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -104,6 +106,10 @@ const NEWTON_HELPER: &str =
     }
     Err([z, res.abs(), dres])
 }";
+
+/// Newton's method on a coupled block, the same source as the direct
+/// evaluator's (`bg_newton_vec`).
+const NEWTON_VEC_HELPER: &str = include_str!("newton_vec.rs");
 
 /// Caches of more hoisted values than this are boxed.
 const MAX_INLINE_CACHE: usize = 256;
@@ -391,8 +397,10 @@ struct Emitter<'a> {
     /// Per node: 0 if it depends on no unknown, else 1 + the position of the
     /// last Newton block whose unknown it depends on.
     level: Vec<u32>,
-    /// Unknown index → position of its Newton block.
+    /// Unknown index → position of its Newton block in `slots`.
     block_pos: FxHashMap<u32, usize>,
+    /// The Newton blocks (scalar and coupled) in the order solved.
+    slots: Vec<BlockRef>,
     helpers: BTreeSet<&'static str>,
     tables_used: BTreeSet<u32>,
     /// Field name per parameter index (base parameters only).
@@ -454,8 +462,18 @@ fn kids(n: Node) -> ([ExprId; 3], usize) {
 impl<'a> Emitter<'a> {
     fn new(sys: &'a EquationSystem, opts: &'a EmitOptions) -> Self {
         let mut block_pos = FxHashMap::default();
-        for (j, b) in sys.newton.iter().enumerate() {
-            block_pos.insert(b.unknown, j);
+        let slots = sys.blocks();
+        for (j, &slot) in slots.iter().enumerate() {
+            match slot {
+                BlockRef::Scalar(i) => {
+                    block_pos.insert(sys.newton[i].unknown, j);
+                }
+                BlockRef::Coupled(c) => {
+                    for &u in &sys.coupled[c].unknowns {
+                        block_pos.insert(u, j);
+                    }
+                }
+            }
         }
         let nodes = sys.arena.nodes();
         let mut level = vec![0u32; nodes.len()];
@@ -495,6 +513,7 @@ impl<'a> Emitter<'a> {
             rt: opts.runtime.clone(),
             level,
             block_pos,
+            slots,
             helpers: BTreeSet::new(),
             tables_used: BTreeSet::new(),
             fields,
@@ -523,6 +542,9 @@ impl<'a> Emitter<'a> {
         }
         for b in &sys.newton {
             roots.extend([b.guess, b.residual, b.dresidual]);
+        }
+        for b in &sys.coupled {
+            roots.extend(b.guesses.iter().chain(&b.residuals).chain(&b.jacobian));
         }
         let mut seen = vec![false; nodes.len()];
         let mut hoisted: Vec<ExprId> = Vec::new();
@@ -1117,6 +1139,13 @@ impl<'a> Emitter<'a> {
                     else if b == -1.0 { 1.0 / a } else if b.fract() == 0.0 && b.abs() <= 64.0 { \
                     #[allow(clippy::cast_possible_truncation)] let k = b as i32; a.powi(k) } else { a.powf(b) } }",
                 "bg_newton" => NEWTON_HELPER,
+                "bg_newton_vec" => {
+                    // long: not inlined
+                    o.push_str(ALLOW);
+                    o.push('\n');
+                    o.push_str(NEWTON_VEC_HELPER);
+                    continue;
+                }
                 "bg_table_segment" => "fn bg_table_segment(xs: &[f64], x: f64) -> Option<usize> { \
                     let n = xs.len(); \
                     if n < 2 || x <= xs[0] || x >= xs[n - 1] { return None; } \
@@ -1167,7 +1196,7 @@ impl<'a> Emitter<'a> {
     /// Statements computing `roots` (with the Newton blocks they need).
     fn body(&mut self, roots: &[ExprId], fail: Fail, params_only: bool) -> Body {
         let sys = self.sys;
-        let nb = sys.newton.len();
+        let nb = self.slots.len();
         // Newton blocks needed, closed under their own dependencies.
         let mut needed = vec![false; nb];
         if !params_only {
@@ -1182,8 +1211,10 @@ impl<'a> Emitter<'a> {
                 if !needed[j] {
                     continue;
                 }
-                let b = &sys.newton[j];
-                for s in sys.arena.symbols(&[b.guess, b.residual, b.dresidual]) {
+                let (guesses, iter_roots) = self.slot_roots(j);
+                let mut all = guesses;
+                all.extend(iter_roots);
+                for s in sys.arena.symbols(&all) {
                     if let Sym::Unknown(k) = s {
                         if let Some(&i) = self.block_pos.get(&k) {
                             if i < j {
@@ -1213,10 +1244,10 @@ impl<'a> Emitter<'a> {
                 continue;
             }
             let lvl = j as u32 + 1;
-            let b = &sys.newton[j];
+            let (_, iter_roots) = self.slot_roots(j);
             let mut local: Vec<ExprId> = Vec::new();
             let mut stack = Vec::new();
-            for r in [b.residual, b.dresidual] {
+            for r in iter_roots {
                 if self.is_leaf(r) {
                     continue;
                 }
@@ -1260,8 +1291,8 @@ impl<'a> Emitter<'a> {
 
         // Main flow.
         let mut main_roots: Vec<ExprId> = roots.to_vec();
-        for (b, _) in sys.newton.iter().zip(&needed).filter(|(_, &n)| n) {
-            main_roots.push(b.guess);
+        for j in (0..nb).filter(|&j| needed[j]) {
+            main_roots.extend(self.slot_roots(j).0);
         }
         let mut ext_sorted: Vec<ExprId> = external.iter().copied().collect();
         ext_sorted.sort();
@@ -1321,7 +1352,11 @@ impl<'a> Emitter<'a> {
             }
             let j = lvl as usize;
             if j < nb && needed[j] {
-                stmts.push_str(&f.newton(j));
+                let code = match f.em.slots[j] {
+                    BlockRef::Scalar(i) => f.newton(j, i),
+                    BlockRef::Coupled(c) => f.coupled(j, c),
+                };
+                stmts.push_str(&code);
             }
         }
         let roots: Vec<String> = roots.iter().map(|&r| f.expr(r, Scope::Main).0).collect();
@@ -1332,6 +1367,22 @@ impl<'a> Emitter<'a> {
             params: f.params,
             cached: f.cached,
             time: f.time,
+        }
+    }
+
+    /// The guesses of Newton block `j` (in `slots`), and the roots of its
+    /// iteration (residual and derivative; residuals and ∂R/∂z).
+    fn slot_roots(&self, j: usize) -> (Vec<ExprId>, Vec<ExprId>) {
+        match self.slots[j] {
+            BlockRef::Scalar(i) => {
+                let b = &self.sys.newton[i];
+                (vec![b.guess], vec![b.residual, b.dresidual])
+            }
+            BlockRef::Coupled(c) => {
+                let b = &self.sys.coupled[c];
+                let iter = b.residuals.iter().chain(&b.jacobian).copied().collect();
+                (b.guesses.clone(), iter)
+            }
         }
     }
 
@@ -1635,9 +1686,9 @@ impl Func<'_, '_> {
         }
     }
 
-    /// The Newton iteration of block `j`, as in `eval::Compiled`.
-    fn newton(&mut self, j: usize) -> String {
-        let b = self.em.sys.newton[j].clone();
+    /// The Newton iteration of block `j` (`sys.newton[i]`), as in `eval::Compiled`.
+    fn newton(&mut self, j: usize, i: usize) -> String {
+        let b = self.em.sys.newton[i].clone();
         let k = b.unknown;
         let lvl = j as u32 + 1;
         // the residual closure: local lets (children first), then (R, R')
@@ -1671,5 +1722,70 @@ impl Func<'_, '_> {
         format!(
             "let z{k} = match bg_newton({guess}, |z{k}: f64| {{ {body} ({r}, {dr}) }}) {{ Ok(z) => z, {pat} => {fail}, }};\n"
         )
+    }
+}
+
+impl Func<'_, '_> {
+    /// The Newton iteration of the coupled block `j` (`sys.coupled[c]`), by
+    /// `bg_newton_vec`, as in `eval::Compiled`.
+    fn coupled(&mut self, j: usize, c: usize) -> String {
+        let b = self.em.sys.coupled[c].clone();
+        let m = b.unknowns.len();
+        let lvl = j as u32 + 1;
+        let local = self.loop_bound[j].0.clone();
+        let mut body = String::new();
+        for (i, &u) in b.unknowns.iter().enumerate() {
+            let _ = writeln!(body, "let z{u}: f64 = zv[{i}];");
+        }
+        for n in local {
+            debug_assert_eq!(self.em.level[n.idx()], lvl);
+            let e = self.inline(n, Scope::Loop(j)).0;
+            let _ = writeln!(body, "let v{}: f64 = {e};", n.0);
+        }
+        for (i, &r) in b.residuals.iter().enumerate() {
+            let e = self.expr(r, Scope::Loop(j)).0;
+            let _ = writeln!(body, "rv[{i}] = {e};");
+        }
+        for (i, &d) in b.jacobian.iter().enumerate() {
+            let e = self.expr(d, Scope::Loop(j)).0;
+            let _ = writeln!(body, "jv[{i}] = {e};");
+        }
+        let guesses: Vec<String> = b
+            .guesses
+            .iter()
+            .map(|&g| self.expr(g, Scope::Main).0)
+            .collect();
+        let names = fmt_lit_body(&b.names.join(", "));
+        self.em.helpers.insert("bg_newton_vec");
+        let zb = format!("zb{}", b.unknowns[0]);
+        let fail = match self.fail {
+            Fail::Err => {
+                self.time = true;
+                format!(
+                    "return Err({}::RhsError::Recoverable(format!(\"Newton iteration for the coupled loop ({names}) did not converge at t = {{t}}: ‖R‖ = {{norm:e}} at z = [{{}}]\", {zb}.iter().map(|v| format!(\"{{v:e}}\")).collect::<Vec<_>>().join(\", \"))))",
+                    self.em.rt
+                )
+            }
+            Fail::None => "return None".to_string(),
+        };
+        let pat = if self.fail == Fail::Err {
+            "Err(norm)"
+        } else {
+            "Err(_)"
+        };
+        let mut out = format!(
+            "let mut {zb}: [f64; {m}] = [{}];\n\
+             let mut wb{}: [f64; {}] = [0.0; {}];\n\
+             match bg_newton_vec(&mut {zb}, &mut wb{}, |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {{ {body} }}) {{ Ok(()) => {{}} {pat} => {fail}, }}\n",
+            guesses.join(", "),
+            b.unknowns[0],
+            2 * m * m + 4 * m,
+            2 * m * m + 4 * m,
+            b.unknowns[0],
+        );
+        for (i, &u) in b.unknowns.iter().enumerate() {
+            let _ = writeln!(out, "let z{u}: f64 = {zb}[{i}];");
+        }
+        out
     }
 }

@@ -3,9 +3,10 @@
 //! All expressions live in one [`Arena`]; symbols are states
 //! (`Sym::State(i)` ↔ `states[i]`), base parameters (`Sym::Param(i)` ↔
 //! `params[i]`, derived parameters are inlined), time, and the unknowns of
-//! the [`NewtonBlock`]s (solved in order at each evaluation, each depending
-//! only on earlier ones). Everything else is explicit: derivative causality
-//! and linear algebraic loops have been eliminated symbolically.
+//! the [`NewtonBlock`]s and [`CoupledBlock`]s (solved in the order of
+//! [`EquationSystem::blocks`] at each evaluation, each depending only on
+//! earlier ones). Everything else is explicit: derivative causality and
+//! linear algebraic loops have been eliminated symbolically.
 
 use crate::expr::{Arena, ExprId};
 use bg_lang::ir::{NodeId, SignalId, Span};
@@ -61,6 +62,54 @@ pub struct NewtonBlock {
     pub span: Span,
 }
 
+/// Unknowns that depend on each other (a strongly connected component of
+/// the graph "residual k reads unknown j"), solved together at each
+/// evaluation by Newton's method with a dense LU of ∂R/∂z.
+#[derive(Clone, Debug)]
+pub struct CoupledBlock {
+    /// The unknowns' symbol indices (`Sym::Unknown`), m ≥ 2 of them.
+    pub unknowns: Vec<u32>,
+    /// Residuals R_i(z) = 0, one per unknown (depending on states, params,
+    /// time, unknowns of earlier blocks and these unknowns).
+    pub residuals: Vec<ExprId>,
+    /// ∂R_i/∂z_j, row-major m × m.
+    pub jacobian: Vec<ExprId>,
+    /// Starting guesses (expressions not depending on these unknowns).
+    pub guesses: Vec<ExprId>,
+    /// What each unknown is, e.g. `effort of bond rig.n1 -> rig.j1`.
+    pub names: Vec<String>,
+    pub spans: Vec<Span>,
+    /// Solved after the scalar blocks `newton[..before]` and before
+    /// `newton[before..]` (and after the coupled blocks listed before it).
+    pub before: usize,
+}
+
+/// One entry of the solution order of the algebraic loops.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BlockRef {
+    /// `newton[i]`.
+    Scalar(usize),
+    /// `coupled[i]`.
+    Coupled(usize),
+}
+
+/// The solution order of `scalar` scalar blocks and coupled blocks solved
+/// before the scalar blocks `before[c]` (non-decreasing).
+pub fn block_order(scalar: usize, before: &[usize]) -> Vec<BlockRef> {
+    let mut out = Vec::with_capacity(scalar + before.len());
+    let mut c = 0;
+    for i in 0..=scalar {
+        while c < before.len() && before[c] <= i {
+            out.push(BlockRef::Coupled(c));
+            c += 1;
+        }
+        if i < scalar {
+            out.push(BlockRef::Scalar(i));
+        }
+    }
+    out
+}
+
 /// A named intermediate quantity, for readable printing.
 #[derive(Clone, Debug)]
 pub struct Named {
@@ -104,6 +153,8 @@ pub struct EquationSystem {
     pub states: Vec<StateInfo>,
     pub params: Vec<ParamInfo>,
     pub newton: Vec<NewtonBlock>,
+    /// Coupled algebraic loops (their place in the order: `before`).
+    pub coupled: Vec<CoupledBlock>,
     /// dx_i/dt, one per state.
     pub derivs: Vec<ExprId>,
     /// Declared outputs (results columns).
@@ -113,7 +164,7 @@ pub struct EquationSystem {
     /// Analytic Jacobian, sparse: (row, col, ∂f_row/∂x_col); `None` if not
     /// available (then the runtime uses finite differences).
     pub jacobian: Option<Vec<(usize, usize, ExprId)>>,
-    /// ∂f_i/∂t, one per state.
+    /// ∂f_i/∂t, one per state (empty when `jacobian` is `None`).
     pub dfdt: Vec<ExprId>,
     pub energy: Option<EnergyExprs>,
     /// Times (expressions over parameters) at which inputs jump or kink.
@@ -133,5 +184,22 @@ impl EquationSystem {
     }
     pub fn output_names(&self) -> Vec<String> {
         self.outputs.iter().map(|s| s.name.clone()).collect()
+    }
+    /// The blocks in the order they are solved: the scalar blocks in order,
+    /// each coupled block before the scalar block `before`.
+    pub fn blocks(&self) -> Vec<BlockRef> {
+        let before: Vec<usize> = self.coupled.iter().map(|c| c.before).collect();
+        block_order(self.newton.len(), &before)
+    }
+    /// Every Newton unknown (`Sym::Unknown` index) in the order solved.
+    pub fn unknown_order(&self) -> Vec<u32> {
+        let mut out = Vec::new();
+        for b in self.blocks() {
+            match b {
+                BlockRef::Scalar(i) => out.push(self.newton[i].unknown),
+                BlockRef::Coupled(i) => out.extend(&self.coupled[i].unknowns),
+            }
+        }
+        out
     }
 }

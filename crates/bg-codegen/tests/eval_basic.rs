@@ -46,6 +46,7 @@ fn system(
         states,
         params,
         newton: vec![],
+        coupled: vec![],
         derivs,
         outputs: vec![],
         named: vec![],

@@ -45,6 +45,7 @@ fn system(
         states,
         params,
         newton: vec![],
+        coupled: vec![],
         derivs,
         outputs: vec![],
         named: vec![],

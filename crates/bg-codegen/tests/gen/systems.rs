@@ -41,6 +41,7 @@ fn empty(name: &str, arena: Arena) -> EquationSystem {
         states: vec![],
         params: vec![],
         newton: vec![],
+        coupled: vec![],
         derivs: vec![],
         outputs: vec![],
         named: vec![],
