@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 fn runnable_models() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut out = Vec::new();
-    for dir in ["models/scenarios", "models/characteristics"] {
+    // tests/models: models that exercise the compiler rather than the paper
+    for dir in ["models/scenarios", "models/characteristics", "tests/models"] {
         let mut v: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
             .unwrap()
             .map(|e| e.unwrap().path())

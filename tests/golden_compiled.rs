@@ -197,3 +197,28 @@ fn pendulum_free_golden_rust_agrees_with_direct_evaluation() {
     let g = pendulum_free::Model::new(pendulum_free::Params::default());
     agree(&g, &direct("models/characteristics/pendulum_free.bg"), 0.2);
 }
+
+mod valve_load {
+    include!("golden/valve_load.rs");
+}
+
+/// A coupled algebraic loop (the bridge's two port pressures): the generated
+/// `bg_newton_vec` and the evaluator's iterate alike, and so do the
+/// sensitivities of the analytic Jacobian through the block.
+#[test]
+fn valve_load_golden_rust_agrees_with_direct_evaluation() {
+    let g = valve_load::Model::new(valve_load::Params::default());
+    agree(&g, &direct("models/characteristics/valve_load.bg"), 0.02);
+}
+
+mod coupled_network {
+    include!("golden/coupled_network.rs");
+}
+
+/// Loops solved in the order scalar, coupled, scalar: the generated code
+/// nests the blocks as the evaluator orders them.
+#[test]
+fn coupled_network_golden_rust_agrees_with_direct_evaluation() {
+    let g = coupled_network::Model::new(coupled_network::Params::default());
+    agree(&g, &direct("tests/models/coupled_network.bg"), 1.0);
+}
