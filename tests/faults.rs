@@ -275,3 +275,44 @@ fn cancel_flag_raised_during_the_run_keeps_the_trajectory() {
     assert!(r.traj.states.iter().flatten().all(|v| v.is_finite()));
     assert!(m.n_states() > 0);
 }
+
+#[test]
+fn newton_failure_in_a_coupled_algebraic_loop() {
+    // the pump's flow Q0 - a t feeds node a, which drains through r4 and,
+    // through r2 (f = e + e^3), node b, which drains through r3; r3 and r4
+    // have f = h(e) = e^2 + 0.1 e + 1, so the two node efforts are one
+    // coupled block. The balances have a solution only while Q0 - a t is
+    // above min over e_b of h(e_a) + h(e_b), with e_a = e_b + g^-1(h(e_b)),
+    // g(x) = x + x^3: the fold, found here by a ternary search.
+    let h = |e: f64| e * e + 1.0 + 0.1 * e;
+    let g_inv = |y: f64| {
+        let (mut lo, mut hi) = (-10.0, 10.0);
+        for _ in 0..200 {
+            let m = 0.5 * (lo + hi);
+            if m + m * m * m < y {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let q = |b: f64| h(b + g_inv(h(b))) + h(b);
+    let (mut lo, mut hi) = (-1.0, 1.0);
+    for _ in 0..200 {
+        let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+        if q(m1) < q(m2) {
+            hi = m2;
+        } else {
+            lo = m1;
+        }
+    }
+    let t_fold = 4.0 - q(0.5 * (lo + hi));
+    let err = assert_fault(
+        "coupled_newton",
+        "param Q0 = 4\nparam a = 1 [1/s]\nMSf pump = Q0 - a * t\n0 na, nb\n1 j2\nR r2 { f = e + e^3 }\nR r3 { f = e^2 + 1 + 0.1 * e }\nR r4 { f = e^2 + 1 + 0.1 * e }\npump -> na\nna -> j2 -> nb\nj2 -> r2\nna -> r4\nnb -> r3\nstate x = 0\nder(x) = e(na)\noutput p_a = e(na)\nsim { t_end = 4, dt_out = 0.01 }\n",
+        t_fold,
+        &["Newton", "coupled loop", "`r3`", "`r4`", "‖R‖ = ", "at z = ["],
+    );
+    assert!(err.contains("did not converge"), "{err}");
+}

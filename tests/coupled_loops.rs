@@ -1,0 +1,375 @@
+//! Coupled nonlinear algebraic loops (several unknowns solved together by
+//! Newton's method with a dense LU): the expected values are derived by hand
+//! from the circuit laws, never taken from bgc's output.
+
+use std::path::Path;
+
+use bg_runtime::{Method, Model, OutputTimes, SolverOptions};
+
+fn system_of(model: bg_lang::ir::FlatModel) -> bg_codegen::EquationSystem {
+    let causal = bg_causality::assign(&model)
+        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
+    bg_codegen::derive(&model, &causal)
+        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)))
+}
+
+fn system_file(path: &str) -> bg_codegen::EquationSystem {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (model, _) = bg_lang::load_file(&root.join(path))
+        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
+    system_of(model)
+}
+
+fn system_str(text: &str) -> bg_codegen::EquationSystem {
+    let (model, _) = bg_lang::load_str("net.bg", text, None)
+        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
+    system_of(model)
+}
+
+/// A two-node resistor network: source E0 through r1 into node a, r2 from
+/// a to b, r4 from a to ground, r3 from b to ground. With every conductance
+/// law written `f = c g(e)` and the node efforts not imposed by anything,
+/// the two node efforts are the unknowns of one algebraic loop.
+fn network(law: &str, c1: &str) -> String {
+    format!(
+        "param E0 = 5
+param c1 = {c1}
+param c = 1
+Se src = E0
+0 na, nb
+1 j1, j2
+R r1 {{ f = c1 * {law} }}
+R r2 {{ f = c * {law} }}
+R r3 {{ f = c * {law} }}
+R r4 {{ f = c * {law} }}
+src -> j1 -> na
+j1 -> r1
+na -> j2 -> nb
+j2 -> r2
+na -> r4
+nb -> r3
+output e_a = e(na)
+output e_b = e(nb)
+output f_1 = f(r1)
+"
+    )
+}
+
+fn outputs(sys: &bg_codegen::EquationSystem) -> Vec<f64> {
+    let m = bg_codegen::eval::compile(sys);
+    let mut out = vec![0.0; sys.outputs.len()];
+    m.outputs(0.0, &[], &mut out).unwrap();
+    out
+}
+
+/// The linear network (all conductances 1, E0 = 5): node equations
+/// (5 − a) = (a − b) + a and (a − b) = b give b = a / 2, 5 − a = 1.5 a, so
+/// a = 2, b = 1, and the source current is 3. Linear loops are eliminated
+/// symbolically (no Newton block at all).
+#[test]
+fn linear_two_node_network_has_the_closed_form_solution() {
+    let sys = system_str(&network("e", "1"));
+    assert!(sys.newton.is_empty() && sys.coupled.is_empty());
+    let out = outputs(&sys);
+    for (got, want) in out.iter().zip([2.0, 1.0, 3.0]) {
+        assert!((got - want).abs() <= 1e-12 * want, "{out:?}");
+    }
+}
+
+/// The same network with nonlinear conductances g(e) = e + e³, which make
+/// the two node efforts one coupled block. The solution a = 2, b = 1 is
+/// manufactured: node b needs c2 g(1) = c3 g(1) (c2 = c3 = 1), node a needs
+/// c1 g(5 − 2) = c2 g(1) + c4 g(2), i.e. 30 c1 = 2 + 10, so c1 = 0.4; the
+/// source current is c1 g(3) = 12. The laws are strictly increasing, so the
+/// solution is unique.
+#[test]
+fn nonlinear_two_node_network_is_one_coupled_block() {
+    let sys = system_str(&network("(e + e^3)", "0.4"));
+    assert!(sys.newton.is_empty(), "{} scalar blocks", sys.newton.len());
+    assert_eq!(sys.coupled.len(), 1);
+    assert_eq!(sys.coupled[0].unknowns.len(), 2);
+    assert_eq!(sys.coupled[0].jacobian.len(), 4);
+    let out = outputs(&sys);
+    for (got, want) in out.iter().zip([2.0, 1.0, 12.0]) {
+        assert!((got - want).abs() <= 1e-12 * want, "{out:?}");
+    }
+    // the report names the block and its residuals
+    let text = bg_codegen::print::equations_text(&sys);
+    assert!(
+        text.contains("z0..z1 (coupled, 2 unknowns solved together"),
+        "{text}"
+    );
+    assert!(text.contains("solve for z0, z1 together:"), "{text}");
+}
+
+/// A singular coupled block (the cubic laws have zero slope at the guess
+/// z = 0, so ∂R/∂z is singular there) fails with a recoverable error that
+/// names the loop and gives ‖R‖ and z.
+#[test]
+fn a_singular_coupled_block_fails_recoverably() {
+    let sys = system_str(&network("e^3", "0.4"));
+    assert_eq!(sys.coupled.len(), 1);
+    let m = bg_codegen::eval::compile(&sys);
+    let mut out = vec![0.0; 3];
+    let err = m.outputs(0.0, &[], &mut out).unwrap_err();
+    let msg = format!("{err:?}");
+    assert!(msg.contains("Recoverable"), "{msg}");
+    assert!(msg.contains("coupled loop"), "{msg}");
+    assert!(msg.contains("‖R‖ = "), "{msg}");
+    assert!(msg.contains("at z = [0e0, 0e0]"), "{msg}");
+}
+
+// ------------------------------------------------- the valve under load
+
+struct Valve {
+    p_s: f64,
+    p_t: f64,
+    w: f64,
+    p_tr: f64,
+    w_l: f64,
+    x_l: f64,
+    r_leak: f64,
+    x_cmd: f64,
+}
+
+/// The values of models/characteristics/valve_load.bg and servo_valve.bg.
+const VALVE: Valve = Valve {
+    p_s: 21e6,
+    p_t: 0.0,
+    w: 0.02,
+    p_tr: 1e5,
+    w_l: 0.02,
+    x_l: 0.25e-3,
+    r_leak: 1e14,
+    x_cmd: 0.25e-3,
+};
+
+impl Valve {
+    /// C_d sqrt(2 / rho), with C_d = 0.61 and rho = 850 kg/m^3.
+    fn k(&self) -> f64 {
+        0.61 * (2.0f64 / 850.0).sqrt()
+    }
+    /// The regularised orifice law of servo_valve.bg: flow through area a.
+    fn q(&self, dp: f64, a: f64) -> f64 {
+        self.k() * a * dp / (dp * dp + self.p_tr * self.p_tr).powf(0.25)
+    }
+    /// Flow balances at A and B (into the node positive) for a spool at
+    /// xv > 0 (lands P-A and B-T open, A-T and P-B closed), with the load
+    /// orifice from A to B and the four leakage resistances.
+    fn balances(&self, xv: f64, p_a: f64, p_b: f64) -> (f64, f64) {
+        let a_open = self.w * xv;
+        let q_l = self.q(p_a - p_b, self.w_l * self.x_l);
+        let leak = |dp: f64| dp / self.r_leak;
+        let at_a =
+            self.q(self.p_s - p_a, a_open) + leak(self.p_s - p_a) - leak(p_a - self.p_t) - q_l;
+        let at_b =
+            q_l + leak(self.p_s - p_b) - self.q(p_b - self.p_t, a_open) - leak(p_b - self.p_t);
+        (at_a, at_b)
+    }
+    /// The load pressure p_L = p_A − p_B at spool position xv. The bridge is
+    /// symmetric under A ↔ B, p ↦ p_s − p (the same law on P-A and B-T,
+    /// equal leakages; p_t = 0), so p_A + p_B = p_s, and then the
+    /// balance at A reads q(p_s − p_A) − p_L / R_leak = q_L(p_L) with
+    /// p_s − p_A = (p_s − p_L) / 2: one equation, decreasing in p_L on
+    /// [0, p_s], solved by bisection.
+    fn load_pressure(&self, xv: f64) -> f64 {
+        let f = |pl: f64| {
+            self.q((self.p_s - pl) / 2.0, self.w * xv)
+                - pl / self.r_leak
+                - self.q(pl, self.w_l * self.x_l)
+        };
+        let (mut lo, mut hi) = (0.0, self.p_s);
+        assert!(f(lo) > 0.0 && f(hi) < 0.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+}
+
+fn valve_model() -> bg_codegen::eval::Compiled {
+    bg_codegen::eval::compile(&system_file("models/characteristics/valve_load.bg"))
+}
+
+/// After the spool step has settled, the port pressures solve the
+/// hand-derived bridge equations; with equal open lands and load orifice,
+/// and neglecting leakage and the regularisation, the turbulent law
+/// K sqrt((p_s − p_L)/2) = K sqrt(p_L) gives p_L = p_s / 3.
+#[test]
+fn valve_under_load_settles_at_the_bridge_solution() {
+    let sys = system_file("models/characteristics/valve_load.bg");
+    assert_eq!(
+        sys.coupled.len(),
+        1,
+        "the port pressures are one coupled block"
+    );
+    assert_eq!(sys.coupled[0].unknowns.len(), 2);
+    assert!(sys.jacobian.is_some());
+    let model = valve_model();
+    let opts = SolverOptions::new(Method::Rodas, 0.0, 0.02)
+        .tol(1e-10, 1e-9)
+        .output(OutputTimes::Every(1e-3));
+    let r = bg_runtime::simulate(&model, &opts);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let names = model.output_names();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let last = r.traj.outputs.last().unwrap();
+    let (xv, p_a, p_b, p_l, q_l, pl_m) = (
+        last[col("xv")],
+        last[col("p_A")],
+        last[col("p_B")],
+        last[col("p_L")],
+        last[col("Q_L")],
+        last[col("pL_m")],
+    );
+    let v = &VALVE;
+    // the spool has settled to within exp(-9.5) of its command
+    assert!((xv - v.x_cmd).abs() < 1e-4 * v.x_cmd, "xv = {xv}");
+    // both node balances hold at the computed pressures (flows ~ 4e-4 m^3/s)
+    let (at_a, at_b) = v.balances(xv, p_a, p_b);
+    assert!(
+        at_a.abs() < 1e-14 && at_b.abs() < 1e-14,
+        "{at_a:e} {at_b:e}"
+    );
+    // symmetry of the bridge
+    assert!(
+        (p_a + p_b - v.p_s).abs() < 1e-3,
+        "p_A + p_B = {}",
+        p_a + p_b
+    );
+    // the load pressure and flow from the reduced equation
+    let want = v.load_pressure(xv);
+    assert!((p_l - want).abs() < 1e-9 * want, "p_L = {p_l}, hand {want}");
+    let q_want = v.q(want, v.w_l * v.x_l);
+    assert!(
+        (q_l - q_want).abs() < 1e-9 * q_want,
+        "Q_L = {q_l}, hand {q_want}"
+    );
+    // the closed form of the ideal bridge
+    assert!(
+        (p_l - v.p_s / 3.0).abs() < 1e-3 * v.p_s / 3.0,
+        "p_L = {p_l}"
+    );
+    // the transducer has caught up within its lag
+    assert!((pl_m - p_l).abs() < 1e-3 * p_l, "pL_m = {pl_m}");
+}
+
+/// While the spool moves, the analytic Jacobian (implicit differentiation
+/// through the coupled block: ∂R/∂z · dz/dx = −∂R/∂x) matches central
+/// differences of the right side.
+#[test]
+fn valve_under_load_jacobian_matches_finite_differences() {
+    let model = valve_model();
+    let n = model.n_states();
+    assert_eq!(n, 2);
+    for (t, y) in [
+        (2e-3, [0.8e-4, 1.0e6]),
+        (3e-3, [1.7e-4, 4.0e6]),
+        (5e-3, [0.05e-4, 2.0e6]),
+    ] {
+        let mut jac = vec![0.0; n * n];
+        assert!(model.jacobian(t, &y, &mut jac).unwrap());
+        for j in 0..n {
+            let h = 1e-6 * y[j].abs().max(1e-9);
+            let (mut yp, mut ym) = (y, y);
+            yp[j] += h;
+            ym[j] -= h;
+            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+            model.rhs(t, &yp, &mut fp).unwrap();
+            model.rhs(t, &ym, &mut fm).unwrap();
+            for i in 0..n {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let an = jac[i * n + j];
+                let scale = an.abs().max(fd.abs()).max(1e-12);
+                assert!(
+                    (an - fd).abs() <= 1e-5 * scale,
+                    "t = {t}, d f{i} / d x{j}: analytic {an:e}, differences {fd:e}"
+                );
+            }
+        }
+    }
+}
+
+/// The centred spool closes all four lands: the leakage alone decides the
+/// port pressures, p_A = p_B = p_s / 2 by symmetry (no load flow).
+#[test]
+fn valve_under_load_centred_spool_gives_half_supply() {
+    let model = valve_model();
+    let mut out = vec![0.0; model.output_names().len()];
+    model.outputs(0.0, &[0.0, 0.0], &mut out).unwrap();
+    let names = model.output_names();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    assert!((out[col("p_A")] - 10.5e6).abs() < 1e-6, "{out:?}");
+    assert!((out[col("p_B")] - 10.5e6).abs() < 1e-6, "{out:?}");
+    assert!(out[col("Q_L")].abs() < 1e-18, "{out:?}");
+}
+
+// ------------------------------------- scalar, coupled and scalar blocks
+
+/// tests/models/coupled_network.bg: at x = 0 the manufactured solution
+/// (see the model's comment) e(r7) = 5, e(na) = 2, e(nb) = 1, e(r6) = 1; at
+/// x = 1 the first flow is 131, so e(r7) solves e + e^3 = 131 (bisection
+/// here) and the rest follows from the network's balances, checked
+/// directly.
+#[test]
+fn blocks_are_solved_in_dependency_order() {
+    let sys = system_file("tests/models/coupled_network.bg");
+    use bg_codegen::system::BlockRef;
+    assert_eq!(
+        sys.blocks(),
+        vec![
+            BlockRef::Scalar(0),
+            BlockRef::Coupled(0),
+            BlockRef::Scalar(1)
+        ]
+    );
+    let model = bg_codegen::eval::compile(&sys);
+    let mut out = vec![0.0; 4];
+    model.outputs(0.0, &[0.0], &mut out).unwrap();
+    for (got, want) in out.iter().zip([5.0, 2.0, 1.0, 1.0]) {
+        assert!((got - want).abs() <= 1e-12 * want, "{out:?}");
+    }
+    model.outputs(0.0, &[1.0], &mut out).unwrap();
+    let g = |e: f64| e + e * e * e;
+    let (mut lo, mut hi) = (0.0, 10.0);
+    for _ in 0..200 {
+        let m = 0.5 * (lo + hi);
+        if g(m) < 131.0 {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    let e7 = 0.5 * (lo + hi);
+    let [o7, a, b, e6] = [out[0], out[1], out[2], out[3]];
+    assert!((o7 - e7).abs() < 1e-12 * e7, "{out:?}");
+    // node b: g(a - b) = g(b); node a: 0.4 g(e7 - a) = g(a - b) + g(a); r6: g(e6) = a
+    assert!((g(a - b) - g(b)).abs() < 1e-12, "{out:?}");
+    assert!((0.4 * g(e7 - a) - g(a - b) - g(a)).abs() < 1e-12, "{out:?}");
+    assert!((g(e6) - a).abs() < 1e-12, "{out:?}");
+}
+
+/// The Jacobian through the three blocks matches central differences.
+#[test]
+fn jacobian_through_scalar_and_coupled_blocks_matches_finite_differences() {
+    let model = bg_codegen::eval::compile(&system_file("tests/models/coupled_network.bg"));
+    for x in [0.0, 0.5, -3.0, 40.0] {
+        let mut jac = [0.0];
+        assert!(model.jacobian(0.0, &[x], &mut jac).unwrap());
+        let h = 1e-6 * x.abs().max(1.0);
+        let (mut fp, mut fm) = ([0.0], [0.0]);
+        model.rhs(0.0, &[x + h], &mut fp).unwrap();
+        model.rhs(0.0, &[x - h], &mut fm).unwrap();
+        let fd = (fp[0] - fm[0]) / (2.0 * h);
+        assert!(
+            (jac[0] - fd).abs() <= 1e-6 * fd.abs().max(1.0),
+            "x = {x}: analytic {}, differences {fd}",
+            jac[0]
+        );
+    }
+}
