@@ -373,3 +373,35 @@ fn jacobian_through_scalar_and_coupled_blocks_matches_finite_differences() {
         );
     }
 }
+
+// --------------------------------------- a block beyond the closed form
+
+/// tests/models/ladder4.bg: four coupled node efforts with the manufactured
+/// solution 4, 3, 2, 1 (see the model's comment). The block is larger than
+/// the closed-form sensitivities cover, so there is no analytic Jacobian
+/// (never a wrong one): `rodas` differentiates numerically, and the state
+/// x' = (e(n4) − x) / tau, x(0) = 0 follows x = 1 − exp(−t).
+#[test]
+fn a_block_of_four_has_no_analytic_jacobian_and_still_simulates() {
+    let sys = system_file("tests/models/ladder4.bg");
+    assert_eq!(sys.coupled.len(), 1);
+    assert_eq!(sys.coupled[0].unknowns.len(), 4);
+    assert!(sys.jacobian.is_none());
+    let model = bg_codegen::eval::compile(&sys);
+    let mut jac = [0.0];
+    assert!(!model.jacobian(0.0, &[0.0], &mut jac).unwrap());
+    let mut out = [0.0; 4];
+    model.outputs(0.0, &[0.0], &mut out).unwrap();
+    for (got, want) in out.iter().zip([4.0, 3.0, 2.0, 1.0]) {
+        assert!((got - want).abs() <= 1e-12 * want, "{out:?}");
+    }
+    let opts = SolverOptions::new(Method::Rodas, 0.0, 1.0)
+        .tol(1e-10, 1e-12)
+        .output(OutputTimes::Every(0.25));
+    let r = bg_runtime::simulate(&model, &opts);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    for (t, y) in r.traj.times.iter().zip(&r.traj.states) {
+        let want = 1.0 - (-t).exp();
+        assert!((y[0] - want).abs() < 1e-7, "x({t}) = {}, want {want}", y[0]);
+    }
+}

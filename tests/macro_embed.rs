@@ -69,3 +69,43 @@ fn file_model_matches_hand_written_equations() {
     assert_eq!(out[0], q);
     assert_eq!(msd_file::Model::OUTPUT_NAMES, &["x"]);
 }
+
+mod ladder4 {
+    bg_macros::bond_graph!("tests/models/ladder4.bg");
+}
+
+/// A coupled block of four unknowns in generated code: `bg_newton_vec`
+/// finds the manufactured node efforts 4, 3, 2, 1 (tests/models/ladder4.bg),
+/// and the model declares no analytic Jacobian.
+#[test]
+fn generated_coupled_block_of_four_solves_and_has_no_jacobian() {
+    const { assert!(!ladder4::Model::HAS_JACOBIAN) };
+    let model = ladder4::Model::default();
+    let mut out = [0.0; 4];
+    model.outputs(0.0, &[0.0], &mut out).unwrap();
+    for (got, want) in out.iter().zip([4.0, 3.0, 2.0, 1.0]) {
+        assert!((got - want).abs() <= 1e-12 * want, "{out:?}");
+    }
+    let mut jac = [0.0];
+    assert!(!model.jacobian(0.0, &[0.0], &mut jac).unwrap());
+    // the same iterates as the direct evaluator, bit for bit
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/models/ladder4.bg");
+    let (flat, _) = bg_lang::load_file(&path)
+        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
+    let causal = bg_causality::assign(&flat).unwrap();
+    let direct = bg_codegen::eval::compile(&bg_codegen::derive(&flat, &causal).unwrap());
+    for (t, x) in [(0.0, 0.0), (0.3, 0.25), (0.9, 0.6)] {
+        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+        model.outputs(t, &[x], &mut a).unwrap();
+        direct.outputs(t, &[x], &mut b).unwrap();
+        assert_eq!(
+            a.map(f64::to_bits),
+            b.map(f64::to_bits),
+            "outputs at t = {t}"
+        );
+        let (mut da, mut db) = ([0.0], [0.0]);
+        model.rhs(t, &[x], &mut da).unwrap();
+        direct.rhs(t, &[x], &mut db).unwrap();
+        assert_eq!(da[0].to_bits(), db[0].to_bits(), "rhs at t = {t}");
+    }
+}
