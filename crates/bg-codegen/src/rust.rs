@@ -1773,15 +1773,18 @@ impl Func<'_, '_> {
         } else {
             "Err(_)"
         };
+        let nw = 2 * m * m + 4 * m;
+        let u0 = b.unknowns[0];
+        // the scratch of a large block on the heap, as large dense Jacobians
+        let work = if nw > MAX_STACK_JACOBIAN {
+            format!("let mut wb{u0}: Vec<f64> = vec![0.0; {nw}];")
+        } else {
+            format!("let mut wb{u0}: [f64; {nw}] = [0.0; {nw}];")
+        };
         let mut out = format!(
-            "let mut {zb}: [f64; {m}] = [{}];\n\
-             let mut wb{}: [f64; {}] = [0.0; {}];\n\
-             match bg_newton_vec(&mut {zb}, &mut wb{}, |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {{ {body} }}) {{ Ok(()) => {{}} {pat} => {fail}, }}\n",
+            "let mut {zb}: [f64; {m}] = [{}];\n{work}\n\
+             match bg_newton_vec(&mut {zb}, &mut wb{u0}, |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {{ {body} }}) {{ Ok(()) => {{}} {pat} => {fail}, }}\n",
             guesses.join(", "),
-            b.unknowns[0],
-            2 * m * m + 4 * m,
-            2 * m * m + 4 * m,
-            b.unknowns[0],
         );
         for (i, &u) in b.unknowns.iter().enumerate() {
             let _ = writeln!(out, "let z{u}: f64 = {zb}[{i}];");
