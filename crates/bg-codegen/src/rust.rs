@@ -334,28 +334,43 @@ fn push_digits(s: &mut String, mut n: u64) {
             break;
         }
     }
-    s.extend(buf[k..].iter().map(|&b| b as char));
+    // ASCII digits: always valid UTF-8, copied in one go
+    s.push_str(std::str::from_utf8(&buf[k..]).unwrap_or_default());
 }
 
-/// `lhs[i] = r;` and a newline, in one allocation (one per output value).
-fn indexed_assign(lhs: &str, i: usize, r: &str) -> String {
-    let mut s = String::with_capacity(lhs.len() + r.len() + 26);
+/// `lhs[i] = r;` and a newline, appended to `s` (one per output value).
+fn push_indexed_assign(s: &mut String, lhs: &str, i: usize, r: &str) {
     s.push_str(lhs);
     s.push('[');
-    push_digits(&mut s, i as u64);
+    push_digits(s, i as u64);
     s.push_str("] = ");
     s.push_str(r);
     s.push_str(";\n");
-    s
 }
 
-/// `tag` followed by the decimal digits of `i` (`s12`, `c3`), without the
-/// formatting machinery (one per leaf printed).
-fn tagged(tag: char, i: u64) -> String {
-    let mut s = String::with_capacity(12);
+/// `tag` followed by the decimal digits of `i` (`s12`, `c3`), appended
+/// without the formatting machinery (one per leaf printed).
+fn push_tagged(s: &mut String, tag: char, i: u64) {
     s.push(tag);
-    push_digits(&mut s, i);
-    s
+    push_digits(s, i);
+}
+
+/// [`f64_lit`] appended to `s` (integral values without allocating).
+fn push_f64_lit(s: &mut String, v: f64) {
+    if v.fract() == 0.0 && v.abs() < 1e15 && !(v == 0.0 && v.is_sign_negative()) {
+        if v < 0.0 {
+            s.push('-');
+        }
+        push_digits(s, v.abs() as u64);
+        s.push_str(".0");
+    } else {
+        s.push_str(&f64_lit(v));
+    }
+}
+
+/// Whether [`f64_lit`] of `v` starts with a minus sign.
+fn lit_is_negative(v: f64) -> bool {
+    !v.is_nan() && v != f64::NEG_INFINITY && v.is_sign_negative()
 }
 
 /// Operator precedence of a printed expression.
@@ -393,36 +408,93 @@ struct Emitter<'a> {
     level: Vec<u32>,
     /// Unknown index → position of its Newton block.
     block_pos: FxHashMap<u32, usize>,
-    helpers: BTreeSet<&'static str>,
-    tables_used: BTreeSet<u32>,
     /// Field name per parameter index (base parameters only).
     fields: Vec<Option<String>>,
     /// Per node: whether no symbol is reachable from it.
     no_sym: Vec<bool>,
+    /// The literal of each constant node (constants are few: hash-consed,
+    /// one node per value; the shortest round-trip form costs about a
+    /// thousand instructions to find, once each here instead of once per
+    /// use).
+    lits: FxHashMap<ExprId, String>,
     /// Hoisted parameter-only nodes: node → slot of the model's cache
     /// (`NONE` if not hoisted), dense over the arena.
     cache: Vec<u32>,
     /// The hoisted nodes, by slot.
     cache_nodes: Vec<ExprId>,
-    /// Whether hoisted nodes are read from the cache (the per-evaluation
-    /// functions) or computed (everything run once per parameter set).
-    use_cache: bool,
+}
+
+/// Helpers and tables a function's code calls (emitted once, after the
+/// functions; each function collects its own, so that functions can be
+/// printed on different threads).
+#[derive(Default)]
+struct Used {
+    helpers: BTreeSet<&'static str>,
+    tables: BTreeSet<u32>,
+}
+
+impl Used {
+    fn merge(&mut self, other: Used) {
+        self.helpers.extend(other.helpers);
+        self.tables.extend(other.tables);
+    }
+}
+
+/// The code of the generated functions (`hoist` empty when nothing is
+/// hoisted).
+struct Functions {
+    hoist: String,
+    initial_state: String,
+    rhs: String,
+    jacobian: String,
+    outputs: String,
+    discontinuities: String,
+    energy: String,
 }
 
 /// The code of one function body.
 struct Body {
     stmts: String,
     roots: Vec<String>,
-    states: BTreeSet<u32>,
-    params: BTreeSet<u32>,
-    /// Cache slots read.
-    cached: BTreeSet<usize>,
+    /// States, parameters and cache slots read, ascending.
+    states: Vec<u32>,
+    params: Vec<u32>,
+    cached: Vec<u32>,
     time: bool,
+}
+
+/// A set of small indices: a flag per index (a leaf is printed for every
+/// use, and a tree set's insert cost more than the printing), read out in
+/// ascending order.
+#[derive(Default)]
+struct IndexSet(Vec<bool>);
+
+impl IndexSet {
+    fn with_len(n: usize) -> Self {
+        IndexSet(vec![false; n])
+    }
+    fn insert(&mut self, i: u32) {
+        let i = i as usize;
+        if i >= self.0.len() {
+            self.0.resize(i + 1, false);
+        }
+        self.0[i] = true;
+    }
+    fn ascending(&self) -> Vec<u32> {
+        (0..self.0.len() as u32)
+            .filter(|&i| self.0[i as usize])
+            .collect()
+    }
 }
 
 /// Per-function state while printing.
 struct Func<'e, 'a> {
-    em: &'e mut Emitter<'a>,
+    em: &'e Emitter<'a>,
+    /// Whether hoisted nodes are read from the cache (the per-evaluation
+    /// functions) or computed (everything run once per parameter set).
+    use_cache: bool,
+    /// Helpers and tables called.
+    used: Used,
     /// Parameter-only context (initial values): states, time and unknowns are 0.
     params_only: bool,
     fail: Fail,
@@ -430,10 +502,10 @@ struct Func<'e, 'a> {
     main_bound: Vec<bool>,
     /// Per Newton block: its bound local nodes, sorted, and as a set.
     loop_bound: Vec<(Vec<ExprId>, FxHashSet<ExprId>)>,
-    /// Single-use comparisons that are printed as `bool` conditions.
-    states: BTreeSet<u32>,
-    params: BTreeSet<u32>,
-    cached: BTreeSet<usize>,
+    /// States, parameters and cache slots read.
+    states: IndexSet,
+    params: IndexSet,
+    cached: IndexSet,
     time: bool,
 }
 
@@ -472,6 +544,14 @@ impl<'a> Emitter<'a> {
                 _ => k[..m].iter().all(|c| no_sym[c.idx()]),
             };
         }
+        let lits = nodes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &n)| match n {
+                Node::Const(b) => Some((ExprId(i as u32), f64_lit(f64::from_bits(b)))),
+                _ => None,
+            })
+            .collect();
         let mut used = HashSet::new();
         let fields = sys
             .params
@@ -495,13 +575,11 @@ impl<'a> Emitter<'a> {
             rt: opts.runtime.clone(),
             level,
             block_pos,
-            helpers: BTreeSet::new(),
-            tables_used: BTreeSet::new(),
             fields,
             no_sym,
+            lits,
             cache: vec![NONE; nodes.len()],
             cache_nodes: Vec::new(),
-            use_cache: false,
         }
     }
 
@@ -528,7 +606,7 @@ impl<'a> Emitter<'a> {
         let mut hoisted: Vec<ExprId> = Vec::new();
         let mut stack = roots;
         while let Some(id) = stack.pop() {
-            if self.is_leaf(id) || seen[id.idx()] {
+            if self.is_leaf(id, false) || seen[id.idx()] {
                 continue;
             }
             seen[id.idx()] = true;
@@ -552,16 +630,16 @@ impl<'a> Emitter<'a> {
         self.sys.arena.node(id)
     }
 
-    /// A leaf: a constant, a symbol, or (in the per-evaluation functions) a
-    /// hoisted node.
-    fn is_leaf(&self, id: ExprId) -> bool {
+    /// A leaf: a constant, a symbol, or (in the per-evaluation functions,
+    /// `use_cache`) a hoisted node.
+    fn is_leaf(&self, id: ExprId, use_cache: bool) -> bool {
         matches!(self.node(id), Node::Const(_) | Node::Sym(_))
-            || (self.use_cache && self.cache[id.idx()] != NONE)
+            || (use_cache && self.cache[id.idx()] != NONE)
     }
 
     /// The cache slot of a hoisted node, in the per-evaluation functions.
-    fn cached(&self, id: ExprId) -> Option<usize> {
-        if self.use_cache && self.cache[id.idx()] != NONE {
+    fn cached(&self, id: ExprId, use_cache: bool) -> Option<usize> {
+        if use_cache && self.cache[id.idx()] != NONE {
             Some(self.cache[id.idx()] as usize)
         } else {
             None
@@ -777,8 +855,9 @@ impl<'a> Emitter<'a> {
             sys.energy.as_ref().is_some_and(|e| e.complete),
             self.jacobian_pattern_const(),
         );
+        let (fns, used) = self.functions();
         if k > 0 {
-            o.push_str(&self.fn_hoist());
+            o.push_str(&fns.hoist);
         }
         o.push_str("}\n");
 
@@ -794,25 +873,64 @@ impl<'a> Emitter<'a> {
             "fn output_names(&self) -> Vec<String> { \
              Self::OUTPUT_NAMES.iter().map(|&s| String::from(s)).collect() }\n",
         );
-        // Per call, the hoisted nodes come from the cache; `initial_state`
-        // and `discontinuities` (once per run) compute them.
-        self.use_cache = false;
-        imp.push_str(&self.fn_initial_state());
-        self.use_cache = true;
-        imp.push_str(&self.fn_rhs());
-        imp.push_str(&self.fn_jacobian());
-        imp.push_str(&self.fn_outputs());
-        self.use_cache = false;
-        imp.push_str(&self.fn_discontinuities());
-        self.use_cache = true;
-        imp.push_str(&self.fn_energy());
-        self.use_cache = false;
+        for f in [
+            &fns.initial_state,
+            &fns.rhs,
+            &fns.jacobian,
+            &fns.outputs,
+            &fns.discontinuities,
+            &fns.energy,
+        ] {
+            imp.push_str(f);
+        }
         imp.push_str("}\n");
         o.push_str(&imp);
 
         // ---- helpers and tables (only those used)
-        o.push_str(&self.helpers_code());
+        o.push_str(&self.helpers_code(&used));
         o
+    }
+
+    /// The code of the generated functions, and the helpers and tables they
+    /// use. Each function is printed on its own (the emitter is only read).
+    fn functions(&self) -> (Functions, Used) {
+        // Per call, the hoisted nodes come from the cache; `hoist`,
+        // `initial_state` and `discontinuities` (once per parameter set or
+        // run) compute them.
+        let second = || {
+            let mut u = Used::default();
+            let jacobian = self.fn_jacobian(&mut u);
+            let energy = self.fn_energy(&mut u);
+            ((jacobian, energy), u)
+        };
+        let rest = || {
+            let mut u = Used::default();
+            let hoist = if self.cache_nodes.is_empty() {
+                String::new()
+            } else {
+                self.fn_hoist(&mut u)
+            };
+            let initial_state = self.fn_initial_state(&mut u);
+            let rhs = self.fn_rhs(&mut u);
+            let outputs = self.fn_outputs(&mut u);
+            let discontinuities = self.fn_discontinuities(&mut u);
+            ([hoist, initial_state, rhs, outputs, discontinuities], u)
+        };
+        let (((jacobian, energy), mut used), (rest, u)) = (second(), rest());
+        used.merge(u);
+        let [hoist, initial_state, rhs, outputs, discontinuities] = rest;
+        (
+            Functions {
+                hoist,
+                initial_state,
+                rhs,
+                jacobian,
+                outputs,
+                discontinuities,
+                energy,
+            },
+            used,
+        )
     }
 
     /// `let`s of the parameters `body` reads, from `src` (a `&Params`), and
@@ -820,7 +938,11 @@ impl<'a> Emitter<'a> {
     fn param_reads(&self, body: &Body, src: &str) -> String {
         let mut s = String::new();
         for &k in &body.cached {
-            let _ = writeln!(s, "let c{k} = self.c[{k}];");
+            s.push_str("let ");
+            push_tagged(&mut s, 'c', k as u64);
+            s.push_str(" = self.c[");
+            push_digits(&mut s, k as u64);
+            s.push_str("];\n");
         }
         for &i in &body.params {
             match &self.fields[i as usize] {
@@ -843,15 +965,19 @@ impl<'a> Emitter<'a> {
     fn state_reads(body: &Body) -> String {
         let mut s = String::new();
         for &i in &body.states {
-            let _ = writeln!(s, "let s{i} = y[{i}];");
+            s.push_str("let ");
+            push_tagged(&mut s, 's', u64::from(i));
+            s.push_str(" = y[");
+            push_digits(&mut s, u64::from(i));
+            s.push_str("];\n");
         }
         s
     }
 
-    fn fn_initial_state(&mut self) -> String {
+    fn fn_initial_state(&self, used: &mut Used) -> String {
         let n = self.sys.states.len();
         let roots: Vec<ExprId> = self.sys.states.iter().map(|s| s.init).collect();
-        let body = self.body(&roots, Fail::None, true);
+        let body = self.body(&roots, Fail::None, true, false, used);
         if n == 0 {
             return "fn initial_state(&self, _y: &mut [f64]) {}\n".into();
         }
@@ -863,7 +989,7 @@ impl<'a> Emitter<'a> {
             "let y: &mut [f64; {n}] = y.try_into().expect(\"initial_state: y must have n_states() entries\");"
         );
         for (i, r) in body.roots.iter().enumerate() {
-            let _ = writeln!(s, "y[{i}] = {r};");
+            push_indexed_assign(&mut s, "y", i, r);
         }
         s.push_str("}\n");
         s
@@ -871,17 +997,17 @@ impl<'a> Emitter<'a> {
 
     /// Shared shape of `rhs`, `outputs` and `jacobian`.
     fn fn_eval(
-        &mut self,
+        &self,
+        used: &mut Used,
         head: &str,
         out: &str,
         out_len: usize,
         roots: &[ExprId],
-        assign: &dyn Fn(usize, &str) -> String,
         ok: &str,
     ) -> String {
         let rt = self.rt.clone();
         let n = self.sys.states.len();
-        let body = self.body(roots, Fail::Err, false);
+        let body = self.body(roots, Fail::Err, false, true, used);
         let tn = if body.time { "t" } else { "_t" };
         let yn = if body.states.is_empty() { "_y" } else { "y" };
         let on = if out_len == 0 {
@@ -908,37 +1034,23 @@ impl<'a> Emitter<'a> {
         s.push_str(&self.param_reads(&body, "self.params"));
         s.push_str(&body.stmts);
         for (i, r) in body.roots.iter().enumerate() {
-            s.push_str(&assign(i, r));
+            push_indexed_assign(&mut s, out, i, r);
         }
         s
     }
 
-    fn fn_rhs(&mut self) -> String {
+    fn fn_rhs(&self, used: &mut Used) -> String {
         let n = self.sys.states.len();
-        let roots = self.sys.derivs.clone();
-        let mut s = self.fn_eval(
-            "rhs",
-            "dy",
-            n,
-            &roots,
-            &|i, r| indexed_assign("dy", i, r),
-            "()",
-        );
+        let roots = &self.sys.derivs;
+        let mut s = self.fn_eval(used, "rhs", "dy", n, roots, "()");
         s.push_str("Ok(())\n}\n");
         s
     }
 
-    fn fn_outputs(&mut self) -> String {
+    fn fn_outputs(&self, used: &mut Used) -> String {
         let m = self.sys.outputs.len();
         let roots: Vec<ExprId> = self.sys.outputs.iter().map(|o| o.expr).collect();
-        let mut s = self.fn_eval(
-            "outputs",
-            "out",
-            m,
-            &roots,
-            &|i, r| indexed_assign("out", i, r),
-            "()",
-        );
+        let mut s = self.fn_eval(used, "outputs", "out", m, &roots, "()");
         s.push_str("Ok(())\n}\n");
         s
     }
@@ -976,12 +1088,9 @@ impl<'a> Emitter<'a> {
     }
 
     /// `hoist`: the cache of parameter-only subexpressions from `params`.
-    fn fn_hoist(&mut self) -> String {
+    fn fn_hoist(&self, used: &mut Used) -> String {
         let k = self.cache_nodes.len();
-        let roots = self.cache_nodes.clone();
-        let saved = std::mem::replace(&mut self.use_cache, false);
-        let body = self.body(&roots, Fail::None, true);
-        self.use_cache = saved;
+        let body = self.body(&self.cache_nodes, Fail::None, true, false, used);
         let pn = if body.params.is_empty() {
             "_params"
         } else {
@@ -994,7 +1103,7 @@ impl<'a> Emitter<'a> {
         s.push_str(&self.param_reads(&body, "params"));
         s.push_str(&body.stmts);
         for (i, r) in body.roots.iter().enumerate() {
-            let _ = writeln!(s, "c[{i}] = {r};");
+            push_indexed_assign(&mut s, "c", i, r);
         }
         s.push_str("}\n");
         s
@@ -1002,7 +1111,7 @@ impl<'a> Emitter<'a> {
 
     /// `jacobian_pattern`, `jacobian_values` and the dense `jacobian` over
     /// them.
-    fn fn_jacobian(&mut self) -> String {
+    fn fn_jacobian(&self, used: &mut Used) -> String {
         let rt = self.rt.clone();
         let n = self.sys.states.len();
         let Some(entries) = self.jacobian_entries() else {
@@ -1016,14 +1125,7 @@ impl<'a> Emitter<'a> {
             "fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> { \
              Some(Self::JACOBIAN_PATTERN.iter().map(|&(i, j)| (i as usize, j as usize)).collect()) }\n",
         );
-        s.push_str(&self.fn_eval(
-            "jacobian_values",
-            "vals",
-            nnz,
-            &roots,
-            &|i, r| indexed_assign("vals", i, r),
-            "bool",
-        ));
+        s.push_str(&self.fn_eval(used, "jacobian_values", "vals", nnz, &roots, "bool"));
         s.push_str("Ok(true)\n}\n");
         let nn = n * n;
         let vals = if nnz > MAX_STACK_JACOBIAN {
@@ -1049,7 +1151,7 @@ impl<'a> Emitter<'a> {
         s
     }
 
-    fn fn_discontinuities(&mut self) -> String {
+    fn fn_discontinuities(&self, used: &mut Used) -> String {
         let sys = self.sys;
         let roots: Vec<ExprId> = sys
             .discontinuities
@@ -1060,7 +1162,7 @@ impl<'a> Emitter<'a> {
         if roots.is_empty() {
             return "fn discontinuities(&self) -> Vec<f64> { Vec::new() }\n".into();
         }
-        let body = self.body(&roots, Fail::None, true);
+        let body = self.body(&roots, Fail::None, true, false, used);
         let mut s = String::from("fn discontinuities(&self) -> Vec<f64> {\n");
         s.push_str(&self.param_reads(&body, "self.params"));
         s.push_str(&body.stmts);
@@ -1072,7 +1174,7 @@ impl<'a> Emitter<'a> {
         s
     }
 
-    fn fn_energy(&mut self) -> String {
+    fn fn_energy(&self, used: &mut Used) -> String {
         let rt = self.rt.clone();
         let n = self.sys.states.len();
         let Some(en) = self.sys.energy.clone() else {
@@ -1080,7 +1182,13 @@ impl<'a> Emitter<'a> {
                 "fn energy(&self, _t: f64, _y: &[f64]) -> Option<{rt}::Energy> {{ None }}\n"
             );
         };
-        let body = self.body(&[en.stored, en.supplied, en.dissipated], Fail::None, false);
+        let body = self.body(
+            &[en.stored, en.supplied, en.dissipated],
+            Fail::None,
+            false,
+            true,
+            used,
+        );
         let tn = if body.time { "t" } else { "_t" };
         let yn = if body.states.is_empty() { "_y" } else { "y" };
         let mut s =
@@ -1099,10 +1207,10 @@ impl<'a> Emitter<'a> {
         s
     }
 
-    fn helpers_code(&self) -> String {
+    fn helpers_code(&self, used: &Used) -> String {
         let mut o = String::new();
         let inl = format!("{ALLOW}\n#[inline(always)]\n");
-        for &h in &self.helpers {
+        for &h in &used.helpers {
             let code = match h {
                 "bg_sign" => "fn bg_sign(a: f64) -> f64 { if a > 0.0 { 1.0 } else if a < 0.0 { -1.0 } else { 0.0 } }",
                 "bg_not" => "fn bg_not(a: f64) -> f64 { if a == 0.0 { 1.0 } else { 0.0 } }",
@@ -1140,7 +1248,7 @@ impl<'a> Emitter<'a> {
             o.push_str(code);
             o.push('\n');
         }
-        for &t in &self.tables_used {
+        for &t in &used.tables {
             let Some(tab) = self.sys.arena.tables.get(t as usize) else {
                 continue;
             };
@@ -1164,8 +1272,16 @@ impl<'a> Emitter<'a> {
 
     // ------------------------------------------------------------ bodies
 
-    /// Statements computing `roots` (with the Newton blocks they need).
-    fn body(&mut self, roots: &[ExprId], fail: Fail, params_only: bool) -> Body {
+    /// Statements computing `roots` (with the Newton blocks they need); the
+    /// helpers and tables they call are added to `used`.
+    fn body(
+        &self,
+        roots: &[ExprId],
+        fail: Fail,
+        params_only: bool,
+        use_cache: bool,
+        used: &mut Used,
+    ) -> Body {
         let sys = self.sys;
         let nb = sys.newton.len();
         // Newton blocks needed, closed under their own dependencies.
@@ -1217,7 +1333,7 @@ impl<'a> Emitter<'a> {
             let mut local: Vec<ExprId> = Vec::new();
             let mut stack = Vec::new();
             for r in [b.residual, b.dresidual] {
-                if self.is_leaf(r) {
+                if self.is_leaf(r, use_cache) {
                     continue;
                 }
                 if self.level[r.idx()] == lvl {
@@ -1236,7 +1352,7 @@ impl<'a> Emitter<'a> {
                 local.push(n);
                 let (cr, m) = self.child_refs(n);
                 for &(c, m) in &cr[..m] {
-                    if self.is_leaf(c) {
+                    if self.is_leaf(c, use_cache) {
                         continue;
                     }
                     if self.level[c.idx()] == lvl {
@@ -1269,7 +1385,7 @@ impl<'a> Emitter<'a> {
         let mut main_nodes: Vec<ExprId> = Vec::new();
         let mut stack = Vec::new();
         for &r in &main_roots {
-            if self.is_leaf(r) {
+            if self.is_leaf(r, use_cache) {
                 continue;
             }
             uses[r.idx()] += 1;
@@ -1283,7 +1399,7 @@ impl<'a> Emitter<'a> {
             main_nodes.push(n);
             let (cr, m) = self.child_refs(n);
             for &(c, m) in &cr[..m] {
-                if !self.is_leaf(c) {
+                if !self.is_leaf(c, use_cache) {
                     uses[c.idx()] += m;
                     stack.push(c);
                 }
@@ -1299,13 +1415,15 @@ impl<'a> Emitter<'a> {
 
         let mut f = Func {
             em: self,
+            use_cache,
+            used: Used::default(),
             params_only,
             fail,
             main_bound,
             loop_bound,
-            states: BTreeSet::new(),
-            params: BTreeSet::new(),
-            cached: BTreeSet::new(),
+            states: IndexSet::with_len(sys.states.len()),
+            params: IndexSet::with_len(sys.params.len()),
+            cached: IndexSet::with_len(self.cache_nodes.len()),
             time: false,
         };
         let mut stmts = String::new();
@@ -1314,9 +1432,7 @@ impl<'a> Emitter<'a> {
         let mut k = 0;
         for lvl in 0..=nb as u32 {
             while k < order.len() && f.em.level[order[k].idx()] == lvl {
-                let n = order[k];
-                let e = f.inline(n, Scope::Main);
-                let _ = writeln!(stmts, "let v{}: f64 = {};", n.0, e.0);
+                f.let_to(&mut stmts, order[k], Scope::Main);
                 k += 1;
             }
             let j = lvl as usize;
@@ -1324,13 +1440,14 @@ impl<'a> Emitter<'a> {
                 stmts.push_str(&f.newton(j));
             }
         }
-        let roots: Vec<String> = roots.iter().map(|&r| f.expr(r, Scope::Main).0).collect();
+        let roots: Vec<String> = roots.iter().map(|&r| f.expr(r, Scope::Main)).collect();
+        used.merge(f.used);
         Body {
             stmts,
             roots,
-            states: f.states,
-            params: f.params,
-            cached: f.cached,
+            states: f.states.ascending(),
+            params: f.params.ascending(),
+            cached: f.cached.ascending(),
             time: f.time,
         }
     }
@@ -1374,41 +1491,80 @@ impl<'a> Emitter<'a> {
 }
 
 impl Func<'_, '_> {
-    fn leaf(&mut self, id: ExprId) -> (String, Prec) {
-        if let Some(k) = self.em.cached(id) {
-            self.cached.insert(k);
-            return (tagged('c', k as u64), Prec::Atom);
+    // Every node is written straight into the output buffer of its
+    // statement: the precedence of an operand is known from its node
+    // (`prec`) before it is printed, so nothing is printed into a `String`
+    // of its own and copied into its parent's (which, along the chains of
+    // up to `MAX_INLINE_DEPTH` inline nodes, copied each operand once per
+    // level).
+
+    /// The precedence of `id` as written by `expr_to` in `scope`.
+    fn prec(&self, id: ExprId, scope: Scope) -> Prec {
+        if self.em.is_leaf(id, self.use_cache) {
+            return self.leaf_prec(id);
+        }
+        if self.is_bound(id, scope) {
+            return Prec::Atom;
+        }
+        self.inline_prec(id)
+    }
+
+    /// The precedence of a leaf as written by `leaf_to`: a negative literal
+    /// is a unary minus.
+    fn leaf_prec(&self, id: ExprId) -> Prec {
+        if self.em.cached(id, self.use_cache).is_some() {
+            return Prec::Atom;
         }
         match self.em.node(id) {
-            Node::Const(b) => {
-                let v = f64::from_bits(b);
-                let s = f64_lit(v);
-                if s.starts_with('-') {
-                    (s, Prec::Unary)
-                } else {
-                    (s, Prec::Atom)
-                }
-            }
+            Node::Const(b) if lit_is_negative(f64::from_bits(b)) => Prec::Unary,
+            _ => Prec::Atom,
+        }
+    }
+
+    /// The precedence of a node's expression as written by `inline_to`.
+    fn inline_prec(&self, id: ExprId) -> Prec {
+        match self.em.node(id) {
+            Node::Const(_) | Node::Sym(_) => self.leaf_prec(id),
+            Node::F1(F1::Neg, _) => Prec::Unary,
+            Node::F2(F2::Add | F2::Sub, _, _) => Prec::Add,
+            Node::F2(F2::Mul | F2::Div, _, _) => Prec::Mul,
+            Node::F2(F2::Pow, _, b) => match self.em.sys.arena.as_const(b) {
+                Some(c) if c == 2.0 || c == 3.0 || c == -1.0 => Prec::Mul,
+                _ => Prec::Atom,
+            },
+            Node::Select(..) => Prec::If,
+            Node::F1(..) | Node::F2(..) | Node::Table(..) | Node::TableSlope(..) => Prec::Atom,
+        }
+    }
+
+    fn leaf_to(&mut self, out: &mut String, id: ExprId) {
+        if let Some(k) = self.em.cached(id, self.use_cache) {
+            self.cached.insert(k as u32);
+            push_tagged(out, 'c', k as u64);
+            return;
+        }
+        match self.em.node(id) {
+            Node::Const(_) => out.push_str(&self.em.lits[&id]),
             Node::Sym(s) if self.params_only && !matches!(s, Sym::Param(_)) => {
-                ("0.0".into(), Prec::Atom)
+                out.push_str("0.0");
             }
             Node::Sym(Sym::State(i)) => {
                 self.states.insert(i);
-                (tagged('s', u64::from(i)), Prec::Atom)
+                push_tagged(out, 's', u64::from(i));
             }
             Node::Sym(Sym::Param(i)) => {
                 self.params.insert(i);
-                (tagged('p', u64::from(i)), Prec::Atom)
+                push_tagged(out, 'p', u64::from(i));
             }
             Node::Sym(Sym::Time) => {
                 self.time = true;
-                ("t".into(), Prec::Atom)
+                out.push('t');
             }
             Node::Sym(Sym::Unknown(k)) => {
                 if self.em.block_pos.contains_key(&k) {
-                    (tagged('z', u64::from(k)), Prec::Atom)
+                    push_tagged(out, 'z', u64::from(k));
                 } else {
-                    ("f64::NAN".into(), Prec::Atom)
+                    out.push_str("f64::NAN");
                 }
             }
             _ => unreachable!("not a leaf"),
@@ -1425,214 +1581,235 @@ impl Func<'_, '_> {
     }
 
     /// A node as an operand: its name, a leaf, or its inline expression.
-    fn expr(&mut self, id: ExprId, scope: Scope) -> (String, Prec) {
-        if self.em.is_leaf(id) {
-            return self.leaf(id);
+    fn expr_to(&mut self, out: &mut String, id: ExprId, scope: Scope) {
+        if self.em.is_leaf(id, self.use_cache) {
+            self.leaf_to(out, id);
+        } else if self.is_bound(id, scope) {
+            push_tagged(out, 'v', u64::from(id.0));
+        } else {
+            self.inline_to(out, id, scope);
         }
-        if self.is_bound(id, scope) {
-            return (format!("v{}", id.0), Prec::Atom);
+    }
+
+    /// [`Func::expr_to`] into a new string.
+    fn expr(&mut self, id: ExprId, scope: Scope) -> String {
+        let mut s = String::new();
+        self.expr_to(&mut s, id, scope);
+        s
+    }
+
+    /// An operand, in parentheses when `paren(its precedence)`.
+    fn operand_to(
+        &mut self,
+        out: &mut String,
+        id: ExprId,
+        scope: Scope,
+        paren: impl Fn(Prec) -> bool,
+    ) {
+        if paren(self.prec(id, scope)) {
+            out.push('(');
+            self.expr_to(out, id, scope);
+            out.push(')');
+        } else {
+            self.expr_to(out, id, scope);
         }
-        self.inline(id, scope)
     }
 
     /// A method receiver.
-    fn recv(&mut self, id: ExprId, scope: Scope) -> String {
-        if self.em.cached(id).is_some() {
-            return self.leaf(id).0;
+    fn recv_to(&mut self, out: &mut String, id: ExprId, scope: Scope) {
+        if self.em.cached(id, self.use_cache).is_some() {
+            self.leaf_to(out, id);
+            return;
         }
         if let Node::Const(b) = self.em.node(id) {
             let v = f64::from_bits(b);
             if !v.is_finite() {
-                return f64_lit(v);
-            }
-            return if v < 0.0 || (v == 0.0 && v.is_sign_negative()) {
-                format!("(-{}_f64)", f64_lit(-v))
+                push_f64_lit(out, v);
+            } else if v < 0.0 || (v == 0.0 && v.is_sign_negative()) {
+                out.push_str("(-");
+                push_f64_lit(out, -v);
+                out.push_str("_f64)");
             } else {
-                format!("{}_f64", f64_lit(v))
-            };
+                push_f64_lit(out, v);
+                out.push_str("_f64");
+            }
+            return;
         }
-        let constant = self.em.no_sym[id.idx()];
-        let (s, p) = self.expr(id, scope);
-        if constant && !self.is_bound(id, scope) {
+        if self.em.no_sym[id.idx()] && !self.is_bound(id, scope) {
             // unfolded constant arithmetic (`1.0 / 0.0`): give it a type
-            format!("f64::from({s})")
-        } else if p == Prec::Atom {
-            s
+            out.push_str("f64::from(");
+            self.expr_to(out, id, scope);
+            out.push(')');
         } else {
-            format!("({s})")
+            self.operand_to(out, id, scope, |p| p != Prec::Atom);
         }
     }
 
-    fn bin(&mut self, op: &str, prec: Prec, a: ExprId, b: ExprId, scope: Scope) -> (String, Prec) {
-        let (sa, pa) = self.expr(a, scope);
-        let (sb, pb) = self.expr(b, scope);
-        (Self::bin_str(op, prec, sa, pa, sb, pb), prec)
+    /// `a op b`, operands parenthesised as needed.
+    fn bin_to(
+        &mut self,
+        out: &mut String,
+        op: &str,
+        prec: Prec,
+        a: ExprId,
+        b: ExprId,
+        scope: Scope,
+    ) {
+        self.operand_to(out, a, scope, |p| p < prec);
+        out.push(' ');
+        out.push_str(op);
+        out.push(' ');
+        self.operand_to(out, b, scope, |p| p <= prec);
     }
 
-    fn bin_str(op: &str, prec: Prec, sa: String, pa: Prec, sb: String, pb: Prec) -> String {
-        // one allocation: `l op r`, operands parenthesised as needed
-        let (pl, pr) = (pa < prec, pb <= prec);
-        let mut o = String::with_capacity(sa.len() + sb.len() + op.len() + 6);
-        if pl {
-            o.push('(');
+    /// Comma-separated operands.
+    fn args_to(&mut self, out: &mut String, args: &[ExprId], scope: Scope) {
+        for (i, &x) in args.iter().enumerate() {
+            if i > 0 {
+                out.push_str(", ");
+            }
+            self.expr_to(out, x, scope);
         }
-        o.push_str(&sa);
-        if pl {
-            o.push(')');
-        }
-        o.push(' ');
-        o.push_str(op);
-        o.push(' ');
-        if pr {
-            o.push('(');
-        }
-        o.push_str(&sb);
-        if pr {
-            o.push(')');
-        }
-        o
     }
 
-    fn call(&mut self, name: &'static str, args: &[ExprId], scope: Scope) -> (String, Prec) {
-        self.em.helpers.insert(name);
-        let a: Vec<String> = args.iter().map(|&x| self.expr(x, scope).0).collect();
-        (format!("{name}({})", a.join(", ")), Prec::Atom)
+    fn call_to(&mut self, out: &mut String, name: &'static str, args: &[ExprId], scope: Scope) {
+        self.used.helpers.insert(name);
+        out.push_str(name);
+        out.push('(');
+        self.args_to(out, args, scope);
+        out.push(')');
     }
 
-    fn method(&mut self, m: &str, a: ExprId, args: &[ExprId], scope: Scope) -> (String, Prec) {
-        let r = self.recv(a, scope);
-        let a: Vec<String> = args.iter().map(|&x| self.expr(x, scope).0).collect();
-        (format!("{r}.{m}({})", a.join(", ")), Prec::Atom)
+    fn method_to(&mut self, out: &mut String, m: &str, a: ExprId, args: &[ExprId], scope: Scope) {
+        self.recv_to(out, a, scope);
+        out.push('.');
+        out.push_str(m);
+        out.push('(');
+        self.args_to(out, args, scope);
+        out.push(')');
     }
 
     /// A condition `c != 0`, as a `bool` expression.
-    fn cond(&mut self, c: ExprId, scope: Scope) -> String {
-        if !self.em.is_leaf(c) && !self.is_bound(c, scope) && self.em.is_comparison(c) {
+    fn cond_to(&mut self, out: &mut String, c: ExprId, scope: Scope) {
+        let if_paren = |p| p == Prec::If;
+        if !self.em.is_leaf(c, self.use_cache)
+            && !self.is_bound(c, scope)
+            && self.em.is_comparison(c)
+        {
             if let Node::F2(f, a, b) = self.em.node(c) {
                 let op = match f {
-                    F2::Lt => "<",
-                    F2::Le => "<=",
-                    F2::Eq => "==",
-                    _ => "!=",
+                    F2::Lt => " < ",
+                    F2::Le => " <= ",
+                    F2::Eq => " == ",
+                    _ => " != ",
                 };
-                let (sa, pa) = self.expr(a, scope);
-                let (sb, pb) = self.expr(b, scope);
-                let sa = if pa == Prec::If {
-                    format!("({sa})")
-                } else {
-                    sa
-                };
-                let sb = if pb == Prec::If {
-                    format!("({sb})")
-                } else {
-                    sb
-                };
-                return format!("{sa} {op} {sb}");
+                self.operand_to(out, a, scope, if_paren);
+                out.push_str(op);
+                self.operand_to(out, b, scope, if_paren);
+                return;
             }
         }
-        let (s, p) = self.expr(c, scope);
-        let s = if p == Prec::If { format!("({s})") } else { s };
-        format!("{s} != 0.0")
+        self.operand_to(out, c, scope, if_paren);
+        out.push_str(" != 0.0");
     }
 
     /// The expression of a node (not its name).
-    fn inline(&mut self, id: ExprId, scope: Scope) -> (String, Prec) {
+    fn inline_to(&mut self, out: &mut String, id: ExprId, scope: Scope) {
         match self.em.node(id) {
-            Node::Const(_) | Node::Sym(_) => self.leaf(id),
+            Node::Const(_) | Node::Sym(_) => self.leaf_to(out, id),
             Node::F1(f, a) => match f {
                 F1::Neg => {
-                    let (s, p) = self.expr(a, scope);
-                    if p == Prec::Atom {
-                        (format!("-{s}"), Prec::Unary)
-                    } else {
-                        (format!("-({s})"), Prec::Unary)
-                    }
+                    out.push('-');
+                    self.operand_to(out, a, scope, |p| p != Prec::Atom);
                 }
-                F1::Abs => self.method("abs", a, &[], scope),
-                F1::Sign => self.call("bg_sign", &[a], scope),
-                F1::Tanh => self.method("tanh", a, &[], scope),
-                F1::Sqrt => self.method("sqrt", a, &[], scope),
-                F1::Exp => self.method("exp", a, &[], scope),
-                F1::Ln => self.method("ln", a, &[], scope),
-                F1::Sin => self.method("sin", a, &[], scope),
-                F1::Cos => self.method("cos", a, &[], scope),
-                F1::Tan => self.method("tan", a, &[], scope),
-                F1::Atan => self.method("atan", a, &[], scope),
-                F1::Not => self.call("bg_not", &[a], scope),
+                F1::Abs => self.method_to(out, "abs", a, &[], scope),
+                F1::Sign => self.call_to(out, "bg_sign", &[a], scope),
+                F1::Tanh => self.method_to(out, "tanh", a, &[], scope),
+                F1::Sqrt => self.method_to(out, "sqrt", a, &[], scope),
+                F1::Exp => self.method_to(out, "exp", a, &[], scope),
+                F1::Ln => self.method_to(out, "ln", a, &[], scope),
+                F1::Sin => self.method_to(out, "sin", a, &[], scope),
+                F1::Cos => self.method_to(out, "cos", a, &[], scope),
+                F1::Tan => self.method_to(out, "tan", a, &[], scope),
+                F1::Atan => self.method_to(out, "atan", a, &[], scope),
+                F1::Not => self.call_to(out, "bg_not", &[a], scope),
             },
             Node::F2(f, a, b) => match f {
-                F2::Add => self.bin("+", Prec::Add, a, b, scope),
-                F2::Sub => self.bin("-", Prec::Add, a, b, scope),
-                F2::Mul => self.bin("*", Prec::Mul, a, b, scope),
-                F2::Div => self.bin("/", Prec::Mul, a, b, scope),
-                F2::Pow => self.pow(a, b, scope),
-                F2::Min => self.method("min", a, &[b], scope),
-                F2::Max => self.method("max", a, &[b], scope),
-                F2::Atan2 => self.method("atan2", a, &[b], scope),
-                F2::Lt => self.call("bg_lt", &[a, b], scope),
-                F2::Le => self.call("bg_le", &[a, b], scope),
-                F2::Eq => self.call("bg_eq", &[a, b], scope),
-                F2::Ne => self.call("bg_ne", &[a, b], scope),
-                F2::And => self.call("bg_and", &[a, b], scope),
-                F2::Or => self.call("bg_or", &[a, b], scope),
+                F2::Add => self.bin_to(out, "+", Prec::Add, a, b, scope),
+                F2::Sub => self.bin_to(out, "-", Prec::Add, a, b, scope),
+                F2::Mul => self.bin_to(out, "*", Prec::Mul, a, b, scope),
+                F2::Div => self.bin_to(out, "/", Prec::Mul, a, b, scope),
+                F2::Pow => self.pow_to(out, a, b, scope),
+                F2::Min => self.method_to(out, "min", a, &[b], scope),
+                F2::Max => self.method_to(out, "max", a, &[b], scope),
+                F2::Atan2 => self.method_to(out, "atan2", a, &[b], scope),
+                F2::Lt => self.call_to(out, "bg_lt", &[a, b], scope),
+                F2::Le => self.call_to(out, "bg_le", &[a, b], scope),
+                F2::Eq => self.call_to(out, "bg_eq", &[a, b], scope),
+                F2::Ne => self.call_to(out, "bg_ne", &[a, b], scope),
+                F2::And => self.call_to(out, "bg_and", &[a, b], scope),
+                F2::Or => self.call_to(out, "bg_or", &[a, b], scope),
             },
             Node::Select(c, a, b) => {
-                let cs = self.cond(c, scope);
-                let sa = self.expr(a, scope).0;
-                let sb = self.expr(b, scope).0;
-                (format!("if {cs} {{ {sa} }} else {{ {sb} }}"), Prec::If)
+                out.push_str("if ");
+                self.cond_to(out, c, scope);
+                out.push_str(" { ");
+                self.expr_to(out, a, scope);
+                out.push_str(" } else { ");
+                self.expr_to(out, b, scope);
+                out.push_str(" }");
             }
-            Node::Table(t, a) => {
-                self.em.tables_used.insert(t);
-                self.em.helpers.insert("bg_table_segment");
-                self.em.helpers.insert("bg_table");
-                let s = self.expr(a, scope).0;
-                (format!("bg_table(&T{t}_XS, &T{t}_YS, {s})"), Prec::Atom)
-            }
-            Node::TableSlope(t, a) => {
-                self.em.tables_used.insert(t);
-                self.em.helpers.insert("bg_table_segment");
-                self.em.helpers.insert("bg_table_slope");
-                let s = self.expr(a, scope).0;
-                (
-                    format!("bg_table_slope(&T{t}_XS, &T{t}_YS, {s})"),
-                    Prec::Atom,
-                )
+            Node::Table(t, a) | Node::TableSlope(t, a) => {
+                let slope = matches!(self.em.node(id), Node::TableSlope(..));
+                let name = if slope { "bg_table_slope" } else { "bg_table" };
+                self.used.tables.insert(t);
+                self.used.helpers.insert("bg_table_segment");
+                self.used.helpers.insert(name);
+                let _ = write!(out, "{name}(&T{t}_XS, &T{t}_YS, ");
+                self.expr_to(out, a, scope);
+                out.push(')');
             }
         }
     }
 
     /// `a^b` exactly as `pow_eval`, the branch chosen at emit time for a
-    /// constant exponent.
-    fn pow(&mut self, a: ExprId, b: ExprId, scope: Scope) -> (String, Prec) {
+    /// constant exponent. (`a` of `a^2` and `a^3` is a leaf or bound: it is
+    /// read more than once, so writing it twice is cheap.)
+    fn pow_to(&mut self, out: &mut String, a: ExprId, b: ExprId, scope: Scope) {
         let Some(c) = self.em.sys.arena.as_const(b) else {
-            return self.call("bg_pow", &[a, b], scope);
+            return self.call_to(out, "bg_pow", &[a, b], scope);
         };
-        if c == 2.0 {
-            let (s, p) = self.expr(a, scope);
-            (Self::bin_str("*", Prec::Mul, s.clone(), p, s, p), Prec::Mul)
-        } else if c == 3.0 {
-            let (s, p) = self.expr(a, scope);
-            let sq = Self::bin_str("*", Prec::Mul, s.clone(), p, s.clone(), p);
-            (
-                Self::bin_str("*", Prec::Mul, sq, Prec::Mul, s, p),
-                Prec::Mul,
-            )
+        if c == 2.0 || c == 3.0 {
+            self.operand_to(out, a, scope, |p| p < Prec::Mul);
+            out.push_str(" * ");
+            self.operand_to(out, a, scope, |p| p <= Prec::Mul);
+            if c == 3.0 {
+                out.push_str(" * ");
+                self.operand_to(out, a, scope, |p| p <= Prec::Mul);
+            }
         } else if c == 0.5 {
-            self.method("sqrt", a, &[], scope)
+            self.method_to(out, "sqrt", a, &[], scope);
         } else if c == -1.0 {
-            let (s, p) = self.expr(a, scope);
-            (
-                Self::bin_str("/", Prec::Mul, "1.0".into(), Prec::Atom, s, p),
-                Prec::Mul,
-            )
+            out.push_str("1.0 / ");
+            self.operand_to(out, a, scope, |p| p <= Prec::Mul);
         } else if c.fract() == 0.0 && c.abs() <= 64.0 {
-            let r = self.recv(a, scope);
-            (format!("{r}.powi({})", c as i32), Prec::Atom)
+            self.recv_to(out, a, scope);
+            let _ = write!(out, ".powi({})", c as i32);
         } else {
-            let r = self.recv(a, scope);
-            (format!("{r}.powf({})", f64_lit(c)), Prec::Atom)
+            self.recv_to(out, a, scope);
+            out.push_str(".powf(");
+            push_f64_lit(out, c);
+            out.push(')');
         }
+    }
+
+    /// `let v<id>: f64 = <expression>;` and a newline.
+    fn let_to(&mut self, out: &mut String, id: ExprId, scope: Scope) {
+        out.push_str("let ");
+        push_tagged(out, 'v', u64::from(id.0));
+        out.push_str(": f64 = ");
+        self.inline_to(out, id, scope);
+        out.push_str(";\n");
     }
 
     /// The Newton iteration of block `j`, as in `eval::Compiled`.
@@ -1645,14 +1822,13 @@ impl Func<'_, '_> {
         let mut body = String::new();
         for n in local {
             debug_assert_eq!(self.em.level[n.idx()], lvl);
-            let e = self.inline(n, Scope::Loop(j)).0;
-            let _ = writeln!(body, "let v{}: f64 = {e};", n.0);
+            self.let_to(&mut body, n, Scope::Loop(j));
         }
-        let r = self.expr(b.residual, Scope::Loop(j)).0;
-        let dr = self.expr(b.dresidual, Scope::Loop(j)).0;
-        let guess = self.expr(b.guess, Scope::Main).0;
+        let r = self.expr(b.residual, Scope::Loop(j));
+        let dr = self.expr(b.dresidual, Scope::Loop(j));
+        let guess = self.expr(b.guess, Scope::Main);
         let name = fmt_lit_body(&b.name);
-        self.em.helpers.insert("bg_newton");
+        self.used.helpers.insert("bg_newton");
         let fail = match self.fail {
             Fail::Err => {
                 self.time = true;
