@@ -115,6 +115,10 @@ const MAX_STACK_JACOBIAN: usize = 1024;
 /// Inline expressions deeper than this get a `let` of their own.
 const MAX_INLINE_DEPTH: u32 = 24;
 
+/// Arenas of at least this many nodes have their functions printed on two
+/// threads (below it a thread costs more than it saves).
+const PARALLEL_NODES: usize = 50_000;
+
 /// Generated code larger than this (bytes) is not run through prettyplease.
 const FORMAT_LIMIT: usize = 4 << 20;
 
@@ -892,7 +896,10 @@ impl<'a> Emitter<'a> {
     }
 
     /// The code of the generated functions, and the helpers and tables they
-    /// use. Each function is printed on its own (the emitter is only read).
+    /// use. Each function is printed on its own (the emitter is only read),
+    /// so on large models the Jacobian and the energy (which sums over
+    /// every storage element) are printed on a second thread while this one
+    /// prints the others; the text is the same either way.
     fn functions(&self) -> (Functions, Used) {
         // Per call, the hoisted nodes come from the cache; `hoist`,
         // `initial_state` and `discontinuities` (once per parameter set or
@@ -916,7 +923,26 @@ impl<'a> Emitter<'a> {
             let discontinuities = self.fn_discontinuities(&mut u);
             ([hoist, initial_state, rhs, outputs, discontinuities], u)
         };
-        let (((jacobian, energy), mut used), (rest, u)) = (second(), rest());
+        let (((jacobian, energy), mut used), (rest, u)) = if self.sys.arena.len() >= PARALLEL_NODES
+        {
+            std::thread::scope(|s| {
+                match std::thread::Builder::new()
+                    .name("bg-emit".into())
+                    .spawn_scoped(s, second)
+                {
+                    Ok(h) => {
+                        let r = rest();
+                        match h.join() {
+                            Ok(j) => (j, r),
+                            Err(p) => std::panic::resume_unwind(p),
+                        }
+                    }
+                    Err(_) => (second(), rest()),
+                }
+            })
+        } else {
+            (second(), rest())
+        };
         used.merge(u);
         let [hoist, initial_state, rhs, outputs, discontinuities] = rest;
         (
