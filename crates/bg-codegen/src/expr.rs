@@ -144,13 +144,72 @@ impl TableData {
     }
 }
 
+/// The interning table of an [`Arena`]: open addressing over node ids, an
+/// id (4 bytes) per slot, compared through the arena's nodes. (A map of
+/// `(Node, ExprId)` entries takes 24 bytes a slot, and at 100,000 cells,
+/// 1.8 million nodes, a lookup missed the cache wherever it probed.)
+#[derive(Clone, Debug, Default)]
+struct InternTable {
+    /// [`EMPTY`] or a node id; a power of two long, at most half full.
+    slots: Vec<u32>,
+    len: usize,
+}
+
+/// An empty slot of an [`InternTable`].
+const EMPTY: u32 = u32::MAX;
+
+impl InternTable {
+    fn hash(n: &Node) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = bg_lang::fxhash::FxHasher::default();
+        n.hash(&mut h);
+        h.finish()
+    }
+
+    /// The slot for a hash: its top bits (FxHash's low bits mix worst).
+    fn home(&self, h: u64) -> usize {
+        let bits = self.slots.len().trailing_zeros();
+        (h.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
+    }
+
+    /// Room for `n` ids without growing.
+    fn reserve(&mut self, n: usize, nodes: &[Node]) {
+        let want = (2 * n.max(self.len + 1)).next_power_of_two().max(16);
+        if want > self.slots.len() {
+            self.slots = vec![EMPTY; want];
+            let mask = want - 1;
+            for (id, n) in nodes.iter().enumerate().take(self.len) {
+                let mut i = self.home(Self::hash(n));
+                while self.slots[i] != EMPTY {
+                    i = (i + 1) & mask;
+                }
+                self.slots[i] = id as u32;
+            }
+        }
+    }
+
+    /// The id of `n`, or the empty slot where it goes.
+    fn find(&self, n: &Node, nodes: &[Node]) -> Result<ExprId, usize> {
+        let mask = self.slots.len() - 1;
+        let mut i = self.home(Self::hash(n));
+        loop {
+            match self.slots[i] {
+                EMPTY => return Err(i),
+                id if nodes[id as usize] == *n => return Ok(ExprId(id)),
+                _ => i = (i + 1) & mask,
+            }
+        }
+    }
+}
+
 /// The expression arena.
 #[derive(Clone, Debug, Default)]
 pub struct Arena {
     nodes: Vec<Node>,
     /// Per node: parameter-only (no state, time or unknown below it).
     stat: Vec<bool>,
-    map: HashMap<Node, ExprId>,
+    /// The interning table: node → id.
+    map: InternTable,
     pub tables: Vec<TableData>,
     /// ∂n/∂s per symbol s: one small map per symbol keeps the lookups of
     /// one differentiation in cache (a single map keyed by (n, s) grew to
@@ -282,7 +341,7 @@ impl Arena {
         let mut a = Self::default();
         a.nodes.reserve(n);
         a.stat.reserve(n);
-        a.map.reserve(n);
+        a.map.reserve(n, &[]);
         a
     }
 
@@ -335,9 +394,13 @@ impl Arena {
     }
 
     fn intern(&mut self, n: Node) -> ExprId {
-        if let Some(&id) = self.map.get(&n) {
-            return id;
+        if 2 * (self.map.len + 1) > self.map.slots.len() {
+            self.map.reserve(2 * self.map.len + 1, &self.nodes);
         }
+        let slot = match self.map.find(&n, &self.nodes) {
+            Ok(id) => return id,
+            Err(slot) => slot,
+        };
         let id = ExprId(self.nodes.len() as u32);
         let st = match n {
             Node::Const(_) | Node::Sym(Sym::Param(_)) => true,
@@ -348,7 +411,8 @@ impl Arena {
         };
         self.stat.push(st);
         self.nodes.push(n);
-        self.map.insert(n, id);
+        self.map.slots[slot] = id.0;
+        self.map.len += 1;
         id
     }
 
