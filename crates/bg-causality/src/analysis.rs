@@ -147,6 +147,13 @@ fn nontrivial_sccs(vg: &VarGraph, nv: usize) -> Vec<Vec<u32>> {
                     low[u as usize] = low[u as usize].min(low[v as usize]);
                 }
                 if low[v as usize] == index[v as usize] {
+                    if stack.last() == Some(&v) {
+                        // a component of one vertex (nearly all of them):
+                        // not a loop, and nothing to allocate
+                        stack.pop();
+                        on_stack[v as usize] = false;
+                        continue;
+                    }
                     let mut comp = Vec::new();
                     while let Some(w) = stack.pop() {
                         on_stack[w as usize] = false;
@@ -155,9 +162,7 @@ fn nontrivial_sccs(vg: &VarGraph, nv: usize) -> Vec<Vec<u32>> {
                             break;
                         }
                     }
-                    if comp.len() > 1 {
-                        out.push(comp);
-                    }
+                    out.push(comp);
                 }
             }
         }
