@@ -265,6 +265,14 @@ fn is_keyword(s: &str) -> bool {
 
 /// A Rust string literal (for names and messages).
 fn str_lit(s: &str) -> String {
+    if !s.chars().any(|c| matches!(c, '"' | '\\') || c.is_control()) {
+        // nothing to escape (every state name of a large model): one copy
+        let mut o = String::with_capacity(s.len() + 2);
+        o.push('"');
+        o.push_str(s);
+        o.push('"');
+        return o;
+    }
     let mut o = String::from("\"");
     for c in s.chars() {
         match c {
