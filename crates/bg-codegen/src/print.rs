@@ -591,27 +591,7 @@ impl<'a> Printer<'a> {
             }
             lines.push(line);
         }
-        let mut tail: Vec<ExprId> = sys.derivs.clone();
-        tail.extend(sys.outputs.iter().map(|o| o.expr));
-        self.emit_needed(&tail, &mut assigns);
-        lines.extend(assigns.drain(..).map(|(l, r)| format!("  {l} = {r}")));
-        if !lines.is_empty() {
-            let _ = writeln!(s, "\nASSIGNMENTS");
-            for l in lines {
-                let _ = writeln!(s, "{l}");
-            }
-        }
-        let _ = writeln!(s, "\nDERIVATIVES");
-        for (st, &d) in sys.states.iter().zip(&sys.derivs) {
-            let _ = writeln!(s, "  d/dt {} = {}", st.name, self.expr(d, 0));
-        }
-        if !sys.outputs.is_empty() {
-            let _ = writeln!(s, "\nOUTPUTS");
-            for o in &sys.outputs {
-                let _ = writeln!(s, "  {} = {}", o.name, self.expr(o.expr, 0));
-            }
-        }
-        s
+        self.finish_text(s, lines, assigns)
     }
 
     /// The loops and the rest of the text report of a system with coupled
@@ -687,6 +667,21 @@ impl<'a> Printer<'a> {
                 }
             }
         }
+        self.finish_text(s, lines, assigns)
+    }
+
+    /// An expression printed without reference to temporaries (for the
+    /// derivative-causality report, printed before any assignment).
+    /// The end of the text report: the assignments after `lines` (the
+    /// loops' and those already collected in `assigns`), the derivatives
+    /// and the outputs.
+    fn finish_text(
+        &mut self,
+        mut s: String,
+        mut lines: Vec<String>,
+        mut assigns: Vec<(String, String)>,
+    ) -> String {
+        let sys = self.sys;
         let mut tail: Vec<ExprId> = sys.derivs.clone();
         tail.extend(sys.outputs.iter().map(|o| o.expr));
         self.emit_needed(&tail, &mut assigns);
@@ -710,8 +705,6 @@ impl<'a> Printer<'a> {
         s
     }
 
-    /// An expression printed without reference to temporaries (for the
-    /// derivative-causality report, printed before any assignment).
     fn plain(&self, id: ExprId) -> String {
         let p = Printer {
             sys: self.sys,
