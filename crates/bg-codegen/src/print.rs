@@ -564,46 +564,21 @@ impl<'a> Printer<'a> {
                 let _ = writeln!(s, "    b[{r}] = {}", self.plain(b));
             }
         }
-        if !sys.coupled.is_empty() {
-            return self.text_coupled(s);
-        }
-        if !sys.newton.is_empty() {
+        self.text_loops(s)
+    }
+
+    /// The loops and the rest of the text report (`s` holds what comes
+    /// before the loops): each Newton block in the order solved, a coupled
+    /// one with all its residuals.
+    fn text_loops(&mut self, mut s: String) -> String {
+        let sys = self.sys;
+        let order = sys.blocks();
+        if !order.is_empty() {
             let _ = writeln!(
                 s,
                 "\nALGEBRAIC LOOPS (solved by Newton's method at each evaluation)"
             );
-            for (k, b) in sys.newton.iter().enumerate() {
-                let _ = writeln!(s, "  z{k}: {}", b.name);
-            }
         }
-        let mut assigns = Vec::new();
-        let mut lines: Vec<String> = Vec::new();
-        for (k, b) in sys.newton.iter().enumerate() {
-            self.emit_needed(&[b.guess, b.residual], &mut assigns);
-            lines.extend(assigns.drain(..).map(|(l, r)| format!("  {l} = {r}")));
-            let mut line = format!(
-                "  solve for z{k} ({}): 0 = {}",
-                b.name,
-                self.expr(b.residual, 0)
-            );
-            if sys.arena.as_const(b.guess) != Some(0.0) {
-                let _ = write!(line, "  (initial guess {})", self.expr(b.guess, 0));
-            }
-            lines.push(line);
-        }
-        self.finish_text(s, lines, assigns)
-    }
-
-    /// The loops and the rest of the text report of a system with coupled
-    /// blocks (`s` holds what comes before the loops): each block in the
-    /// order solved, a coupled one with all its residuals.
-    fn text_coupled(&mut self, mut s: String) -> String {
-        let sys = self.sys;
-        let order = sys.blocks();
-        let _ = writeln!(
-            s,
-            "\nALGEBRAIC LOOPS (solved by Newton's method at each evaluation)"
-        );
         let mut k = 0;
         for &b in &order {
             match b {
@@ -732,22 +707,16 @@ impl<'a> Printer<'a> {
             }
             s.push('\n');
         }
-        if sys.coupled.is_empty() {
-            for (k, b) in sys.newton.iter().enumerate() {
-                let _ = writeln!(s, "% z_{k}: {}", b.name);
-            }
-        } else {
-            let names = sys.blocks().into_iter().flat_map(|b| match b {
-                BlockRef::Scalar(i) => vec![sys.newton[i].name.clone()],
-                BlockRef::Coupled(c) => sys.coupled[c]
-                    .names
-                    .iter()
-                    .map(|n| format!("{n} (coupled loop {c})"))
-                    .collect(),
-            });
-            for (k, name) in names.enumerate() {
-                let _ = writeln!(s, "% z_{k}: {name}");
-            }
+        let names = sys.blocks().into_iter().flat_map(|b| match b {
+            BlockRef::Scalar(i) => vec![sys.newton[i].name.clone()],
+            BlockRef::Coupled(c) => sys.coupled[c]
+                .names
+                .iter()
+                .map(|n| format!("{n} (coupled loop {c})"))
+                .collect(),
+        });
+        for (k, name) in names.enumerate() {
+            let _ = writeln!(s, "% z_{k}: {name}");
         }
         let mut rows: Vec<String> = Vec::new();
         for st in &sys.states {
