@@ -333,9 +333,22 @@ impl Compiled {
     fn solve_coupled(&self, b: &CoupledProg, r: &mut [f64], t: f64) -> Result<(), RhsError> {
         run(&b.pre, r, &self.tables);
         let m = b.z.len();
-        let mut z: Vec<f64> = b.guess.iter().map(|&g| r[g as usize]).collect();
-        let mut work = vec![0.0; 2 * m * m + 4 * m];
-        let result = bg_newton_vec(&mut z, &mut work, |z, res, jac| {
+        // the iterate and the scratch on the stack for small blocks (this
+        // runs at every evaluation), on the heap beyond
+        const SMALL: usize = 8;
+        let (mut z_small, mut w_small) = ([0.0; SMALL], [0.0; 2 * SMALL * SMALL + 4 * SMALL]);
+        let (mut z_heap, mut w_heap) = (Vec::new(), Vec::new());
+        let (z, work): (&mut [f64], &mut [f64]) = if m <= SMALL {
+            (&mut z_small[..m], &mut w_small[..2 * m * m + 4 * m])
+        } else {
+            z_heap.resize(m, 0.0);
+            w_heap.resize(2 * m * m + 4 * m, 0.0);
+            (&mut z_heap, &mut w_heap)
+        };
+        for (zi, &g) in z.iter_mut().zip(&b.guess) {
+            *zi = r[g as usize];
+        }
+        let result = bg_newton_vec(z, work, |z, res, jac| {
             for (&zr, &v) in b.z.iter().zip(z) {
                 r[zr as usize] = v;
             }
