@@ -104,6 +104,7 @@ enum Cmd {
 }
 
 fn main() -> ExitCode {
+    quiet_on_closed_stdout();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -113,6 +114,26 @@ fn main() -> ExitCode {
         }
     };
     ExitCode::from(dispatch(cli.cmd))
+}
+
+/// `bgc equations FILE | head`: when the reader of stdout goes away, the
+/// standard library's `print!` panics on the broken pipe. End quietly
+/// instead, as the other programs of a pipeline do; every other panic
+/// keeps the default report.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(i32::from(EXIT_OK));
+        }
+        default(info);
+    }));
 }
 
 fn dispatch(cmd: Cmd) -> u8 {

@@ -568,3 +568,35 @@ fn run_notes_when_an_explicit_method_is_stability_bound() {
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(!err.contains("stability limit"), "{err}");
 }
+
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    // `bgc compile big.bg | head -c 10`: about 1 MB of Rust into a pipe
+    // whose reader leaves after 10 bytes
+    let mut text = String::from("Se F = 1\n");
+    for i in 0..3000 {
+        let parent = if i == 0 {
+            "F".to_string()
+        } else {
+            format!("n{}", i - 1)
+        };
+        text.push_str(&format!(
+            "1 v{i}\n0 n{i}\nI m{i} = 1\nR b{i} = 50\nC k{i} = 1e-7\n\
+             {parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}\nv{i} -> n{i} -> k{i}\n"
+        ));
+    }
+    let model = write("chain3000.bg", &text);
+    let mut child = bgc()
+        .args(["compile", model.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut head = [0u8; 10];
+    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut head).unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(0), "{err}");
+}
