@@ -511,6 +511,10 @@ const SAFE: f64 = 0.9;
 const DP_FACMIN: f64 = 0.2;
 const DP_FACMAX: f64 = 10.0;
 const DP_BETA: f64 = 0.04;
+/// The exponent of the error in DOPRI5's PI controller, 1/5 − 0.75 β.
+const DP_EXPO1: f64 = 0.2 - DP_BETA * 0.75;
+/// ln 1e-4: the floor of the error remembered by the PI controller.
+const LN_FACOLD_MIN: f64 = -9.210_340_371_976_182;
 
 // Tsitouras 5(4): Ch. Tsitouras, Runge–Kutta pairs of order 5(4) satisfying
 // only the first column simplifying assumption, Comput. Math. Appl. 62
@@ -630,6 +634,53 @@ fn err_scale(atol: f64, rtol: f64, a: f64, b: f64) -> f64 {
 #[inline(always)]
 fn surely_finite(v: &[f64]) -> bool {
     v.iter().sum::<f64>().is_finite()
+}
+
+/// The indices where `a` or `b` (of equal length) is NaN or infinite.
+#[cold]
+fn non_finite_entries(a: &[f64], b: &[f64]) -> Vec<usize> {
+    (0..a.len())
+        .filter(|&i| !a[i].is_finite() || !b[i].is_finite())
+        .collect()
+}
+
+/// `out = base + h·Σ_j c_j k_j` (or `h·Σ_j c_j k_j` without a base) over
+/// the first `n` entries, summed left to right. The vectors are arguments
+/// of their own function so the compiler knows they do not overlap and
+/// vectorises the loop.
+#[inline(always)]
+fn lin_comb<const J: usize>(
+    n: usize,
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    h: f64,
+    c: [f64; J],
+    k: [&[f64]; J],
+) {
+    let out = &mut out[..n];
+    let k0 = &k[0][..n];
+    for i in 0..n {
+        out[i] = c[0] * k0[i];
+    }
+    for j in 1..J {
+        let (cj, kj) = (c[j], &k[j][..n]);
+        for i in 0..n {
+            out[i] += cj * kj[i];
+        }
+    }
+    match base {
+        Some(y) => {
+            let y = &y[..n];
+            for i in 0..n {
+                out[i] = y[i] + h * out[i];
+            }
+        }
+        None => {
+            for o in out.iter_mut() {
+                *o *= h;
+            }
+        }
+    }
 }
 
 /// Outcome of one step attempt that did not raise an [`RhsError`].
@@ -913,10 +964,16 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
 
     /// RMS of `e_i / (atol_i + rtol·max(|y0_i|, |y1_i|))`.
     fn err_norm(&self, e: &[f64], y0: &[f64], y1: &[f64]) -> f64 {
-        if self.n == 0 {
+        self.err_norm_n(self.n, e, y0, y1)
+    }
+
+    /// [`Self::err_norm`] over the first `n = self.n` entries, for callers
+    /// where `n` is a constant.
+    #[inline(always)]
+    fn err_norm_n(&self, n: usize, e: &[f64], y0: &[f64], y1: &[f64]) -> f64 {
+        if n == 0 {
             return 0.0;
         }
-        let n = self.n;
         let (e, y0, y1, atol) = (&e[..n], &y0[..n], &y1[..n], &self.atol[..n]);
         let mut s = 0.0;
         for i in 0..n {
@@ -927,14 +984,17 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
     }
 
     fn non_finite(&self, a: &[f64], b: &[f64]) -> Vec<usize> {
-        let n = self.n;
+        self.non_finite_n(self.n, a, b)
+    }
+
+    /// [`Self::non_finite`] over the first `n = self.n` entries.
+    #[inline(always)]
+    fn non_finite_n(&self, n: usize, a: &[f64], b: &[f64]) -> Vec<usize> {
         let (a, b) = (&a[..n], &b[..n]);
         if surely_finite(a) && surely_finite(b) {
             return Vec::new();
         }
-        (0..n)
-            .filter(|&i| !a[i].is_finite() || !b[i].is_finite())
-            .collect()
+        non_finite_entries(a, b)
     }
 
     /// Hairer's starting step (`hinit` of DOPRI5), order `p`.
@@ -1107,7 +1167,10 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
     }
 
     /// One Tsit5 step: stages in `k[1..6]`, `fnew` = f(t + h, ynew) (FSAL),
-    /// the error estimate in `ytmp`.
+    /// the error estimate in `ytmp`. Models of up to 16 states get a copy
+    /// of the step with their size a constant ([`Self::tsit5_core`]):
+    /// the compiler unrolls its loops, which were a quarter of a step's
+    /// instructions besides the rhs at the paper's sizes.
     fn tsit5_attempt(
         &mut self,
         t: f64,
@@ -1117,86 +1180,74 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         ynew: &mut [f64],
         fnew: &mut [f64],
     ) -> Result<Attempt, RhsError> {
-        let n = self.n;
+        macro_rules! sizes {
+            ($($k:literal)*) => {
+                match self.n {
+                    $($k => self.tsit5_core::<$k>(t, h, y, f0, ynew, fnew),)*
+                    _ => self.tsit5_core::<0>(t, h, y, f0, ynew, fnew),
+                }
+            };
+        }
+        sizes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    }
+
+    /// [`Self::tsit5_attempt`] for `N = self.n` states, or any number
+    /// with `N = 0`.
+    fn tsit5_core<const N: usize>(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+    ) -> Result<Attempt, RhsError> {
+        let n = if N == 0 { self.n } else { N };
         let mut k = std::mem::take(&mut self.k);
         let mut yt = std::mem::take(&mut self.ytmp);
         // The stages written out, on slices of length n (no bounds checks
         // in the loops); the sums in the order of the tableau's rows.
         let r = (|| {
+            // a literal again: the closure does not see the outer `n` as one
+            let n = if N == 0 { self.n } else { N };
             let [_, k1, k2, k3, k4, k5] = &mut k[..] else {
                 unreachable!("tsit5 has six stage vectors")
             };
-            let (y, f0, yt) = (&y[..n], &f0[..n], &mut yt[..n]);
             let a = &TS_A;
-            for i in 0..n {
-                yt[i] = y[i] + h * (a[1][0] * f0[i]);
-            }
-            self.eval(t + TS_C[1] * h, yt, k1)?;
-            let k1 = &k1[..n];
-            for i in 0..n {
-                yt[i] = y[i] + h * (a[2][0] * f0[i] + a[2][1] * k1[i]);
-            }
-            self.eval(t + TS_C[2] * h, yt, k2)?;
-            let k2 = &k2[..n];
-            for i in 0..n {
-                yt[i] = y[i] + h * (a[3][0] * f0[i] + a[3][1] * k1[i] + a[3][2] * k2[i]);
-            }
-            self.eval(t + TS_C[3] * h, yt, k3)?;
-            let k3 = &k3[..n];
-            for i in 0..n {
-                yt[i] = y[i]
-                    + h * (a[4][0] * f0[i] + a[4][1] * k1[i] + a[4][2] * k2[i] + a[4][3] * k3[i]);
-            }
-            self.eval(t + TS_C[4] * h, yt, k4)?;
-            let k4 = &k4[..n];
-            for i in 0..n {
-                yt[i] = y[i]
-                    + h * (a[5][0] * f0[i]
-                        + a[5][1] * k1[i]
-                        + a[5][2] * k2[i]
-                        + a[5][3] * k3[i]
-                        + a[5][4] * k4[i]);
-            }
-            self.eval(t + TS_C[5] * h, yt, k5)?;
-            let k5 = &k5[..n];
+            let y = Some(&y[..n]);
+            lin_comb(n, &mut yt, y, h, [a[1][0]], [f0]);
+            self.eval(t + TS_C[1] * h, &yt[..n], &mut k1[..n])?;
+            lin_comb(n, &mut yt, y, h, [a[2][0], a[2][1]], [f0, k1]);
+            self.eval(t + TS_C[2] * h, &yt[..n], &mut k2[..n])?;
+            let r3 = [a[3][0], a[3][1], a[3][2]];
+            lin_comb(n, &mut yt, y, h, r3, [f0, k1, k2]);
+            self.eval(t + TS_C[3] * h, &yt[..n], &mut k3[..n])?;
+            let r4 = [a[4][0], a[4][1], a[4][2], a[4][3]];
+            lin_comb(n, &mut yt, y, h, r4, [f0, k1, k2, k3]);
+            self.eval(t + TS_C[4] * h, &yt[..n], &mut k4[..n])?;
+            let r5 = [a[5][0], a[5][1], a[5][2], a[5][3], a[5][4]];
+            lin_comb(n, &mut yt, y, h, r5, [f0, k1, k2, k3, k4]);
+            self.eval(t + TS_C[5] * h, &yt[..n], &mut k5[..n])?;
             let b = &a[6];
-            {
-                let ynew = &mut ynew[..n];
-                for i in 0..n {
-                    ynew[i] = y[i]
-                        + h * (b[0] * f0[i]
-                            + b[1] * k1[i]
-                            + b[2] * k2[i]
-                            + b[3] * k3[i]
-                            + b[4] * k4[i]
-                            + b[5] * k5[i]);
-                }
-            }
-            self.eval(t + h, ynew, fnew)?;
-            let (fnew, e) = (&fnew[..n], &TS_E);
+            let r6 = [b[0], b[1], b[2], b[3], b[4], b[5]];
+            lin_comb(n, ynew, y, h, r6, [f0, k1, k2, k3, k4, k5]);
+            self.eval(t + h, &ynew[..n], &mut fnew[..n])?;
             // stages 6 and 7 are both at t + h
             if self.test_stiff {
-                self.stiff = stability_bound(h, fnew, k5, &ynew[..n], yt);
+                self.stiff = stability_bound(h, &fnew[..n], &k5[..n], &ynew[..n], &yt[..n]);
             }
-            for i in 0..n {
-                yt[i] = h
-                    * (e[0] * f0[i]
-                        + e[6] * fnew[i]
-                        + e[1] * k1[i]
-                        + e[2] * k2[i]
-                        + e[3] * k3[i]
-                        + e[4] * k4[i]
-                        + e[5] * k5[i]);
-            }
+            let e = &TS_E;
+            let re = [e[0], e[6], e[1], e[2], e[3], e[4], e[5]];
+            lin_comb(n, &mut yt, None, h, re, [f0, fnew, k1, k2, k3, k4, k5]);
             Ok(())
         })();
         self.k = k;
         self.ytmp = yt;
         r?;
-        let mut bad = self.non_finite(ynew, fnew);
-        let err = self.err_norm(&self.ytmp, y, ynew);
+        let mut bad = self.non_finite_n(n, ynew, fnew);
+        let err = self.err_norm_n(n, &self.ytmp, y, ynew);
         if bad.is_empty() && !err.is_finite() {
-            bad = self.non_finite(&self.ytmp, &self.ytmp);
+            bad = self.non_finite_n(n, &self.ytmp, &self.ytmp);
         }
         Ok(if bad.is_empty() {
             Attempt::Done(err)
@@ -1205,24 +1256,34 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         })
     }
 
-    /// Keep what Tsit5's dense output needs: `y`, `h·k_1 … h·k_7`.
-    fn tsit5_dense_prepare(&mut self, h: f64, y: &[f64], f0: &[f64], fnew: &[f64]) {
-        let n = self.n;
-        let [c0, c1, rest @ .., c7] = &mut self.cont[..] else {
-            unreachable!("tsit5 keeps eight dense-output vectors")
+    /// Tsit5's dense output at `theta ∈ [0, 1]` of the step just taken
+    /// (`y`, `f0` at its start, `fnew` at its end, the stages in `k`):
+    /// `y + h·Σ_j b_j(θ) k_j`, straight from the stages, which are still
+    /// in place when the samples inside the step are taken.
+    #[allow(clippy::too_many_arguments)]
+    fn tsit5_dense(
+        &self,
+        theta: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        fnew: &[f64],
+        out: &mut [f64],
+    ) {
+        let b = ts_dense(theta);
+        let [_, k1, k2, k3, k4, k5] = &self.k[..] else {
+            unreachable!("tsit5 has six stage vectors")
         };
-        c0[..n].copy_from_slice(&y[..n]);
-        for (c, &f) in c1[..n].iter_mut().zip(&f0[..n]) {
-            *c = h * f;
+        let k = [f0, k1, k2, k3, k4, k5, fnew];
+        macro_rules! sizes {
+            ($($n:literal)*) => {
+                match self.n {
+                    $($n => lin_comb($n, out, Some(y), h, b, k),)*
+                    n => lin_comb(n, out, Some(y), h, b, k),
+                }
+            };
         }
-        for (cj, kj) in rest.iter_mut().zip(&self.k[1..6]) {
-            for (c, &v) in cj[..n].iter_mut().zip(&kj[..n]) {
-                *c = h * v;
-            }
-        }
-        for (c, &f) in c7[..n].iter_mut().zip(&fnew[..n]) {
-            *c = h * f;
-        }
+        sizes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
     }
 
     fn dopri_dense_prepare(&mut self, h: f64, y: &[f64], f0: &[f64], ynew: &[f64], fnew: &[f64]) {
@@ -1593,25 +1654,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
                     *o = c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * c[4][i])));
                 }
             }
-            Method::Tsit5 => {
-                let b = ts_dense(s);
-                let n = out.len();
-                let [c0, c1, c2, c3, c4, c5, c6, c7] = &c[..] else {
-                    unreachable!("tsit5 keeps eight dense-output vectors")
-                };
-                let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
-                let (c4, c5, c6, c7) = (&c4[..n], &c5[..n], &c6[..n], &c7[..n]);
-                for i in 0..n {
-                    out[i] = c0[i]
-                        + b[0] * c1[i]
-                        + b[1] * c2[i]
-                        + b[2] * c3[i]
-                        + b[3] * c4[i]
-                        + b[4] * c5[i]
-                        + b[5] * c6[i]
-                        + b[6] * c7[i];
-                }
-            }
+            Method::Tsit5 => unreachable!("tsit5's dense output is Work::tsit5_dense"),
             Method::Rodas => {
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = c[0][i] * s1 + s * (c[1][i] + s1 * (c[2][i] + s * c[3][i]));
@@ -1923,7 +1966,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
         atol,
         k: vec![vec![0.0; n]; nk],
         ytmp: vec![0.0; n],
-        cont: vec![vec![0.0; n]; if method == Method::Tsit5 { 8 } else { 5 }],
+        cont: vec![vec![0.0; n]; if method == Method::Tsit5 { 0 } else { 5 }],
         jac: vec![0.0; nn * nn],
         sp,
         lin,
@@ -2071,7 +2114,10 @@ fn drive<M: Model + ?Sized, S: Sink>(
             },
         };
         wk.jac_current = false;
-        let mut facold: f64 = 1e-4; // DOPRI5 PI memory
+        // DOPRI5's PI memory, ln(facold): the controller's powers are
+        // taken as exp(a·ln err − β·ln facold), one ln and one exp a step
+        // instead of two powf, which cost twice as much
+        let mut ln_facold: f64 = LN_FACOLD_MIN;
         let mut ro_hold = 0.0;
         let mut ro_errold: f64 = 0.0;
         let mut ro_first = true;
@@ -2216,7 +2262,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                 last_rejected = true;
                 h = match method {
                     Method::Dopri5 | Method::Tsit5 => {
-                        let fac11 = err.powf(0.2 - DP_BETA * 0.75);
+                        let fac11 = (DP_EXPO1 * err.ln()).exp(); // err^expo1
                         h / (1.0 / DP_FACMIN).min(fac11 / SAFE)
                     }
                     _ => {
@@ -2237,7 +2283,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                 match method {
                     Method::Rk4 { .. } => wk.hermite_prepare(h, &y, &f0, &ynew, &fnew),
                     Method::Dopri5 => wk.dopri_dense_prepare(h, &y, &f0, &ynew, &fnew),
-                    Method::Tsit5 => wk.tsit5_dense_prepare(h, &y, &f0, &fnew),
+                    Method::Tsit5 => {} // straight from the stages
                     Method::Rodas => wk.rodas_dense_prepare(&y, &ynew),
                 }
             }
@@ -2248,7 +2294,12 @@ fn drive<M: Model + ?Sized, S: Sink>(
                         let r = if to == t_new {
                             rec.record(to, &ynew)
                         } else {
-                            wk.dense(&method, (to - t) / h, &mut yout);
+                            let theta = (to - t) / h;
+                            if method == Method::Tsit5 {
+                                wk.tsit5_dense(theta, h, &y, &f0, &fnew, &mut yout);
+                            } else {
+                                wk.dense(&method, theta, &mut yout);
+                            }
                             rec.record(to, &yout)
                         };
                         if let Err(e) = r {
@@ -2278,11 +2329,11 @@ fn drive<M: Model + ?Sized, S: Sink>(
             if fixed_h.is_none() {
                 let mut hnew = match method {
                     Method::Dopri5 | Method::Tsit5 => {
-                        let expo1 = 0.2 - DP_BETA * 0.75;
-                        let fac11 = err.powf(expo1);
-                        let fac = fac11 / facold.powf(DP_BETA);
+                        // err^expo1 / facold^β
+                        let ln_err = err.ln();
+                        let fac = (DP_EXPO1 * ln_err - DP_BETA * ln_facold).exp();
                         let fac = (1.0 / DP_FACMAX).max((1.0 / DP_FACMIN).min(fac / SAFE));
-                        facold = err.max(1e-4);
+                        ln_facold = ln_err.max(LN_FACOLD_MIN);
                         h / fac
                     }
                     _ => {

@@ -262,3 +262,58 @@ fn explicit_methods_count_their_stability_bound_steps() {
     let o = SolverOptions::new(Method::Rodas, 0.0, 0.1).tol(1e-6, 1e-9);
     assert_eq!(simulate(&model(fast), &o).stats.stiff_steps, 0);
 }
+
+/// `y_i' = −(1 + i/n) y_i`, `y_i(0) = 1`: n uncoupled decays, each
+/// `y_i = e^{−(1 + i/n) t}`.
+struct Decays(usize);
+
+impl bg_runtime::Model for Decays {
+    fn name(&self) -> &str {
+        "decays"
+    }
+    fn n_states(&self) -> usize {
+        self.0
+    }
+    fn state_names(&self) -> Vec<String> {
+        (0..self.0).map(|i| format!("y{i}")).collect()
+    }
+    fn initial_state(&self, y: &mut [f64]) {
+        y.fill(1.0);
+    }
+    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
+        let n = self.0 as f64;
+        for (i, (d, v)) in dy.iter_mut().zip(y).enumerate() {
+            *d = -(1.0 + i as f64 / n) * v;
+        }
+        Ok(())
+    }
+}
+
+/// Tsit5 runs models of up to 16 states through copies of its step and of
+/// its dense output with the size a constant, larger ones through the
+/// general code: each size, at steps and between them, meets the closed
+/// form.
+#[test]
+fn tsit5_is_accurate_at_every_model_size() {
+    let times: Vec<f64> = (0..=300).map(|k| k as f64 * 0.0101).collect();
+    for n in [1, 2, 5, 8, 15, 16, 17, 24] {
+        let o = SolverOptions::new(Method::Tsit5, 0.0, 3.1)
+            .tol(1e-10, 1e-12)
+            .output(OutputTimes::Times(times.clone()));
+        let r = simulate(&Decays(n), &o);
+        assert!(r.is_ok(), "n = {n}: {:?}", r.error);
+        assert_eq!(r.traj.times.len(), times.len() + 1); // and t_end
+        let mut e: f64 = 0.0;
+        for (t, y) in r.traj.times.iter().zip(&r.traj.states) {
+            for (i, v) in y.iter().enumerate() {
+                let exact = (-(1.0 + i as f64 / n as f64) * t).exp();
+                e = e.max((v - exact).abs());
+            }
+        }
+        eprintln!(
+            "tsit5, {n} states: max error {e:.2e} in {} steps",
+            r.stats.steps
+        );
+        assert!(e < 2e-9, "tsit5 with {n} states: error {e}");
+    }
+}
