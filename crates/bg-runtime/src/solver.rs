@@ -647,9 +647,10 @@ fn non_finite_entries(a: &[f64], b: &[f64]) -> Vec<usize> {
 /// `out = base + h·Σ_j c_j k_j` (or `h·Σ_j c_j k_j` without a base) over
 /// the first `n` entries, summed left to right. The vectors are arguments
 /// of their own function so the compiler knows they do not overlap and
-/// vectorises the loop.
+/// vectorises the loop. With `N > 0` (then `n = N`) the sums are kept in a
+/// local array, which the compiler holds in registers.
 #[inline(always)]
-fn lin_comb<const J: usize>(
+fn lin_comb<const N: usize, const J: usize>(
     n: usize,
     out: &mut [f64],
     base: Option<&[f64]>,
@@ -657,6 +658,34 @@ fn lin_comb<const J: usize>(
     c: [f64; J],
     k: [&[f64]; J],
 ) {
+    if N > 0 {
+        let mut acc = [0.0; N];
+        let k0 = &k[0][..N];
+        for i in 0..N {
+            acc[i] = c[0] * k0[i];
+        }
+        for j in 1..J {
+            let (cj, kj) = (c[j], &k[j][..N]);
+            for i in 0..N {
+                acc[i] += cj * kj[i];
+            }
+        }
+        let out = &mut out[..N];
+        match base {
+            Some(y) => {
+                let y = &y[..N];
+                for i in 0..N {
+                    out[i] = y[i] + h * acc[i];
+                }
+            }
+            None => {
+                for i in 0..N {
+                    out[i] = h * acc[i];
+                }
+            }
+        }
+        return;
+    }
     let out = &mut out[..n];
     let k0 = &k[0][..n];
     for i in 0..n {
@@ -1215,22 +1244,22 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             };
             let a = &TS_A;
             let y = Some(&y[..n]);
-            lin_comb(n, &mut yt, y, h, [a[1][0]], [f0]);
+            lin_comb::<N, _>(n, &mut yt, y, h, [a[1][0]], [f0]);
             self.eval(t + TS_C[1] * h, &yt[..n], &mut k1[..n])?;
-            lin_comb(n, &mut yt, y, h, [a[2][0], a[2][1]], [f0, k1]);
+            lin_comb::<N, _>(n, &mut yt, y, h, [a[2][0], a[2][1]], [f0, k1]);
             self.eval(t + TS_C[2] * h, &yt[..n], &mut k2[..n])?;
             let r3 = [a[3][0], a[3][1], a[3][2]];
-            lin_comb(n, &mut yt, y, h, r3, [f0, k1, k2]);
+            lin_comb::<N, _>(n, &mut yt, y, h, r3, [f0, k1, k2]);
             self.eval(t + TS_C[3] * h, &yt[..n], &mut k3[..n])?;
             let r4 = [a[4][0], a[4][1], a[4][2], a[4][3]];
-            lin_comb(n, &mut yt, y, h, r4, [f0, k1, k2, k3]);
+            lin_comb::<N, _>(n, &mut yt, y, h, r4, [f0, k1, k2, k3]);
             self.eval(t + TS_C[4] * h, &yt[..n], &mut k4[..n])?;
             let r5 = [a[5][0], a[5][1], a[5][2], a[5][3], a[5][4]];
-            lin_comb(n, &mut yt, y, h, r5, [f0, k1, k2, k3, k4]);
+            lin_comb::<N, _>(n, &mut yt, y, h, r5, [f0, k1, k2, k3, k4]);
             self.eval(t + TS_C[5] * h, &yt[..n], &mut k5[..n])?;
             let b = &a[6];
             let r6 = [b[0], b[1], b[2], b[3], b[4], b[5]];
-            lin_comb(n, ynew, y, h, r6, [f0, k1, k2, k3, k4, k5]);
+            lin_comb::<N, _>(n, ynew, y, h, r6, [f0, k1, k2, k3, k4, k5]);
             self.eval(t + h, &ynew[..n], &mut fnew[..n])?;
             // stages 6 and 7 are both at t + h
             if self.test_stiff {
@@ -1238,7 +1267,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             }
             let e = &TS_E;
             let re = [e[0], e[6], e[1], e[2], e[3], e[4], e[5]];
-            lin_comb(n, &mut yt, None, h, re, [f0, fnew, k1, k2, k3, k4, k5]);
+            lin_comb::<N, _>(n, &mut yt, None, h, re, [f0, fnew, k1, k2, k3, k4, k5]);
             Ok(())
         })();
         self.k = k;
@@ -1278,8 +1307,8 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         macro_rules! sizes {
             ($($n:literal)*) => {
                 match self.n {
-                    $($n => lin_comb($n, out, Some(y), h, b, k),)*
-                    n => lin_comb(n, out, Some(y), h, b, k),
+                    $($n => lin_comb::<$n, 7>($n, out, Some(y), h, b, k),)*
+                    n => lin_comb::<0, 7>(n, out, Some(y), h, b, k),
                 }
             };
         }
