@@ -422,8 +422,11 @@ fn main() {
         write_ref("h1", Case::H1, &r_h1);
         return;
     }
+    // half decades: the error of an explicit method is not monotone in
+    // rtol near a stiff transient, so "at equal error" needs the finer grid
+    // (bench/scipy/bench.py sweeps the same)
     let rtols: Vec<f64> = if bench {
-        vec![1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
+        vec![1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8]
     } else {
         vec![1e-4]
     };

@@ -118,7 +118,8 @@ def max_rel_error(ref, rows):
 
 def main():
     quick = "--quick" in sys.argv
-    rtols = [1e-4, 1e-6] if quick else [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
+    # half decades, as benches/sim.rs sweeps
+    rtols = [1e-4, 1e-6] if quick else [1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8]
     methods = ["Radau", "BDF", "LSODA"]
     print(f"# SciPy {scipy.__version__}, NumPy {np.__version__}, Python {sys.version.split()[0]}")
     print(f"| model | rtol | method | time | max error (of range) | rhs evals |")
