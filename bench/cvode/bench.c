@@ -198,11 +198,12 @@ int main(int argc, char **argv) {
          "bench/data/ref_h1.csv"},
     };
     (void)t_step_H; (void)t_step_P;
-    double rtols[5] = {1e-4, 1e-5, 1e-6, 1e-7, 1e-8};
-    int nr = quick ? 2 : 5, reps = quick ? 3 : 21;
+    /* half decades, as benches/sim.rs and bench/scipy/bench.py sweep */
+    double rtols[9] = {1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8};
+    int nr = quick ? 2 : 9, reps = quick ? 3 : 21;
     printf("# SUNDIALS CVODE %s, BDF + dense LU, difference-quotient Jacobian\n", SUNDIALS_VERSION);
     printf("| model | rtol | method | time | max error (of range) | steps | rhs evals |\n|---|---|---|---|---|---|---|\n");
-    char lines[16][256];
+    char lines[32][256];
     int nl = 0;
     for (int k = 0; k < 2; k++) {
         const Case *c = &cases[k];
