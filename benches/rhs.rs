@@ -74,7 +74,7 @@ fn samples<const N: usize>(
         .collect();
     for i in 1..r.traj.len() {
         s.t.push(r.traj.times[i]);
-        s.gen.push(r.traj.states[i].clone().try_into().unwrap());
+        s.gen.push(r.traj.states[i].try_into().unwrap());
         s.reference.push(std::array::from_fn(|j| cols[j][i]));
     }
     s

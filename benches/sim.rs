@@ -114,7 +114,7 @@ fn bgc_run<'a, M: Model>(
         };
         return (run, Box::new(|| {}));
     }
-    let out = outputs_of(m, &res.traj.times, &res.traj.states);
+    let out = outputs_of(m, &res.traj.times, &res.traj.states.to_vecs());
     let run = Run {
         secs: f64::NAN,
         err: common::max_rel_error(&r.states, &out),
@@ -344,7 +344,7 @@ fn bench_model<G: Model>(
             .output(OutputTimes::Times(r.times.clone())),
     );
     let scale = common::ranges(&tight.traj.states);
-    let out = outputs_of(gen, &tight.traj.times, &tight.traj.states);
+    let out = outputs_of(gen, &tight.traj.times, &tight.traj.states.to_vecs());
     eprintln!(
         "{name}: bgc RODAS4 at rtol 1e-10 against the RK4 reference: {:.1e}",
         common::max_rel_error(&r.states, &out)
@@ -534,7 +534,7 @@ mod study {
         let o = SolverOptions::new(Method::Rodas, 0.0, t_end)
             .tol(1e-11, 1e-17)
             .output(OutputTimes::Times(times));
-        simulate(m, &o).traj.states
+        simulate(m, &o).traj.states.to_vecs()
     }
 
     /// Tsit5 at `rtol` (atol from the ranges, as in the bench): steps,

@@ -198,13 +198,21 @@ pub fn atol_from_scale(rtol: f64, scale: &[f64]) -> Vec<f64> {
     scale.iter().map(|s| rtol * s).collect()
 }
 
-/// Per column: max − min over the rows (1 where that is 0).
-pub fn ranges(rows: &[Vec<f64>]) -> Vec<f64> {
-    let n = rows.first().map_or(0, Vec::len);
+/// Per column: max − min over the rows (1 where that is 0); the rows of a
+/// `Vec<Vec<f64>>` or a trajectory's [`bg_runtime::Rows`].
+pub fn ranges<'a, R: AsRef<[f64]> + ?Sized + 'a>(
+    rows: impl IntoIterator<Item = &'a R> + Clone,
+) -> Vec<f64> {
+    let n = rows
+        .clone()
+        .into_iter()
+        .next()
+        .map_or(0, |r| r.as_ref().len());
     (0..n)
         .map(|j| {
-            let lo = rows.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min);
-            let hi = rows.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max);
+            let col = || rows.clone().into_iter().map(move |r| r.as_ref()[j]);
+            let lo = col().fold(f64::INFINITY, f64::min);
+            let hi = col().fold(f64::NEG_INFINITY, f64::max);
             let r = hi - lo;
             if r > 0.0 {
                 r

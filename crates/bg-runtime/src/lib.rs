@@ -7,7 +7,8 @@
 //! differences), factorised densely, or, when the model gives its sparsity
 //! pattern, with a banded LU in reverse Cuthill–McKee order or a sparse LU
 //! in minimum-degree order ([`linalg`]). Hands back a [`SimResult`]: a [`Trajectory`] sampled at the
-//! requested output times, solver [`Stats`], and on failure a [`SimError`]
+//! requested output times (states and outputs each in one buffer,
+//! [`Rows`]), solver [`Stats`], and on failure a [`SimError`]
 //! that says where and why, together with the trajectory computed up to that
 //! point. Declared input discontinuities are hit exactly and the method is
 //! restarted there.
@@ -24,12 +25,14 @@ pub mod model;
 pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
+pub mod rows;
 pub mod solver;
 
 pub use model::*;
 pub use output::{read_csv, write_csv, write_json, RunInfo};
 #[cfg(feature = "plot")]
 pub use plot::{plot, plot_runs, PlotError, PlotFormat, PlotLayout, PlotSpec, Series};
+pub use rows::Rows;
 pub use solver::{
     simulate, simulate_from, simulate_with, CancelFlag, LinearSolver, Method, OutputTimes,
     Progress, SimError, SimErrorKind, SimResult, SolverOptions, Stats, Trajectory, STIFF_H_RHO,

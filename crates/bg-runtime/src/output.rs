@@ -172,8 +172,8 @@ pub fn csv_from_str(text: &str) -> Result<Trajectory, String> {
             row.push(v);
         }
         traj.times.push(row[0]);
-        traj.states.push(row[1..].to_vec());
-        traj.outputs.push(Vec::new());
+        traj.states.push(&row[1..]);
+        traj.outputs.push(&[]);
     }
     Ok(traj)
 }
@@ -258,8 +258,8 @@ mod read_tests {
     fn csv_round_trips_and_errors_name_the_line() {
         let traj = Trajectory {
             times: vec![0.0, 0.5],
-            states: vec![vec![1.0, -2.5e-7], vec![f64::NAN, 3.0]],
-            outputs: vec![vec![], vec![]],
+            states: vec![vec![1.0, -2.5e-7], vec![f64::NAN, 3.0]].into(),
+            outputs: vec![vec![], vec![]].into(),
             state_names: vec!["x".into(), "v".into()],
             output_names: vec![],
         };

@@ -43,6 +43,7 @@
 
 use crate::linalg::{bandwidth, color_columns, invert, rcm, BandLu, DenseLu, SparseLu};
 use crate::model::{Model, RhsError};
+pub use crate::rows::Rows;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -217,9 +218,9 @@ pub struct Trajectory {
     /// Output times.
     pub times: Vec<f64>,
     /// `states[k]` is the state at `times[k]`.
-    pub states: Vec<Vec<f64>>,
+    pub states: Rows,
     /// `outputs[k]` are the model outputs at `times[k]`.
-    pub outputs: Vec<Vec<f64>>,
+    pub outputs: Rows,
     /// State names.
     pub state_names: Vec<String>,
     /// Output names.
@@ -261,7 +262,7 @@ impl Trajectory {
 
     /// Last recorded state, if any.
     pub fn last_state(&self) -> Option<&[f64]> {
-        self.states.last().map(|v| v.as_slice())
+        self.states.last()
     }
 }
 
@@ -1733,8 +1734,8 @@ impl<M: Model + ?Sized> Sink for Recorder<'_, M> {
             self.model.outputs(t, y, &mut self.out_buf)?;
         }
         self.traj.times.push(t);
-        self.traj.states.push(y.to_vec());
-        self.traj.outputs.push(self.out_buf.clone());
+        self.traj.states.push(y);
+        self.traj.outputs.push(&self.out_buf);
         Ok(())
     }
     fn last_time(&self) -> Option<f64> {
@@ -1743,8 +1744,8 @@ impl<M: Model + ?Sized> Sink for Recorder<'_, M> {
     fn record_failed(&mut self, t: f64, y: &[f64]) {
         self.out_buf.iter_mut().for_each(|v| *v = f64::NAN);
         self.traj.times.push(t);
-        self.traj.states.push(y.to_vec());
-        self.traj.outputs.push(self.out_buf.clone());
+        self.traj.states.push(y);
+        self.traj.outputs.push(&self.out_buf);
     }
     fn reserve(&mut self, samples: usize) {
         self.traj.times.reserve(samples);
@@ -1878,6 +1879,8 @@ pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOpti
         traj: Trajectory {
             state_names: model.state_names(),
             output_names,
+            states: Rows::new(model.n_states()),
+            outputs: Rows::new(n_out),
             ..Default::default()
         },
         n_out,
