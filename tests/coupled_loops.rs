@@ -405,3 +405,30 @@ fn a_block_of_four_has_no_analytic_jacobian_and_still_simulates() {
         assert!((y[0] - want).abs() < 1e-7, "x({t}) = {}, want {want}", y[0]);
     }
 }
+
+/// tests/models/ladder10.bg: ten coupled node efforts (more than the direct
+/// evaluator's Newton iteration keeps on the stack, 8), with the
+/// manufactured solution 10, 9, …, 1 (see the model's comment), and the
+/// state x' = (e(n10) − x) / tau, x(0) = 0, which follows x = 1 − exp(−t).
+#[test]
+fn a_block_of_ten_solves_on_the_heap_path() {
+    let sys = system_file("tests/models/ladder10.bg");
+    assert_eq!(sys.coupled.len(), 1);
+    assert_eq!(sys.coupled[0].unknowns.len(), 10);
+    let model = bg_codegen::eval::compile(&sys);
+    let mut out = [0.0; 10];
+    model.outputs(0.0, &[0.0], &mut out).unwrap();
+    for (k, got) in out.iter().enumerate() {
+        let want = 10.0 - k as f64;
+        assert!((got - want).abs() <= 1e-12 * want, "{out:?}");
+    }
+    let opts = SolverOptions::new(Method::Rodas, 0.0, 1.0)
+        .tol(1e-10, 1e-12)
+        .output(OutputTimes::Every(0.25));
+    let r = bg_runtime::simulate(&model, &opts);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    for (t, y) in r.traj.times.iter().zip(&r.traj.states) {
+        let want = 1.0 - (-t).exp();
+        assert!((y[0] - want).abs() < 1e-7, "x({t}) = {}, want {want}", y[0]);
+    }
+}

@@ -222,3 +222,31 @@ fn coupled_network_golden_rust_agrees_with_direct_evaluation() {
     let g = coupled_network::Model::new(coupled_network::Params::default());
     agree(&g, &direct("tests/models/coupled_network.bg"), 1.0);
 }
+
+mod ladder10 {
+    include!("golden/ladder10.rs");
+}
+
+/// A block of ten unknowns (the evaluator's heap path; no analytic
+/// Jacobian beyond three): the generated `bg_newton_vec` and the evaluator
+/// give the same right side and outputs, bit for bit.
+#[test]
+fn ladder10_golden_rust_agrees_with_direct_evaluation() {
+    let g = ladder10::Model::new(ladder10::Params::default());
+    let d = direct("tests/models/ladder10.bg");
+    let mut jac = [0.0];
+    assert!(!g.jacobian(0.0, &[0.0], &mut jac).unwrap());
+    assert!(!d.jacobian(0.0, &[0.0], &mut jac).unwrap());
+    for x in [0.0, 0.3, 0.9, -2.0] {
+        let (mut a, mut b) = ([0.0], [0.0]);
+        g.rhs(0.5, &[x], &mut a).unwrap();
+        d.rhs(0.5, &[x], &mut b).unwrap();
+        assert_eq!(a[0].to_bits(), b[0].to_bits(), "rhs at x = {x}");
+        let (mut oa, mut ob) = ([0.0; 10], [0.0; 10]);
+        g.outputs(0.5, &[x], &mut oa).unwrap();
+        d.outputs(0.5, &[x], &mut ob).unwrap();
+        for i in 0..10 {
+            assert_eq!(oa[i].to_bits(), ob[i].to_bits(), "output {i} at x = {x}");
+        }
+    }
+}

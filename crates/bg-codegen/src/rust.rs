@@ -158,7 +158,7 @@ pub fn emit(sys: &EquationSystem, opts: &EmitOptions) -> String {
         sys.states.len(),
         sys.params.iter().filter(|p| !p.derived).count(),
         sys.outputs.len(),
-        sys.newton.len()
+        sys.newton.len() + sys.coupled.len()
     );
     // in place (the module's string has room to spare, as a rule): no copy
     // of the module into a new buffer
@@ -2017,9 +2017,13 @@ impl Func<'_, '_> {
              match bg_newton_vec(&mut {zb}, &mut wb{u0}, |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {{ {body} }}) {{ Ok(()) => {{}} {pat} => {fail}, }}\n",
             guesses.join(", "),
         );
-        for (i, &u) in b.unknowns.iter().enumerate() {
-            let _ = writeln!(out, "let z{u}: f64 = {zb}[{i}];");
-        }
+        // the solution, of which the rest of the function may use only some
+        let zs: Vec<String> = b.unknowns.iter().map(|u| format!("z{u}")).collect();
+        let _ = writeln!(
+            out,
+            "#[allow(unused_variables)]\nlet [{}]: [f64; {m}] = {zb};",
+            zs.join(", ")
+        );
         out
     }
 }
