@@ -1,18 +1,273 @@
 //! The abstract syntax tree of a `.bg` file. Every node carries its [`Span`].
 
 use crate::ir::{BinOp, NodeKind, Span, Stroke};
+use std::borrow::Borrow;
+use std::fmt;
+use std::hash::{Hash, Hasher};
+use std::ops::Deref;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
-    pub name: String,
+    pub name: Name,
     pub span: Span,
+}
+
+/// Bytes of a [`Name`] held inline.
+const INLINE: usize = 22;
+
+/// The text of an identifier. Names of up to 22 bytes (nearly all) are held
+/// inline, without a heap allocation; longer ones in a `Box<str>`. It reads as
+/// a `str` (`Deref`, `Borrow<str>`, `Display`, `Debug`, comparisons, and the
+/// same `Hash` as `str`).
+#[derive(Clone)]
+pub struct Name(Repr);
+
+#[derive(Clone)]
+enum Repr {
+    Inline { len: u8, bytes: [u8; INLINE] },
+    Heap(Box<str>),
+}
+
+impl Name {
+    pub fn new(s: &str) -> Name {
+        if s.len() <= INLINE {
+            let mut bytes = [0; INLINE];
+            bytes[..s.len()].copy_from_slice(s.as_bytes());
+            Name(Repr::Inline {
+                len: s.len() as u8,
+                bytes,
+            })
+        } else {
+            Name(Repr::Heap(s.into()))
+        }
+    }
+    /// The UTF-8 bytes (comparisons and hashing use these: no validation).
+    pub fn as_bytes(&self) -> &[u8] {
+        match &self.0 {
+            Repr::Inline { len, bytes } => &bytes[..*len as usize],
+            Repr::Heap(s) => s.as_bytes(),
+        }
+    }
+    pub fn as_str(&self) -> &str {
+        match &self.0 {
+            // Always valid: the bytes were copied from a `str`.
+            Repr::Inline { len, bytes } => {
+                std::str::from_utf8(&bytes[..*len as usize]).unwrap_or_default()
+            }
+            Repr::Heap(s) => s,
+        }
+    }
+}
+
+impl Default for Name {
+    fn default() -> Name {
+        Name::new("")
+    }
+}
+
+impl Deref for Name {
+    type Target = str;
+    fn deref(&self) -> &str {
+        self.as_str()
+    }
+}
+
+impl AsRef<str> for Name {
+    fn as_ref(&self) -> &str {
+        self.as_str()
+    }
+}
+
+impl Borrow<str> for Name {
+    fn borrow(&self) -> &str {
+        self.as_str()
+    }
+}
+
+impl From<&str> for Name {
+    fn from(s: &str) -> Name {
+        Name::new(s)
+    }
+}
+
+impl From<String> for Name {
+    fn from(s: String) -> Name {
+        Name::new(&s)
+    }
+}
+
+impl From<&Name> for String {
+    fn from(n: &Name) -> String {
+        n.as_str().to_string()
+    }
+}
+
+impl From<Name> for String {
+    fn from(n: Name) -> String {
+        n.as_str().to_string()
+    }
+}
+
+impl PartialEq for Name {
+    fn eq(&self, o: &Name) -> bool {
+        self.as_bytes() == o.as_bytes()
+    }
+}
+
+impl Eq for Name {}
+
+impl PartialEq<str> for Name {
+    fn eq(&self, o: &str) -> bool {
+        self.as_bytes() == o.as_bytes()
+    }
+}
+
+impl PartialEq<&str> for Name {
+    fn eq(&self, o: &&str) -> bool {
+        self.as_bytes() == o.as_bytes()
+    }
+}
+
+impl PartialEq<String> for Name {
+    fn eq(&self, o: &String) -> bool {
+        self.as_bytes() == o.as_bytes()
+    }
+}
+
+impl PartialEq<Name> for str {
+    fn eq(&self, o: &Name) -> bool {
+        self.as_bytes() == o.as_bytes()
+    }
+}
+
+impl PartialEq<Name> for &str {
+    fn eq(&self, o: &Name) -> bool {
+        self.as_bytes() == o.as_bytes()
+    }
+}
+
+impl PartialEq<Name> for String {
+    fn eq(&self, o: &Name) -> bool {
+        self.as_bytes() == o.as_bytes()
+    }
+}
+
+impl Hash for Name {
+    /// As `str::hash` (the bytes, then `0xff`), so that `Borrow<str>` holds.
+    fn hash<H: Hasher>(&self, h: &mut H) {
+        h.write(self.as_bytes());
+        h.write_u8(0xff);
+    }
+}
+
+impl PartialOrd for Name {
+    fn partial_cmp(&self, o: &Name) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+impl Ord for Name {
+    fn cmp(&self, o: &Name) -> std::cmp::Ordering {
+        self.as_bytes().cmp(o.as_bytes())
+    }
+}
+
+impl fmt::Display for Name {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(self.as_str(), f)
+    }
+}
+
+impl fmt::Debug for Name {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self.as_str(), f)
+    }
 }
 
 /// A dotted name, `a` or `rig.valve_T.xv`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Path {
-    pub parts: Vec<Ident>,
+    pub parts: Parts,
     pub span: Span,
+}
+
+/// The parts of a [`Path`]: a slice of identifiers (`Deref<Target =
+/// [Ident]>`); a one-part path, nearly every path of a large model, is held
+/// without a heap allocation.
+#[derive(Clone)]
+pub struct Parts(PartsRepr);
+
+#[derive(Clone)]
+enum PartsRepr {
+    One(Ident),
+    Many(Vec<Ident>),
+}
+
+impl Parts {
+    pub fn one(id: Ident) -> Parts {
+        Parts(PartsRepr::One(id))
+    }
+    pub fn push(&mut self, id: Ident) {
+        let old = std::mem::replace(&mut self.0, PartsRepr::Many(Vec::new()));
+        let mut v = match old {
+            PartsRepr::One(a) => {
+                let mut v = Vec::with_capacity(4);
+                v.push(a);
+                v
+            }
+            PartsRepr::Many(v) => v,
+        };
+        v.push(id);
+        self.0 = PartsRepr::Many(v);
+    }
+}
+
+impl Deref for Parts {
+    type Target = [Ident];
+    fn deref(&self) -> &[Ident] {
+        match &self.0 {
+            PartsRepr::One(a) => std::slice::from_ref(a),
+            PartsRepr::Many(v) => v,
+        }
+    }
+}
+
+impl PartialEq for Parts {
+    fn eq(&self, o: &Parts) -> bool {
+        **self == **o
+    }
+}
+
+impl FromIterator<Ident> for Parts {
+    fn from_iter<I: IntoIterator<Item = Ident>>(it: I) -> Parts {
+        let mut v: Vec<Ident> = it.into_iter().collect();
+        if v.len() == 1 {
+            if let Some(a) = v.pop() {
+                return Parts::one(a);
+            }
+        }
+        Parts(PartsRepr::Many(v))
+    }
+}
+
+impl From<Vec<Ident>> for Parts {
+    fn from(v: Vec<Ident>) -> Parts {
+        v.into_iter().collect()
+    }
+}
+
+impl<'p> IntoIterator for &'p Parts {
+    type Item = &'p Ident;
+    type IntoIter = std::slice::Iter<'p, Ident>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl fmt::Debug for Parts {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
 }
 
 impl Path {

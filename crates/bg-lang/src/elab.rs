@@ -457,7 +457,7 @@ impl<'a> Elab<'a> {
             for st in &f.ast.stmts {
                 match &st.kind {
                     StmtKind::Component(c) => {
-                        if let Some((_, prev)) = self.comps.get(&c.name.name) {
+                        if let Some((_, prev)) = self.comps.get(c.name.name.as_str()) {
                             let d = Diagnostic::error(
                                 "E0201",
                                 format!("component `{}` is declared twice", c.name.name),
@@ -467,14 +467,14 @@ impl<'a> Elab<'a> {
                             .with_secondary(prev.name.span, "first declared here");
                             self.err(d);
                         } else {
-                            self.comps.insert(c.name.name.clone(), (fi, c));
+                            self.comps.insert(c.name.name.as_str().to_owned(), (fi, c));
                         }
                     }
                     StmtKind::Fn { name, .. } if is_reserved_fn(&name.name) => {
                         self.diags.push(reserved_fn(name));
                     }
                     StmtKind::Fn { name, params, body } => {
-                        if let Some(prev) = self.gfns.get(&name.name) {
+                        if let Some(prev) = self.gfns.get(name.name.as_str()) {
                             let d = Diagnostic::error(
                                 "E0201",
                                 format!("function `{}` is declared twice", name.name),
@@ -487,7 +487,7 @@ impl<'a> Elab<'a> {
                             // Root-file functions see the top-level parameters (scope 0).
                             let scope = if fi == 0 { Some(0) } else { None };
                             self.gfns.insert(
-                                name.name.clone(),
+                                name.name.as_str().to_owned(),
                                 FnDef {
                                     name,
                                     params,
@@ -564,7 +564,8 @@ impl<'a> Elab<'a> {
             return;
         };
         // one probe of the scope's table for the check and the insertion
-        let prev = match sc.names.entry(&name.name) {
+        let key: &'a str = &name.name;
+        let prev = match sc.names.entry(key) {
             std::collections::hash_map::Entry::Occupied(o) => Some(o.get().1),
             std::collections::hash_map::Entry::Vacant(v) => {
                 v.insert((ent, name.span));
@@ -583,7 +584,7 @@ impl<'a> Elab<'a> {
             self.err(d);
             return;
         }
-        sc.order.push(&name.name);
+        sc.order.push(key);
     }
 
     fn new_param(
@@ -694,7 +695,7 @@ impl<'a> Elab<'a> {
     pub(crate) fn run_component(mut self, c: &'a ast::Component) -> Outcome {
         self.scopes.push(Scope {
             path: String::new(),
-            comp_name: c.name.name.clone(),
+            comp_name: c.name.name.as_str().to_owned(),
             names: HashMap::default(),
             order: Vec::new(),
             ports: Vec::new(),
@@ -702,7 +703,7 @@ impl<'a> Elab<'a> {
             stmts: &c.body,
             is_top: false,
         });
-        let mut stack = vec![c.name.name.clone()];
+        let mut stack = vec![c.name.name.as_str().to_owned()];
         self.declare_body(0, &c.body, &mut stack);
         self.finish()
     }
@@ -825,7 +826,7 @@ impl<'a> Elab<'a> {
                     };
                     let idx = sc.ports.len();
                     sc.ports.push(PortDecl {
-                        name: name.name.clone(),
+                        name: name.name.as_str().to_owned(),
                         domain: dom,
                         target,
                         span: name.span,
@@ -846,7 +847,7 @@ impl<'a> Elab<'a> {
                         continue;
                     }
                     if let Some(sc) = self.scopes.get_mut(scope) {
-                        if let Some(prev) = sc.fns.get(&name.name) {
+                        if let Some(prev) = sc.fns.get(name.name.as_str()) {
                             let prev = prev.name.span;
                             let d = Diagnostic::error(
                                 "E0201",
@@ -858,7 +859,7 @@ impl<'a> Elab<'a> {
                             self.err(d);
                         } else {
                             sc.fns.insert(
-                                name.name.clone(),
+                                name.name.as_str().to_owned(),
                                 FnDef {
                                     name,
                                     params,
@@ -957,8 +958,9 @@ impl<'a> Elab<'a> {
         _doc: &Option<String>,
         stack: &mut Vec<String>,
     ) {
-        let Some(&(_, c)) = self.comps.get(&comp.name) else {
-            self.poisoned.insert((parent, name.name.clone()));
+        let Some(&(_, c)) = self.comps.get(comp.name.as_str()) else {
+            self.poisoned
+                .insert((parent, name.name.as_str().to_owned()));
             let names: Vec<&str> = self.comps.keys().map(|s| s.as_str()).collect();
             let mut d = Diagnostic::error(
                 "E0302",
@@ -975,9 +977,9 @@ impl<'a> Elab<'a> {
             self.err(d);
             return;
         };
-        if stack.contains(&comp.name) {
+        if stack.iter().any(|s| *s == comp.name) {
             let mut chain = stack.clone();
-            chain.push(comp.name.clone());
+            chain.push(comp.name.as_str().to_owned());
             let d = Diagnostic::error(
                 "E0306",
                 format!(
@@ -1011,7 +1013,7 @@ impl<'a> Elab<'a> {
         let child = self.scopes.len();
         self.scopes.push(Scope {
             path,
-            comp_name: comp.name.clone(),
+            comp_name: comp.name.as_str().to_owned(),
             names: HashMap::default(),
             order: Vec::new(),
             ports: Vec::new(),
@@ -1021,7 +1023,7 @@ impl<'a> Elab<'a> {
         });
         self.inst_count += 1;
         self.declare(parent, name, Ent::Inst(child));
-        stack.push(comp.name.clone());
+        stack.push(comp.name.as_str().to_owned());
         self.declare_body(child, &c.body, stack);
         stack.pop();
         // Bind arguments.
@@ -1318,7 +1320,11 @@ impl<'a> Elab<'a> {
     }
 
     fn unknown_node(&mut self, scope: usize, inside: bool, part: &ast::Ident, bond: bool) {
-        if !inside && self.poisoned.contains(&(scope, part.name.clone())) {
+        if !inside
+            && self
+                .poisoned
+                .contains(&(scope, part.name.as_str().to_owned()))
+        {
             return;
         }
         let Some(sc) = self.scopes.get(scope) else {
@@ -1715,7 +1721,7 @@ impl<'a> Elab<'a> {
         };
         if p.parts.len() == 1 {
             if let Some(args) = cx.args {
-                if let Some((x, d)) = args.get(&first.name) {
+                if let Some((x, d)) = args.get(first.name.as_str()) {
                     return (x.clone(), *d);
                 }
             }
@@ -1798,7 +1804,11 @@ impl<'a> Elab<'a> {
                         "E0311",
                         format!(
                             "`{}` is {what}, not a value",
-                            if last { p.text() } else { part.name.clone() }
+                            if last {
+                                p.text()
+                            } else {
+                                part.name.as_str().to_owned()
+                            }
                         ),
                         sp,
                     )
@@ -1813,7 +1823,11 @@ impl<'a> Elab<'a> {
     }
 
     fn unknown_name(&mut self, scope: usize, inside: bool, part: &ast::Ident, cx: &Ctx) {
-        if !inside && self.poisoned.contains(&(scope, part.name.clone())) {
+        if !inside
+            && self
+                .poisoned
+                .contains(&(scope, part.name.as_str().to_owned()))
+        {
             return;
         }
         let Some(sc) = self.scopes.get(scope) else {
@@ -2119,8 +2133,8 @@ impl<'a> Elab<'a> {
         let def = self
             .scopes
             .get(cx.scope)
-            .and_then(|s| s.fns.get(&f.name).copied())
-            .or_else(|| self.gfns.get(&f.name).copied());
+            .and_then(|s| s.fns.get(f.name.as_str()).copied())
+            .or_else(|| self.gfns.get(f.name.as_str()).copied());
         let Some(def) = def else {
             let is_table = matches!(
                 self.scopes
@@ -2180,9 +2194,9 @@ impl<'a> Elab<'a> {
             self.err(d);
             return zero;
         }
-        if cx.fn_stack.contains(&f.name) {
+        if cx.fn_stack.iter().any(|s| *s == f.name) {
             let mut chain = cx.fn_stack.clone();
-            chain.push(f.name.clone());
+            chain.push(f.name.as_str().to_owned());
             let d = Diagnostic::error(
                 "E0309",
                 format!("recursive function: {}", chain.join(" → ")),
@@ -2206,10 +2220,10 @@ impl<'a> Elab<'a> {
         let mut amap = HashMap::default();
         for (p, a) in def.params.iter().zip(args) {
             let r = self.resolve(a, cx);
-            amap.insert(p.name.clone(), r);
+            amap.insert(p.name.as_str().to_owned(), r);
         }
         let mut stack = cx.fn_stack.clone();
-        stack.push(f.name.clone());
+        stack.push(f.name.as_str().to_owned());
         let mut sub = Ctx {
             scope: def.scope.unwrap_or(usize::MAX),
             law: None,
@@ -3116,7 +3130,7 @@ impl<'a> Elab<'a> {
                             continue;
                         }
                         self.m.outputs.push(Output {
-                            name: name.name.clone(),
+                            name: name.name.as_str().to_owned(),
                             expr: x,
                             span: name.span,
                         });
@@ -3365,14 +3379,14 @@ impl<'a> Elab<'a> {
                 self.err(d);
                 continue;
             }
-            if let Some(p) = seen.get(&k.name) {
+            if let Some(p) = seen.get(k.name.as_str()) {
                 let d = Diagnostic::error("E0391", format!("`{}` is set twice", k.name), k.span)
                     .with_label("second value")
                     .with_secondary(*p, "first value");
                 self.err(d);
                 continue;
             }
-            seen.insert(k.name.clone(), k.span);
+            seen.insert(k.name.as_str().to_owned(), k.span);
             if k.name == "solver" {
                 match &v.kind {
                     ExprKind::Name(p) if p.parts.len() == 1 => self.m.sim.solver = Some(p.text()),
@@ -3394,7 +3408,7 @@ impl<'a> Elab<'a> {
                 &k.name,
                 "simulation settings are numbers or parameter expressions",
             );
-            self.sim_exprs.push((k.name.clone(), x, v.span));
+            self.sim_exprs.push((k.name.as_str().to_owned(), x, v.span));
         }
     }
 

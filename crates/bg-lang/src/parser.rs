@@ -104,9 +104,6 @@ fn separators(text: &str) -> String {
     let mut out = b.to_vec();
     let mut stack: Vec<Open> = Vec::new();
     let mut i = 0;
-    const KINDS: [&str; 12] = [
-        "Se", "Sf", "MSe", "MSf", "C", "I", "R", "MR", "TF", "MTF", "GY", "MGY",
-    ];
     while i < b.len() {
         match b[i] {
             b'/' if b.get(i + 1) == Some(&b'/') => {
@@ -153,8 +150,8 @@ fn separators(text: &str) -> String {
                     .next()
                     .unwrap_or("");
                 let after_first = line.get(first.len()..).unwrap_or("");
-                let kw = STMT_KEYWORDS.contains(&first) && first != "init";
-                let kind = KINDS.contains(&first)
+                let kw = is_stmt_keyword(first) && first != "init";
+                let kind = is_element_kind(first)
                     && after_first.starts_with([' ', '\t'])
                     && after_first
                         .trim_start()
@@ -182,29 +179,58 @@ fn separators(text: &str) -> String {
     String::from_utf8(out).unwrap_or_else(|_| text.to_string())
 }
 
+/// `STMT_KEYWORDS.contains(&w)`, as one `match` (run at every newline).
+fn is_stmt_keyword(w: &str) -> bool {
+    matches!(
+        w,
+        "param"
+            | "signal"
+            | "state"
+            | "der"
+            | "output"
+            | "input"
+            | "port"
+            | "fn"
+            | "table"
+            | "sim"
+            | "import"
+            | "component"
+            | "init"
+    )
+}
+
+/// The element kinds (`Se`, `Sf`, `MSe`, ..., `MGY`), as one `match`.
+fn is_element_kind(w: &str) -> bool {
+    fast_element_kind(w).is_some()
+}
+
 /// Words the grammar treats specially at the start of a statement or as
-/// `keyword` (not an `ident`): the fast path leaves them to pest.
-const FAST_RESERVED: [&str; 19] = [
-    "param",
-    "signal",
-    "state",
-    "der",
-    "output",
-    "input",
-    "port",
-    "fn",
-    "table",
-    "sim",
-    "import",
-    "component",
-    "init",
-    "if",
-    "then",
-    "else",
-    "and",
-    "or",
-    "not",
-];
+/// `keyword` (not an `ident`): the fast path leaves them to pest. One
+/// `match` (this runs for every identifier of the fast path).
+fn fast_reserved(w: &str) -> bool {
+    matches!(
+        w,
+        "param"
+            | "signal"
+            | "state"
+            | "der"
+            | "output"
+            | "input"
+            | "port"
+            | "fn"
+            | "table"
+            | "sim"
+            | "import"
+            | "component"
+            | "init"
+            | "if"
+            | "then"
+            | "else"
+            | "and"
+            | "or"
+            | "not"
+    )
+}
 
 /// The element kinds of `element_kind`.
 fn fast_element_kind(w: &str) -> Option<NodeKind> {
@@ -261,18 +287,18 @@ impl Fast<'_> {
     fn ident(&mut self) -> Option<Ident> {
         let (s, e) = self.word()?;
         let name = &self.text[s..e];
-        if FAST_RESERVED.contains(&name) {
+        if fast_reserved(name) {
             return None;
         }
         Some(Ident {
-            name: name.to_string(),
+            name: Name::new(name),
             span: Span::new(self.file, s, e),
         })
     }
     /// `ident ("." ident)*` with no blanks (`path` is compound-atomic).
     fn path(&mut self) -> Option<Path> {
         let s = self.pos;
-        let mut parts = vec![self.ident()?];
+        let mut parts = Parts::one(self.ident()?);
         while self.peek() == b'.' {
             self.pos += 1;
             parts.push(self.ident()?);
@@ -319,7 +345,7 @@ impl Fast<'_> {
         let span = id.span;
         Some(Expr {
             kind: ExprKind::Name(Path {
-                parts: vec![id],
+                parts: Parts::one(id),
                 span,
             }),
             span,
@@ -440,7 +466,7 @@ impl Driver<'_> {
         } else {
             let (ws, we) = f.word()?;
             let w = &self.ptext[ws..we];
-            if FAST_RESERVED.contains(&w) {
+            if fast_reserved(w) {
                 return None;
             }
             if let Some(kind) = fast_element_kind(w) {
@@ -722,7 +748,7 @@ impl<'t> Driver<'t> {
                         Rule::ident => {
                             let s = p.as_span();
                             name = Some(Ident {
-                                name: p.as_str().to_string(),
+                                name: Name::new(p.as_str()),
                                 span: self.span(pos + s.start(), pos + s.end()),
                             })
                         }
@@ -734,7 +760,7 @@ impl<'t> Driver<'t> {
                     }
                 }
                 let name = name.unwrap_or(Ident {
-                    name: String::new(),
+                    name: Name::default(),
                     span: brace,
                 });
                 if nested {
@@ -751,7 +777,7 @@ impl<'t> Driver<'t> {
                         .with_help("declare components at the top level of a file"),
                     );
                 }
-                let (body, end) = self.block(head_end, Some((brace, name.name.clone())));
+                let (body, end) = self.block(head_end, Some((brace, name.name.to_string())));
                 if !nested {
                     stmts.push(Stmt {
                         span: self.span(pos, end),
@@ -1078,7 +1104,7 @@ impl Builder<'_> {
     }
     fn ident(&self, p: Pair<Rule>) -> Ident {
         Ident {
-            name: p.as_str().to_string(),
+            name: Name::new(p.as_str()),
             span: self.sp(&p),
         }
     }

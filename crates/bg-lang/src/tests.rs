@@ -217,7 +217,7 @@ fn parse_errors_recover() {
         .stmts
         .iter()
         .filter_map(|s| match &s.kind {
-            ast::StmtKind::Param { name, .. } => Some(name.name.clone()),
+            ast::StmtKind::Param { name, .. } => Some(name.name.to_string()),
             _ => None,
         })
         .collect();
