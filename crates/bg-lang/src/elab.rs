@@ -2865,21 +2865,44 @@ impl<'a> Elab<'a> {
     }
 
     fn check_two_ports(&mut self, lib: bool) {
-        // bonds per node, built once (a scan per node would be quadratic)
-        let mut per_node: Vec<Vec<usize>> = vec![Vec::new(); self.m.nodes.len()];
-        for (j, b) in self.m.bonds.iter().enumerate() {
-            if let Some(v) = per_node.get_mut(b.from.idx()) {
-                v.push(j);
-            }
-            if b.to != b.from {
-                if let Some(v) = per_node.get_mut(b.to.idx()) {
-                    v.push(j);
-                }
+        // bonds per node, built once (a scan per node would be quadratic), in
+        // bond order, as one flat array: node i's are
+        // `flat[start[i]..start[i + 1]]` (no `Vec` per node)
+        let n = self.m.nodes.len();
+        let mut start = vec![0u32; n + 1];
+        let ends = |b: &Bond| {
+            let to = (b.to != b.from).then_some(b.to.idx());
+            [Some(b.from.idx()), to]
+                .into_iter()
+                .flatten()
+                .filter(|&x| x < n)
+        };
+        for b in &self.m.bonds {
+            for x in ends(b) {
+                start[x + 1] += 1;
             }
         }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill: Vec<u32> = start[..n].to_vec();
+        let mut flat = vec![0u32; start[n] as usize];
+        for (j, b) in self.m.bonds.iter().enumerate() {
+            for x in ends(b) {
+                flat[fill[x] as usize] = j as u32;
+                fill[x] += 1;
+            }
+        }
+        drop(fill);
+        let mut bonds: Vec<&Bond> = Vec::new();
         for (i, node) in self.m.nodes.iter().enumerate() {
             let id = NodeId::from(i);
-            let bonds: Vec<&Bond> = per_node[i].iter().map(|&j| &self.m.bonds[j]).collect();
+            bonds.clear();
+            bonds.extend(
+                flat[start[i] as usize..start[i + 1] as usize]
+                    .iter()
+                    .map(|&j| &self.m.bonds[j as usize]),
+            );
             let mut ds = Vec::new();
             if node.kind.is_two_port() {
                 let ins: Vec<&&Bond> = bonds.iter().filter(|b| b.to == id).collect();
