@@ -140,7 +140,7 @@ struct Deriver<'a> {
     next_unknown: u32,
     residuals: Vec<Residual>,
     lambdas: Vec<Lambda>,
-    named: Vec<Named>,
+    named: NamedList,
     /// storage law nonlinear (for energy completeness)
     energy_complete: bool,
     outputs_tmp: Vec<Named>,
@@ -149,17 +149,15 @@ struct Deriver<'a> {
 
 /// `e[a -> b]` / `f[a -> b]`, written without the formatting machinery
 /// (one per bond variable: it showed in profiles of large models).
-fn bond_var_name(m: &FlatModel, what: &str, b: BondId) -> String {
+fn write_bond_var_name(s: &mut String, m: &FlatModel, what: &str, b: BondId) {
     let bond = m.bond(b);
     let (from, to) = (&m.node(bond.from).name, &m.node(bond.to).name);
-    let mut s = String::with_capacity(what.len() + from.len() + to.len() + 6);
     s.push_str(what);
     s.push('[');
     s.push_str(from);
     s.push_str(" -> ");
     s.push_str(to);
     s.push(']');
-    s
 }
 
 fn bond_name(m: &FlatModel, b: BondId) -> String {
@@ -241,7 +239,7 @@ impl<'a> Deriver<'a> {
             next_unknown: 0,
             residuals: Vec::new(),
             lambdas: Vec::new(),
-            named: Vec::new(),
+            named: NamedList::new(),
             energy_complete: true,
             outputs_tmp: Vec::new(),
             energy_tmp: None,
@@ -423,11 +421,7 @@ impl<'a> Deriver<'a> {
         };
         self.signal_busy.remove(&s);
         self.signal_memo.insert(s, e);
-        self.named.push(Named {
-            name: sig.name.clone(),
-            expr: e,
-            span: sig.span,
-        });
+        self.named.push(&sig.name, e, sig.span);
         e
     }
 
@@ -761,11 +755,9 @@ impl<'a> Deriver<'a> {
                 Var::E(b) => (b, "e"),
                 Var::F(b) => (b, "f"),
             };
-            self.named.push(Named {
-                name: bond_var_name(self.m, what, b),
-                expr: e,
-                span: self.m.bond(b).span,
-            });
+            let m = self.m;
+            self.named
+                .push_with(e, m.bond(b).span, |s| write_bond_var_name(s, m, what, b));
             e
         }
     }
@@ -1437,8 +1429,8 @@ impl Deriver<'_> {
             o.expr = apply(&mut self.a, o.expr, &solved);
         }
         let mut named = std::mem::take(&mut self.named);
-        for n in named.iter_mut() {
-            n.expr = apply(&mut self.a, n.expr, &solved);
+        for x in named.exprs_mut() {
+            *x = apply(&mut self.a, *x, &solved);
         }
         let mut energy = self.energy_tmp.take();
         if let Some((s, p, d)) = energy.as_mut() {
@@ -1637,8 +1629,8 @@ impl Deriver<'_> {
                     for o in outputs.iter_mut() {
                         o.expr = self.a.subst(o.expr, &lfinal);
                     }
-                    for nm in named.iter_mut() {
-                        nm.expr = self.a.subst(nm.expr, &lfinal);
+                    for x in named.exprs_mut() {
+                        *x = self.a.subst(*x, &lfinal);
                     }
                     if let Some((s, p, d)) = energy.as_mut() {
                         *s = self.a.subst(*s, &lfinal);

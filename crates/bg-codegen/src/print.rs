@@ -171,10 +171,10 @@ impl<'a> Printer<'a> {
             }
         }
         let mut named: Vec<Option<&str>> = vec![None; len];
-        for n in &self.sys.named {
+        for n in self.sys.named.iter() {
             let i = n.expr.idx();
             if i < len && named[i].is_none() {
-                named[i] = Some(&n.name);
+                named[i] = Some(n.name);
             }
         }
         let mut depth = vec![0u32; len];

@@ -118,6 +118,87 @@ pub struct Named {
     pub span: Span,
 }
 
+/// The named intermediates of an [`EquationSystem`] (bond efforts and flows,
+/// signals), in causal order. The names are kept in one buffer: a large
+/// model has a million bond variables, and a `String` each was a heap
+/// allocation (and a free) per bond variable.
+#[derive(Clone, Debug, Default)]
+pub struct NamedList {
+    text: String,
+    items: Vec<NamedItem>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct NamedItem {
+    /// The name is `text[start..end]`.
+    start: usize,
+    end: usize,
+    expr: ExprId,
+    span: Span,
+}
+
+/// One entry of a [`NamedList`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NamedRef<'a> {
+    pub name: &'a str,
+    pub expr: ExprId,
+    pub span: Span,
+}
+
+impl NamedList {
+    pub fn new() -> NamedList {
+        NamedList::default()
+    }
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+    pub fn push(&mut self, name: &str, expr: ExprId, span: Span) {
+        self.push_with(expr, span, |s| s.push_str(name));
+    }
+    /// Append an entry whose name `write` appends to the buffer.
+    pub fn push_with(&mut self, expr: ExprId, span: Span, write: impl FnOnce(&mut String)) {
+        let start = self.text.len();
+        write(&mut self.text);
+        let end = self.text.len();
+        self.items.push(NamedItem {
+            start,
+            end,
+            expr,
+            span,
+        });
+    }
+    pub fn get(&self, i: usize) -> Option<NamedRef<'_>> {
+        self.items.get(i).map(|it| self.entry(it))
+    }
+    fn entry(&self, it: &NamedItem) -> NamedRef<'_> {
+        NamedRef {
+            name: self.text.get(it.start..it.end).unwrap_or_default(),
+            expr: it.expr,
+            span: it.span,
+        }
+    }
+    pub fn iter(&self) -> impl Iterator<Item = NamedRef<'_>> + '_ {
+        self.items.iter().map(|it| self.entry(it))
+    }
+    /// The expressions, to rewrite them in place.
+    pub fn exprs_mut(&mut self) -> impl Iterator<Item = &mut ExprId> + '_ {
+        self.items.iter_mut().map(|it| &mut it.expr)
+    }
+}
+
+impl From<Vec<Named>> for NamedList {
+    fn from(v: Vec<Named>) -> NamedList {
+        let mut l = NamedList::new();
+        for n in v {
+            l.push(&n.name, n.expr, n.span);
+        }
+        l
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct EnergyExprs {
     /// Energy stored in C and I elements with linear laws (J).
@@ -160,7 +241,7 @@ pub struct EquationSystem {
     /// Declared outputs (results columns).
     pub outputs: Vec<Named>,
     /// Named intermediates (bond efforts and flows, signals), in causal order.
-    pub named: Vec<Named>,
+    pub named: NamedList,
     /// Analytic Jacobian, sparse: (row, col, ∂f_row/∂x_col); `None` if not
     /// available (then the runtime uses finite differences).
     pub jacobian: Option<Vec<(usize, usize, ExprId)>>,

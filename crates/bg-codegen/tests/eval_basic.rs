@@ -49,7 +49,7 @@ fn system(
         coupled: vec![],
         derivs,
         outputs: vec![],
-        named: vec![],
+        named: NamedList::new(),
         jacobian: None,
         dfdt: vec![],
         energy: None,

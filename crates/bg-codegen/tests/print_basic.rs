@@ -48,7 +48,7 @@ fn system(
         coupled: vec![],
         derivs,
         outputs: vec![],
-        named: vec![],
+        named: NamedList::new(),
         jacobian: None,
         dfdt: vec![],
         energy: None,
@@ -96,7 +96,8 @@ fn oscillator() -> EquationSystem {
         named("f[j -> mass]", v),
         named("e[j -> spring]", fs),
         named("f[j -> spring]", v),
-    ];
+    ]
+    .into();
     sys.outputs = vec![named("power", power)];
     sys
 }

@@ -44,7 +44,7 @@ fn empty(name: &str, arena: Arena) -> EquationSystem {
         coupled: vec![],
         derivs: vec![],
         outputs: vec![],
-        named: vec![],
+        named: NamedList::new(),
         jacobian: None,
         dfdt: vec![],
         energy: None,
