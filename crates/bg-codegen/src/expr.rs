@@ -712,9 +712,12 @@ impl Arena {
         let mut stamp = vec![0u32; self.nodes.len()];
         let mut out = Vec::with_capacity(roots.len());
         let mut stack = Vec::new();
+        // collected in one scratch buffer, then copied at their exact size
+        // (no Vec grown per root)
+        let mut syms = Vec::new();
         for (i, &r) in roots.iter().enumerate() {
             let mark = i as u32 + 1;
-            let mut syms = Vec::new();
+            syms.clear();
             stack.push(r);
             while let Some(n) = stack.pop() {
                 if stamp[n.idx()] == mark {
@@ -737,7 +740,7 @@ impl Arena {
                 }
             }
             syms.sort();
-            out.push(syms);
+            out.push(syms.to_vec());
         }
         out
     }
@@ -1155,8 +1158,11 @@ impl Arena {
     pub fn topo(&self, roots: &[ExprId]) -> Vec<ExprId> {
         let mut seen = vec![false; self.nodes.len()];
         let mut out = Vec::new();
+        // one stack for all the roots (not a Vec allocated per root)
+        let mut stack = Vec::new();
         for &r in roots {
-            let mut stack = vec![(r, false)];
+            stack.clear();
+            stack.push((r, false));
             while let Some((n, expanded)) = stack.pop() {
                 if expanded {
                     out.push(n);
