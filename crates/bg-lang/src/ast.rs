@@ -280,6 +280,100 @@ impl Path {
     }
 }
 
+/// A short list: up to two items held inline (a bond statement's two nodes
+/// and its arrow, a junction statement's name), more in a `Vec`. Reads as a
+/// slice (`Deref<Target = [T]>`).
+#[derive(Clone)]
+pub struct List<T>(ListRepr<T>);
+
+#[derive(Clone)]
+enum ListRepr<T> {
+    Zero,
+    One([T; 1]),
+    Two([T; 2]),
+    Many(Vec<T>),
+}
+
+impl<T> List<T> {
+    pub fn new() -> List<T> {
+        List(ListRepr::Zero)
+    }
+    pub fn one(x: T) -> List<T> {
+        List(ListRepr::One([x]))
+    }
+    pub fn push(&mut self, x: T) {
+        self.0 = match std::mem::replace(&mut self.0, ListRepr::Zero) {
+            ListRepr::Zero => ListRepr::One([x]),
+            ListRepr::One([a]) => ListRepr::Two([a, x]),
+            ListRepr::Two([a, b]) => {
+                let mut v = Vec::with_capacity(4);
+                v.push(a);
+                v.push(b);
+                v.push(x);
+                ListRepr::Many(v)
+            }
+            ListRepr::Many(mut v) => {
+                v.push(x);
+                ListRepr::Many(v)
+            }
+        };
+    }
+}
+
+impl<T> Default for List<T> {
+    fn default() -> List<T> {
+        List::new()
+    }
+}
+
+impl<T> Deref for List<T> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        match &self.0 {
+            ListRepr::Zero => &[],
+            ListRepr::One(a) => a,
+            ListRepr::Two(a) => a,
+            ListRepr::Many(v) => v,
+        }
+    }
+}
+
+impl<T: PartialEq> PartialEq for List<T> {
+    fn eq(&self, o: &List<T>) -> bool {
+        **self == **o
+    }
+}
+
+impl<T> FromIterator<T> for List<T> {
+    fn from_iter<I: IntoIterator<Item = T>>(it: I) -> List<T> {
+        let mut l = List::new();
+        for x in it {
+            l.push(x);
+        }
+        l
+    }
+}
+
+impl<T> From<Vec<T>> for List<T> {
+    fn from(v: Vec<T>) -> List<T> {
+        v.into_iter().collect()
+    }
+}
+
+impl<'l, T> IntoIterator for &'l List<T> {
+    type Item = &'l T;
+    type IntoIter = std::slice::Iter<'l, T>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl<T: fmt::Debug> fmt::Debug for List<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum UnOp {
     Neg,
@@ -401,7 +495,7 @@ pub enum StmtKind {
     },
     Junction {
         kind: NodeKind,
-        names: Vec<Ident>,
+        names: List<Ident>,
     },
     Element {
         kind: NodeKind,
@@ -413,8 +507,8 @@ pub enum StmtKind {
     },
     /// A chain `a -> b ->| c`: `arrows[i]` joins `nodes[i]` and `nodes[i+1]`.
     Bond {
-        nodes: Vec<Path>,
-        arrows: Vec<(Option<Stroke>, Span)>,
+        nodes: List<Path>,
+        arrows: List<(Option<Stroke>, Span)>,
     },
     Instance {
         comp: Ident,

@@ -461,7 +461,7 @@ impl Driver<'_> {
             }
             StmtKind::Junction {
                 kind: jk,
-                names: vec![name],
+                names: List::one(name),
             }
         } else {
             let (ws, we) = f.word()?;
@@ -497,10 +497,10 @@ impl Driver<'_> {
                 }
             } else {
                 f.pos = ws;
-                // most bonds join two nodes
-                let mut nodes = Vec::with_capacity(2);
+                // most bonds join two nodes: held inline
+                let mut nodes = List::new();
                 nodes.push(f.path()?);
-                let mut arrows = Vec::new();
+                let mut arrows = List::new();
                 loop {
                     let save = f.pos;
                     f.blanks();
@@ -1321,8 +1321,8 @@ impl Builder<'_> {
                 }
             }
             Rule::bond_stmt => {
-                let mut nodes = Vec::new();
-                let mut arrows = Vec::new();
+                let mut nodes = List::new();
+                let mut arrows = List::new();
                 for x in it {
                     if x.as_rule() == Rule::path {
                         nodes.push(self.path(x));
