@@ -470,3 +470,47 @@ fn fast_path_matches_pest_on_mutations() {
         );
     }
 }
+
+/// `ast::Name` hashes and compares as the `str` it holds (inline or on the
+/// heap), so `Borrow<str>` lookups find it; `Parts` and `List` read as the
+/// slice of their items, however they hold them.
+#[test]
+fn name_parts_and_list_read_as_str_and_slices() {
+    use std::hash::{BuildHasher, Hash};
+    fn h<T: Hash + ?Sized, B: BuildHasher>(b: &B, x: &T) -> u64 {
+        b.hash_one(x)
+    }
+    let long = "a_rather_long_identifier_name_of_41_bytes";
+    for s in ["", "x", "n99999", "exactly_22_bytes_long_", long, "größe"] {
+        let n = ast::Name::new(s);
+        assert_eq!(n.as_str(), s);
+        assert_eq!(n, s);
+        assert_eq!(format!("{n}"), s);
+        assert_eq!(format!("{n:?}"), format!("{s:?}"));
+        let std_b = std::collections::hash_map::RandomState::new();
+        assert_eq!(h(&std_b, &n), h(&std_b, s));
+        let fx = std::hash::BuildHasherDefault::<fxhash::FxHasher>::default();
+        assert_eq!(h(&fx, &n), h(&fx, s));
+        let mut m: std::collections::HashMap<ast::Name, u32> = Default::default();
+        m.insert(n.clone(), 1);
+        assert_eq!(m.get(s), Some(&1));
+    }
+    let id = |s: &str| ast::Ident {
+        name: ast::Name::new(s),
+        span: ir::Span::default(),
+    };
+    let mut p = ast::Parts::one(id("a"));
+    assert_eq!(p.len(), 1);
+    p.push(id("b"));
+    p.push(id("c"));
+    let names: Vec<&str> = p.iter().map(|i| i.name.as_str()).collect();
+    assert_eq!(names, ["a", "b", "c"]);
+    assert_eq!(p, vec![id("a"), id("b"), id("c")].into());
+    let mut l: ast::List<u32> = ast::List::new();
+    assert!(l.is_empty());
+    for k in 0..5 {
+        l.push(k);
+        assert_eq!(&l[..], (0..=k).collect::<Vec<_>>().as_slice());
+    }
+    assert_eq!(l, (0..5).collect::<ast::List<u32>>());
+}
