@@ -648,8 +648,9 @@ fn non_finite_entries(a: &[f64], b: &[f64]) -> Vec<usize> {
 /// `out = base + h·Σ_j c_j k_j` (or `h·Σ_j c_j k_j` without a base) over
 /// the first `n` entries, summed left to right. The vectors are arguments
 /// of their own function so the compiler knows they do not overlap and
-/// vectorises the loop. With `N > 0` (then `n = N`) the sums are kept in a
-/// local array, which the compiler holds in registers.
+/// vectorises the loop, and the sums are kept in a local array, which the
+/// compiler holds in registers: one block of `N` entries (then `n = N`),
+/// or with `N = 0` blocks of 16.
 #[inline(always)]
 fn lin_comb<const N: usize, const J: usize>(
     n: usize,
@@ -660,54 +661,52 @@ fn lin_comb<const N: usize, const J: usize>(
     k: [&[f64]; J],
 ) {
     if N > 0 {
-        let mut acc = [0.0; N];
-        let k0 = &k[0][..N];
-        for i in 0..N {
-            acc[i] = c[0] * k0[i];
-        }
-        for j in 1..J {
-            let (cj, kj) = (c[j], &k[j][..N]);
-            for i in 0..N {
-                acc[i] += cj * kj[i];
-            }
-        }
-        let out = &mut out[..N];
-        match base {
-            Some(y) => {
-                let y = &y[..N];
-                for i in 0..N {
-                    out[i] = y[i] + h * acc[i];
-                }
-            }
-            None => {
-                for i in 0..N {
-                    out[i] = h * acc[i];
-                }
-            }
-        }
+        lin_comb_block::<N, J>(0, N, out, base, h, &c, &k);
         return;
     }
-    let out = &mut out[..n];
-    let k0 = &k[0][..n];
-    for i in 0..n {
-        out[i] = c[0] * k0[i];
+    let mut start = 0;
+    while start < n {
+        let len = (n - start).min(16);
+        lin_comb_block::<16, J>(start, len, out, base, h, &c, &k);
+        start += len;
+    }
+}
+
+/// [`lin_comb`] over the entries `start .. start + len`, `len ≤ W`.
+#[inline(always)]
+fn lin_comb_block<const W: usize, const J: usize>(
+    start: usize,
+    len: usize,
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    h: f64,
+    c: &[f64; J],
+    k: &[&[f64]; J],
+) {
+    let r = start..start + len;
+    let mut acc = [0.0; W];
+    let acc = &mut acc[..len];
+    let k0 = &k[0][r.clone()];
+    for i in 0..len {
+        acc[i] = c[0] * k0[i];
     }
     for j in 1..J {
-        let (cj, kj) = (c[j], &k[j][..n]);
-        for i in 0..n {
-            out[i] += cj * kj[i];
+        let (cj, kj) = (c[j], &k[j][r.clone()]);
+        for i in 0..len {
+            acc[i] += cj * kj[i];
         }
     }
+    let out = &mut out[r.clone()];
     match base {
         Some(y) => {
-            let y = &y[..n];
-            for i in 0..n {
-                out[i] = y[i] + h * out[i];
+            let y = &y[r];
+            for i in 0..len {
+                out[i] = y[i] + h * acc[i];
             }
         }
         None => {
-            for o in out.iter_mut() {
-                *o *= h;
+            for i in 0..len {
+                out[i] = h * acc[i];
             }
         }
     }
