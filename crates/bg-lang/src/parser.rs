@@ -205,31 +205,10 @@ fn is_element_kind(w: &str) -> bool {
 }
 
 /// Words the grammar treats specially at the start of a statement or as
-/// `keyword` (not an `ident`): the fast path leaves them to pest. One
-/// `match` (this runs for every identifier of the fast path).
+/// `keyword` (not an `ident`): the fast path leaves them to pest. Two
+/// `match`es (this runs for every identifier of the fast path).
 fn fast_reserved(w: &str) -> bool {
-    matches!(
-        w,
-        "param"
-            | "signal"
-            | "state"
-            | "der"
-            | "output"
-            | "input"
-            | "port"
-            | "fn"
-            | "table"
-            | "sim"
-            | "import"
-            | "component"
-            | "init"
-            | "if"
-            | "then"
-            | "else"
-            | "and"
-            | "or"
-            | "not"
-    )
+    is_stmt_keyword(w) || matches!(w, "if" | "then" | "else" | "and" | "or" | "not")
 }
 
 /// The element kinds of `element_kind`.
