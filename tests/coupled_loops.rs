@@ -376,23 +376,24 @@ fn jacobian_through_scalar_and_coupled_blocks_matches_finite_differences() {
 
 // --------------------------------------- a block beyond the closed form
 
-/// tests/models/ladder4.bg: four coupled node efforts with the manufactured
-/// solution 4, 3, 2, 1 (see the model's comment). The block is larger than
-/// the closed-form sensitivities cover, so there is no analytic Jacobian
-/// (never a wrong one): `rodas` differentiates numerically, and the state
-/// x' = (e(n4) − x) / tau, x(0) = 0 follows x = 1 − exp(−t).
-#[test]
-fn a_block_of_four_has_no_analytic_jacobian_and_still_simulates() {
-    let sys = system_file("tests/models/ladder4.bg");
+/// A ladder of `n` coupled node efforts with the manufactured solution
+/// n, n − 1, …, 1 (see the models' comments), and the state
+/// x' = (e(n_n) − x) / tau, x(0) = 0, which follows x = 1 − exp(−t). The
+/// block is larger than the closed-form sensitivities cover (3), so there
+/// is no analytic Jacobian (never a wrong one): `rodas` differentiates
+/// numerically.
+fn ladder_solves(path: &str, n: usize) {
+    let sys = system_file(path);
     assert_eq!(sys.coupled.len(), 1);
-    assert_eq!(sys.coupled[0].unknowns.len(), 4);
+    assert_eq!(sys.coupled[0].unknowns.len(), n);
     assert!(sys.jacobian.is_none());
     let model = bg_codegen::eval::compile(&sys);
     let mut jac = [0.0];
     assert!(!model.jacobian(0.0, &[0.0], &mut jac).unwrap());
-    let mut out = [0.0; 4];
+    let mut out = vec![0.0; n];
     model.outputs(0.0, &[0.0], &mut out).unwrap();
-    for (got, want) in out.iter().zip([4.0, 3.0, 2.0, 1.0]) {
+    for (k, got) in out.iter().enumerate() {
+        let want = (n - k) as f64;
         assert!((got - want).abs() <= 1e-12 * want, "{out:?}");
     }
     let opts = SolverOptions::new(Method::Rodas, 0.0, 1.0)
@@ -406,29 +407,15 @@ fn a_block_of_four_has_no_analytic_jacobian_and_still_simulates() {
     }
 }
 
-/// tests/models/ladder10.bg: ten coupled node efforts (more than the direct
-/// evaluator's Newton iteration keeps on the stack, 8), with the
-/// manufactured solution 10, 9, …, 1 (see the model's comment), and the
-/// state x' = (e(n10) − x) / tau, x(0) = 0, which follows x = 1 − exp(−t).
+/// tests/models/ladder4.bg: four coupled node efforts.
+#[test]
+fn a_block_of_four_has_no_analytic_jacobian_and_still_simulates() {
+    ladder_solves("tests/models/ladder4.bg", 4);
+}
+
+/// tests/models/ladder10.bg: ten coupled node efforts, more than the
+/// direct evaluator's Newton iteration keeps on the stack (8).
 #[test]
 fn a_block_of_ten_solves_on_the_heap_path() {
-    let sys = system_file("tests/models/ladder10.bg");
-    assert_eq!(sys.coupled.len(), 1);
-    assert_eq!(sys.coupled[0].unknowns.len(), 10);
-    let model = bg_codegen::eval::compile(&sys);
-    let mut out = [0.0; 10];
-    model.outputs(0.0, &[0.0], &mut out).unwrap();
-    for (k, got) in out.iter().enumerate() {
-        let want = 10.0 - k as f64;
-        assert!((got - want).abs() <= 1e-12 * want, "{out:?}");
-    }
-    let opts = SolverOptions::new(Method::Rodas, 0.0, 1.0)
-        .tol(1e-10, 1e-12)
-        .output(OutputTimes::Every(0.25));
-    let r = bg_runtime::simulate(&model, &opts);
-    assert!(r.error.is_none(), "{:?}", r.error);
-    for (t, y) in r.traj.times.iter().zip(&r.traj.states) {
-        let want = 1.0 - (-t).exp();
-        assert!((y[0] - want).abs() < 1e-7, "x({t}) = {}, want {want}", y[0]);
-    }
+    ladder_solves("tests/models/ladder10.bg", 10);
 }
