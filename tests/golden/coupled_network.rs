@@ -374,8 +374,8 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z3, z4]: [f64; 2] = zb3;
+        let z3: f64 = zb3[0];
+        let z4: f64 = zb3[1];
         let z5 = match bg_newton(
             0.0,
             |z5: f64| { (z4 - (z5 + z5 * z5 * z5), -(1.0 + 3.0 * (z5 * z5))) },
@@ -480,8 +480,8 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z3, z4]: [f64; 2] = zb3;
+        let z3: f64 = zb3[0];
+        let z4: f64 = zb3[1];
         let v82: f64 = z4 - z3;
         let v87: f64 = z0 - z4;
         let v113: f64 = 3.0 * (v82 * v82);
@@ -611,8 +611,8 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z3, z4]: [f64; 2] = zb3;
+        let z3: f64 = zb3[0];
+        let z4: f64 = zb3[1];
         let z5 = match bg_newton(
             0.0,
             |z5: f64| { (z4 - (z5 + z5 * z5 * z5), -(1.0 + 3.0 * (z5 * z5))) },
@@ -678,8 +678,8 @@ impl ::bg_runtime::Model for Model {
             Ok(()) => {}
             Err(_) => return None,
         }
-        #[allow(unused_variables)]
-        let [z3, z4]: [f64; 2] = zb3;
+        let z3: f64 = zb3[0];
+        let z4: f64 = zb3[1];
         let v82: f64 = z4 - z3;
         let v85: f64 = p1 * (v82 + v82 * v82 * v82);
         let v87: f64 = z0 - z4;

@@ -595,8 +595,7 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z2, z5, z8, z11, z14, z17, z20, z23, z26, z28]: [f64; 10] = zb2;
+        let z28: f64 = zb2[9];
         dy[0] = c0 * (z28 - s0);
         Ok(())
     }
@@ -822,8 +821,16 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z2, z5, z8, z11, z14, z17, z20, z23, z26, z28]: [f64; 10] = zb2;
+        let z2: f64 = zb2[0];
+        let z5: f64 = zb2[1];
+        let z8: f64 = zb2[2];
+        let z11: f64 = zb2[3];
+        let z14: f64 = zb2[4];
+        let z17: f64 = zb2[5];
+        let z20: f64 = zb2[6];
+        let z23: f64 = zb2[7];
+        let z26: f64 = zb2[8];
+        let z28: f64 = zb2[9];
         out[0] = z2;
         out[1] = z5;
         out[2] = z8;
@@ -1032,8 +1039,16 @@ impl ::bg_runtime::Model for Model {
             Ok(()) => {}
             Err(_) => return None,
         }
-        #[allow(unused_variables)]
-        let [z2, z5, z8, z11, z14, z17, z20, z23, z26, z28]: [f64; 10] = zb2;
+        let z2: f64 = zb2[0];
+        let z5: f64 = zb2[1];
+        let z8: f64 = zb2[2];
+        let z11: f64 = zb2[3];
+        let z14: f64 = zb2[4];
+        let z17: f64 = zb2[5];
+        let z20: f64 = zb2[6];
+        let z23: f64 = zb2[7];
+        let z26: f64 = zb2[8];
+        let z28: f64 = zb2[9];
         let v206: f64 = p0 - z2;
         let v208: f64 = v206 + v206 * v206 * v206;
         let v209: f64 = p1 * v208;

@@ -407,8 +407,7 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z2, z5, z8, z10]: [f64; 4] = zb2;
+        let z10: f64 = zb2[3];
         dy[0] = c0 * (z10 - s0);
         Ok(())
     }
@@ -501,8 +500,10 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z2, z5, z8, z10]: [f64; 4] = zb2;
+        let z2: f64 = zb2[0];
+        let z5: f64 = zb2[1];
+        let z8: f64 = zb2[2];
+        let z10: f64 = zb2[3];
         out[0] = z2;
         out[1] = z5;
         out[2] = z8;
@@ -572,8 +573,10 @@ impl ::bg_runtime::Model for Model {
             Ok(()) => {}
             Err(_) => return None,
         }
-        #[allow(unused_variables)]
-        let [z2, z5, z8, z10]: [f64; 4] = zb2;
+        let z2: f64 = zb2[0];
+        let z5: f64 = zb2[1];
+        let z8: f64 = zb2[2];
+        let z10: f64 = zb2[3];
         let v92: f64 = p0 - z2;
         let v94: f64 = v92 + v92 * v92 * v92;
         let v95: f64 = p1 * v94;

@@ -488,8 +488,8 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z2, z0]: [f64; 2] = zb2;
+        let z2: f64 = zb2[0];
+        let z0: f64 = zb2[1];
         dy[0] = (p11.min(v5.max(c0)) - s0) * c1;
         dy[1] = (z0 - z2 - s1) * c6;
         Ok(())
@@ -609,8 +609,8 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z2, z0]: [f64; 2] = zb2;
+        let z2: f64 = zb2[0];
+        let z0: f64 = zb2[1];
         let v18: f64 = p5 - z0;
         let v37: f64 = (v18 * v18 + c3).sqrt();
         let v38: f64 = v37.sqrt();
@@ -780,8 +780,8 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         }
-        #[allow(unused_variables)]
-        let [z2, z0]: [f64; 2] = zb2;
+        let z2: f64 = zb2[0];
+        let z0: f64 = zb2[1];
         let v82: f64 = z0 - z2;
         out[0] = s0;
         out[1] = z0;
@@ -869,8 +869,8 @@ impl ::bg_runtime::Model for Model {
             Ok(()) => {}
             Err(_) => return None,
         }
-        #[allow(unused_variables)]
-        let [z2, z0]: [f64; 2] = zb2;
+        let z2: f64 = zb2[0];
+        let z0: f64 = zb2[1];
         let v18: f64 = p5 - z0;
         let v39: f64 = v18 * v30 / (v18 * v18 + c3).sqrt().sqrt();
         let v41: f64 = z0 - p6;

@@ -543,6 +543,10 @@ struct Func<'e, 'a> {
     main_bound: Vec<bool>,
     /// Per Newton block: its bound local nodes, sorted, and as a set.
     loop_bound: Vec<(Vec<ExprId>, FxHashSet<ExprId>)>,
+    /// The unknowns of coupled blocks read outside their own block (by
+    /// the main flow or another block's iteration): only these are bound
+    /// after the block.
+    coupled_read: FxHashSet<u32>,
     /// States, parameters and cache slots read.
     states: IndexSet,
     params: IndexSet,
@@ -1494,6 +1498,7 @@ impl<'a> Emitter<'a> {
         }
         main_nodes.sort();
         let bound = self.bind_set(&main_nodes, &uses, &is_external, &mut height);
+        let coupled_read = self.coupled_read(&needed, &main_roots);
         let mut main_bound = seen;
         main_bound.iter_mut().for_each(|b| *b = false);
         for &n in &bound {
@@ -1508,6 +1513,7 @@ impl<'a> Emitter<'a> {
             fail,
             main_bound,
             loop_bound,
+            coupled_read,
             states: IndexSet::with_len(sys.states.len()),
             params: IndexSet::with_len(sys.params.len()),
             cached: IndexSet::with_len(self.cache_nodes.len()),
@@ -1545,6 +1551,33 @@ impl<'a> Emitter<'a> {
 
     /// The guesses of Newton block `j` (in `slots`), and the roots of its
     /// iteration (residual and derivative; residuals and ∂R/∂z).
+    /// The unknowns of the needed coupled blocks that `main_roots` (the
+    /// main flow's) or another needed block's iteration read; empty without
+    /// a needed coupled block.
+    fn coupled_read(&self, needed: &[bool], main_roots: &[ExprId]) -> FxHashSet<u32> {
+        let mut read = FxHashSet::default();
+        let coupled = |j: usize| matches!(self.slots[j], BlockRef::Coupled(_));
+        if !(0..needed.len()).any(|j| needed[j] && coupled(j)) {
+            return read;
+        }
+        let mut note = |roots: &[ExprId], own: Option<usize>| {
+            for s in self.sys.arena.symbols(roots) {
+                if let Sym::Unknown(k) = s {
+                    if let Some(&j) = self.block_pos.get(&k) {
+                        if coupled(j) && Some(j) != own {
+                            read.insert(k);
+                        }
+                    }
+                }
+            }
+        };
+        note(main_roots, None);
+        for j in (0..needed.len()).filter(|&j| needed[j]) {
+            note(&self.slot_roots(j).1, Some(j));
+        }
+        read
+    }
+
     fn slot_roots(&self, j: usize) -> (Vec<ExprId>, Vec<ExprId>) {
         match self.slots[j] {
             BlockRef::Scalar(i) => {
@@ -2017,13 +2050,12 @@ impl Func<'_, '_> {
              match bg_newton_vec(&mut {zb}, &mut wb{u0}, |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {{ {body} }}) {{ Ok(()) => {{}} {pat} => {fail}, }}\n",
             guesses.join(", "),
         );
-        // the solution, of which the rest of the function may use only some
-        let zs: Vec<String> = b.unknowns.iter().map(|u| format!("z{u}")).collect();
-        let _ = writeln!(
-            out,
-            "#[allow(unused_variables)]\nlet [{}]: [f64; {m}] = {zb};",
-            zs.join(", ")
-        );
+        // the solution, as far as the rest of the function reads it
+        for (i, &u) in b.unknowns.iter().enumerate() {
+            if self.coupled_read.contains(&u) {
+                let _ = writeln!(out, "let z{u}: f64 = {zb}[{i}];");
+            }
+        }
         out
     }
 }
