@@ -517,6 +517,9 @@ mod study {
         fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
             self.m.jacobian(t, y, jac)
         }
+        fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) -> Result<bool, RhsError> {
+            self.m.time_derivative(t, y, dfdt)
+        }
         fn discontinuities(&self) -> Vec<f64> {
             let mut d = self.m.discontinuities();
             d.extend(&self.extra);

@@ -1,7 +1,7 @@
 //! The golden generated Rust of every runnable model (tests/golden/*.rs,
 //! written by tests/golden.rs) compiles warning-free, and computes the same
 //! right side, Jacobian and outputs as the direct evaluator of the same
-//! model, bit for bit, at states along a simulated run.
+//! model (∂f/∂t too), bit for bit, at states along a simulated run.
 #![deny(warnings)]
 
 use std::path::Path;
@@ -49,6 +49,17 @@ fn agree(generated: &dyn Model, direct: &dyn Model, t_end: f64) {
                 "jac[{i}] at t={t}: {} vs {}",
                 ja[i],
                 jb[i]
+            );
+        }
+        let (mut ta, mut tb) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+        assert!(generated.time_derivative(t, y, &mut ta).unwrap());
+        assert!(direct.time_derivative(t, y, &mut tb).unwrap());
+        for i in 0..n {
+            assert!(
+                ta[i].to_bits() == tb[i].to_bits(),
+                "dfdt[{i}] at t={t}: {} vs {}",
+                ta[i],
+                tb[i]
             );
         }
         // the sparse form holds exactly the dense matrix's entries

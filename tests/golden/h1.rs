@@ -1039,6 +1039,49 @@ impl ::bg_runtime::Model for Model {
         }
         Ok(true)
     }
+    fn time_derivative(
+        &self,
+        t: f64,
+        y: &[f64],
+        dfdt: &mut [f64],
+    ) -> Result<bool, ::bg_runtime::RhsError> {
+        let Ok(y) = <&[f64; 8]>::try_from(y) else {
+            return Err(
+                ::bg_runtime::RhsError::Fatal(
+                    String::from("time_derivative: y must have 8 entries"),
+                ),
+            );
+        };
+        let Ok(dfdt) = <&mut [f64; 8]>::try_from(dfdt) else {
+            return Err(
+                ::bg_runtime::RhsError::Fatal(
+                    String::from("time_derivative: `dfdt` must have 8 entries"),
+                ),
+            );
+        };
+        let s2 = y[2];
+        let s3 = y[3];
+        let s4 = y[4];
+        let c6 = self.c[6];
+        let c8 = self.c[8];
+        let c21 = self.c[21];
+        let c22 = self.c[22];
+        let c23 = self.c[23];
+        let c24 = self.c[24];
+        let p1 = self.params.F_mean;
+        let p2 = self.params.F_amp;
+        let p6 = self.params.rig__K_F;
+        let p21 = self.params.rig__valve_L__xv_max;
+        let p34 = self.params.rig__load__A;
+        let v224: f64 = t * c22;
+        let v232: f64 = s2 * c21
+            + p6 * (p1 + p2 * v224.sin() - p34 * (s3 * c6 - s4 * c8));
+        let v578: f64 = if c23 <= v232 { v224.cos() * (p6 * (p2 * c22)) } else { 0.0 };
+        let v579: f64 = if p21 <= v232.max(c23) { 0.0 } else { v578 };
+        dfdt.fill(0.0);
+        dfdt[6] = c24 * v579;
+        Ok(true)
+    }
     fn outputs(
         &self,
         _t: f64,

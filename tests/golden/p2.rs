@@ -821,6 +821,22 @@ impl ::bg_runtime::Model for Model {
         }
         Ok(true)
     }
+    fn time_derivative(
+        &self,
+        _t: f64,
+        _y: &[f64],
+        dfdt: &mut [f64],
+    ) -> Result<bool, ::bg_runtime::RhsError> {
+        let Ok(dfdt) = <&mut [f64; 5]>::try_from(dfdt) else {
+            return Err(
+                ::bg_runtime::RhsError::Fatal(
+                    String::from("time_derivative: `dfdt` must have 5 entries"),
+                ),
+            );
+        };
+        dfdt.fill(0.0);
+        Ok(true)
+    }
     fn outputs(
         &self,
         t: f64,

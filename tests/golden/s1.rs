@@ -802,6 +802,44 @@ impl ::bg_runtime::Model for Model {
         }
         Ok(true)
     }
+    fn time_derivative(
+        &self,
+        t: f64,
+        y: &[f64],
+        dfdt: &mut [f64],
+    ) -> Result<bool, ::bg_runtime::RhsError> {
+        let Ok(y) = <&[f64; 5]>::try_from(y) else {
+            return Err(
+                ::bg_runtime::RhsError::Fatal(
+                    String::from("time_derivative: y must have 5 entries"),
+                ),
+            );
+        };
+        let Ok(dfdt) = <&mut [f64; 5]>::try_from(dfdt) else {
+            return Err(
+                ::bg_runtime::RhsError::Fatal(
+                    String::from("time_derivative: `dfdt` must have 5 entries"),
+                ),
+            );
+        };
+        let s3 = y[3];
+        let c10 = self.c[10];
+        let c11 = self.c[11];
+        let p0 = self.params.phi_amp;
+        let p1 = self.params.rig__K_phi;
+        let p8 = self.params.rig__valve__xv_max;
+        let v144: f64 = t * 12.566370614359172;
+        let v148: f64 = p1 * (p0 * v144.sin() - s3);
+        let v483: f64 = if c10 <= v148 {
+            v144.cos() * (p1 * (p0 * 12.566370614359172))
+        } else {
+            0.0
+        };
+        let v484: f64 = if p8 <= v148.max(c10) { 0.0 } else { v483 };
+        dfdt.fill(0.0);
+        dfdt[4] = c11 * v484;
+        Ok(true)
+    }
     fn outputs(
         &self,
         t: f64,

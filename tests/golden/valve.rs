@@ -470,6 +470,30 @@ impl ::bg_runtime::Model for Model {
         }
         Ok(true)
     }
+    fn time_derivative(
+        &self,
+        t: f64,
+        _y: &[f64],
+        dfdt: &mut [f64],
+    ) -> Result<bool, ::bg_runtime::RhsError> {
+        let Ok(dfdt) = <&mut [f64; 1]>::try_from(dfdt) else {
+            return Err(
+                ::bg_runtime::RhsError::Fatal(
+                    String::from("time_derivative: `dfdt` must have 1 entries"),
+                ),
+            );
+        };
+        let c0 = self.c[0];
+        let c1 = self.c[1];
+        let c2 = self.c[2];
+        let c3 = self.c[3];
+        let p10 = self.params.valve__xv_max;
+        let v13: f64 = c0 * (t * c1 - 1.0);
+        let v118: f64 = if c2 <= v13 { c0 * c1 } else { 0.0 };
+        let v120: f64 = if p10 <= v13.max(c2) { 0.0 } else { v118 };
+        dfdt[0] = c3 * v120;
+        Ok(true)
+    }
     fn outputs(
         &self,
         _t: f64,

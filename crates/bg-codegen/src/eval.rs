@@ -191,9 +191,10 @@ struct Segment {
     out: Vec<u32>,
 }
 
-/// The Jacobian program and its `(row * n + col, register)` entries (each
-/// `(row, col)` once, in the order of `EquationSystem::jacobian`).
-type JacProg = (Vec<Instr>, Vec<(usize, u32)>);
+/// A program and the `(index, register)` entries it writes: for the
+/// Jacobian, index `row * n + col` (each `(row, col)` once, in the order of
+/// `EquationSystem::jacobian`); for ∂f/∂t, the state.
+type EntryProg = (Vec<Instr>, Vec<(usize, u32)>);
 
 /// Sizes of the compiled programs (for reports and tuning).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -234,7 +235,10 @@ pub struct Compiled {
     order: Vec<BlockRef>,
     rhs: Segment,
     outputs: Segment,
-    jac: Option<JacProg>,
+    jac: Option<EntryProg>,
+    /// ∂f/∂t: the program and its `(state, register)` entries that are not
+    /// identically 0 (with the Jacobian only).
+    dfdt: Option<EntryProg>,
     energy: Option<Segment>,
     disc: Vec<u32>,
     regs: RefCell<Vec<f64>>,
@@ -498,6 +502,24 @@ impl Model for Compiled {
         }
         Ok(true)
     }
+    fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) -> Result<bool, RhsError> {
+        let Some((prog, entries)) = &self.dfdt else {
+            return Ok(false);
+        };
+        dfdt[..self.n].fill(0.0);
+        if entries.is_empty() {
+            return Ok(true);
+        }
+        let mut regs = self.regs.borrow_mut();
+        let r = &mut regs[..];
+        self.load(r, t, y);
+        self.solve_newton(r, t)?;
+        run(prog, r, &self.tables);
+        for &(i, reg) in entries {
+            dfdt[i] = r[reg as usize];
+        }
+        Ok(true)
+    }
     fn output_names(&self) -> Vec<String> {
         self.output_names.clone()
     }
@@ -596,6 +618,7 @@ impl<'a> Builder<'a> {
         roots.extend(s.outputs.iter().map(|o| o.expr));
         if let Some(j) = &s.jacobian {
             roots.extend(j.iter().map(|e| e.2));
+            roots.extend(&s.dfdt);
         }
         if let Some(e) = &s.energy {
             roots.extend([e.stored, e.supplied, e.dissipated]);
@@ -754,6 +777,17 @@ impl<'a> Builder<'a> {
                 .collect();
             (seg.prog, entries)
         });
+        let dfdt = (sys.jacobian.is_some() && sys.dfdt.len() == n).then(|| {
+            let (at, roots): (Vec<usize>, Vec<ExprId>) = sys
+                .dfdt
+                .iter()
+                .enumerate()
+                .filter(|(_, &e)| sys.arena.as_const(e) != Some(0.0))
+                .map(|(i, &e)| (i, e))
+                .unzip();
+            let seg = self.segment(&roots, &done);
+            (seg.prog, at.into_iter().zip(seg.out).collect())
+        });
         let energy = sys
             .energy
             .as_ref()
@@ -795,6 +829,7 @@ impl<'a> Builder<'a> {
             rhs,
             outputs,
             jac,
+            dfdt,
             energy,
             disc,
             regs: RefCell::new(regs),

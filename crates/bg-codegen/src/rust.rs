@@ -15,8 +15,9 @@
 //!   `OUTPUT_NAMES`, `HAS_JACOBIAN`, `ENERGY_COMPLETE` and, with an analytic
 //!   Jacobian, `JACOBIAN_PATTERN`; a `pub type <CamelName> = Model;` alias,
 //!   and `impl <runtime>::Model for Model` (with an analytic Jacobian:
-//!   `jacobian_pattern`, `jacobian_values`, and `jacobian` as a dense
-//!   wrapper over them);
+//!   `jacobian_pattern`, `jacobian_values`, `jacobian` as a dense wrapper
+//!   over them, and `time_derivative`, ∂f/∂t, computing only the entries
+//!   that are not identically 0);
 //! - private `#[inline(always)]` helpers (comparisons, `sign`, non-constant
 //!   powers, tables, `bg_newton`) and `static` table data, only those used;
 //!   with a coupled algebraic loop, `bg_newton_vec` (not inlined: the source
@@ -470,6 +471,7 @@ struct Functions {
     initial_state: String,
     rhs: String,
     jacobian: String,
+    time_derivative: String,
     outputs: String,
     discontinuities: String,
     energy: String,
@@ -483,6 +485,7 @@ impl Functions {
             &self.initial_state,
             &self.rhs,
             &self.jacobian,
+            &self.time_derivative,
             &self.outputs,
             &self.discontinuities,
             &self.energy,
@@ -938,6 +941,7 @@ impl<'a> Emitter<'a> {
             fns.initial_state,
             fns.rhs,
             fns.jacobian,
+            fns.time_derivative,
             fns.outputs,
             fns.discontinuities,
             fns.energy,
@@ -963,8 +967,9 @@ impl<'a> Emitter<'a> {
         let second = || {
             let mut u = Used::default();
             let jacobian = self.fn_jacobian(&mut u);
+            let time_derivative = self.fn_time_derivative(&mut u);
             let energy = self.fn_energy(&mut u);
-            ((jacobian, energy), u)
+            ((jacobian, time_derivative, energy), u)
         };
         let rest = || {
             let mut u = Used::default();
@@ -979,26 +984,26 @@ impl<'a> Emitter<'a> {
             let discontinuities = self.fn_discontinuities(&mut u);
             ([hoist, initial_state, rhs, outputs, discontinuities], u)
         };
-        let (((jacobian, energy), mut used), (rest, u)) = if self.sys.arena.len() >= PARALLEL_NODES
-        {
-            std::thread::scope(|s| {
-                match std::thread::Builder::new()
-                    .name("bg-emit".into())
-                    .spawn_scoped(s, second)
-                {
-                    Ok(h) => {
-                        let r = rest();
-                        match h.join() {
-                            Ok(j) => (j, r),
-                            Err(p) => std::panic::resume_unwind(p),
+        let (((jacobian, time_derivative, energy), mut used), (rest, u)) =
+            if self.sys.arena.len() >= PARALLEL_NODES {
+                std::thread::scope(|s| {
+                    match std::thread::Builder::new()
+                        .name("bg-emit".into())
+                        .spawn_scoped(s, second)
+                    {
+                        Ok(h) => {
+                            let r = rest();
+                            match h.join() {
+                                Ok(j) => (j, r),
+                                Err(p) => std::panic::resume_unwind(p),
+                            }
                         }
+                        Err(_) => (second(), rest()),
                     }
-                    Err(_) => (second(), rest()),
-                }
-            })
-        } else {
-            (second(), rest())
-        };
+                })
+            } else {
+                (second(), rest())
+            };
         used.merge(u);
         let [hoist, initial_state, rhs, outputs, discontinuities] = rest;
         (
@@ -1007,6 +1012,7 @@ impl<'a> Emitter<'a> {
                 initial_state,
                 rhs,
                 jacobian,
+                time_derivative,
                 outputs,
                 discontinuities,
                 energy,
@@ -1087,6 +1093,22 @@ impl<'a> Emitter<'a> {
         roots: &[ExprId],
         ok: &str,
     ) -> String {
+        self.fn_eval_at(used, head, out, out_len, roots, None, ok)
+    }
+
+    /// [`Self::fn_eval`]; with `at` (ascending), root `i` goes to
+    /// `out[at[i]]` and every other entry is 0.
+    #[allow(clippy::too_many_arguments)]
+    fn fn_eval_at(
+        &self,
+        used: &mut Used,
+        head: &str,
+        out: &str,
+        out_len: usize,
+        roots: &[ExprId],
+        at: Option<&[usize]>,
+        ok: &str,
+    ) -> String {
         let rt = self.rt.clone();
         let n = self.sys.states.len();
         let body = self.body(roots, Fail::Err, false, true, used);
@@ -1115,8 +1137,17 @@ impl<'a> Emitter<'a> {
         s.push_str(&Self::state_reads(&body));
         s.push_str(&self.param_reads(&body, "self.params"));
         s.push_str(&body.stmts);
-        for (i, r) in body.roots.iter().enumerate() {
-            push_indexed_assign(&mut s, out, i, r);
+        if let Some(at) = at {
+            if at.len() < out_len {
+                let _ = writeln!(s, "{out}.fill(0.0);");
+            }
+            for (&i, r) in at.iter().zip(&body.roots) {
+                push_indexed_assign(&mut s, out, i, r);
+            }
+        } else {
+            for (i, r) in body.roots.iter().enumerate() {
+                push_indexed_assign(&mut s, out, i, r);
+            }
         }
         s
     }
@@ -1230,6 +1261,35 @@ impl<'a> Emitter<'a> {
              for (&{pat}, &v) in Self::JACOBIAN_PATTERN.iter().zip(&vals) {{ jac[{at}] = v; }}\n\
              Ok(true)\n}}"
         );
+        s
+    }
+
+    /// `time_derivative` (∂f/∂t), for models with an analytic Jacobian;
+    /// only the entries that are not identically 0 are computed (a step
+    /// input's derivative is 0 between its discontinuities).
+    fn fn_time_derivative(&self, used: &mut Used) -> String {
+        let sys = self.sys;
+        let n = sys.states.len();
+        if sys.jacobian.is_none() || sys.dfdt.len() != n {
+            return String::new();
+        }
+        let (at, roots): (Vec<usize>, Vec<ExprId>) = sys
+            .dfdt
+            .iter()
+            .enumerate()
+            .filter(|(_, &e)| sys.arena.as_const(e) != Some(0.0))
+            .map(|(i, &e)| (i, e))
+            .unzip();
+        let mut s = self.fn_eval_at(
+            used,
+            "time_derivative",
+            "dfdt",
+            n,
+            &roots,
+            Some(&at),
+            "bool",
+        );
+        s.push_str("Ok(true)\n}\n");
         s
     }
 

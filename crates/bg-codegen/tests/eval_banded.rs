@@ -80,6 +80,9 @@ impl Model for NoPattern<'_> {
     fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
         self.0.jacobian(t, y, jac)
     }
+    fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) -> Result<bool, RhsError> {
+        self.0.time_derivative(t, y, dfdt)
+    }
     fn energy(&self, t: f64, y: &[f64]) -> Option<Energy> {
         self.0.energy(t, y)
     }

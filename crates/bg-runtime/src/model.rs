@@ -69,6 +69,14 @@ pub trait Model {
     fn jacobian_values(&self, _t: f64, _y: &[f64], _vals: &mut [f64]) -> Result<bool, RhsError> {
         Ok(false)
     }
+    /// The explicit time derivative `∂f_i/∂t` at `(t, y)` into `dfdt`
+    /// (length `n_states()`), between discontinuities (a step input's
+    /// derivative is 0 there); returns `Ok(false)` when the model has none
+    /// (RODAS then takes a one-sided difference in `t`, one more rhs per
+    /// Jacobian).
+    fn time_derivative(&self, _t: f64, _y: &[f64], _dfdt: &mut [f64]) -> Result<bool, RhsError> {
+        Ok(false)
+    }
     /// Names of the declared outputs.
     fn output_names(&self) -> Vec<String> {
         Vec::new()

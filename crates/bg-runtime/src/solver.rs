@@ -14,8 +14,10 @@
 //!   Hairer & Wanner (order 4, embedded order 3, six stages, one LU per
 //!   step), with Gustafsson's predictive step-size controller and RODAS's
 //!   3rd-order dense output. Uses [`Model::jacobian`] when it returns
-//!   `Ok(true)`, else forward finite differences; `∂f/∂t` by a forward (or,
-//!   at the end of a segment, backward) difference.
+//!   `Ok(true)`, else forward finite differences; `∂f/∂t` from
+//!   [`Model::time_derivative`] when it returns `Ok(true)` (the generated
+//!   models do), else by a forward (or, at the end of a segment, backward)
+//!   difference, one more rhs per Jacobian.
 //!
 //!   When the model gives its Jacobian's sparsity pattern
 //!   ([`Model::jacobian_pattern`]), the Jacobian is kept as values in
@@ -963,6 +965,9 @@ struct Work<'m, M: Model + ?Sized> {
     rhsv: Vec<f64>,
     jac_current: bool,
     analytic_jac: Option<bool>,
+    /// Whether the model gives `∂f/∂t` ([`Model::time_derivative`]);
+    /// `None` until first asked.
+    analytic_dfdt: Option<bool>,
     /// Largest time the rhs may see in the current segment.
     t_cap: f64,
     /// States with non-finite derivatives in the current attempt.
@@ -1456,7 +1461,9 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         Ok(Attempt::Done(0.0))
     }
 
-    /// `∂f/∂t` by a one-sided difference that stays inside `[t, seg_end]`.
+    /// `∂f/∂t` into `self.ft`: the model's own ([`Model::time_derivative`])
+    /// where it has one, else a one-sided difference that stays inside
+    /// `[t, seg_end]`.
     fn time_derivative(
         &mut self,
         t: f64,
@@ -1464,6 +1471,28 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         f0: &[f64],
         seg_end: f64,
     ) -> Result<(), RhsError> {
+        if self.analytic_dfdt != Some(false) {
+            let n = self.n;
+            let mut ft = std::mem::take(&mut self.ft);
+            let r = self
+                .model
+                .time_derivative(t.min(self.t_cap), y, &mut ft[..n]);
+            if let Ok(true) = r {
+                // as for the difference below: a non-finite entry would
+                // poison every stage; the error test sees the rhs anyway
+                for v in &mut ft[..n] {
+                    if !v.is_finite() {
+                        *v = 0.0;
+                    }
+                }
+            }
+            self.ft = ft;
+            let has = r?;
+            self.analytic_dfdt = Some(has);
+            if has {
+                return Ok(());
+            }
+        }
         let mut d = f64::EPSILON.sqrt() * t.abs().max(1e-5);
         if t + d > seg_end {
             d = -d;
@@ -2006,6 +2035,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
         rhsv: vec![0.0; nr],
         jac_current: false,
         analytic_jac: None,
+        analytic_dfdt: None,
         t_cap: f64::INFINITY,
         bad_f: Vec::new(),
         test_stiff: false,
