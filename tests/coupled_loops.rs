@@ -419,3 +419,94 @@ fn a_block_of_four_has_no_analytic_jacobian_and_still_simulates() {
 fn a_block_of_ten_solves_on_the_heap_path() {
     ladder_solves("tests/models/ladder10.bg", 10);
 }
+
+// ------------------------- derivative causality beyond the closed form
+
+/// The five-mass model's right side by hand (see tests/models/five_masses.bg):
+/// states p1..p4 of the four driven masses (the junction's own inertia
+/// follows from them), returning dp/dt and the junction's effort.
+fn five_masses_by_hand(p: &[f64; 4]) -> ([f64; 4], f64) {
+    let (m0, m, f, b) = (2.0, [1.0, 3.0, 0.5, 4.0], [1.0, -2.0, 0.5, 3.0], 2.0);
+    let v: Vec<f64> = (0..4).map(|k| p[k] / m[k]).collect();
+    let num: f64 = (0..4)
+        .map(|k| (f[k] - (k + 1) as f64 * b * v[k]) / m[k])
+        .sum();
+    let den = 1.0 + m0 * m.iter().map(|mk| 1.0 / mk).sum::<f64>();
+    let e = m0 * num / den;
+    let mut dp = [0.0; 4];
+    for k in 0..4 {
+        dp[k] = f[k] - (k + 1) as f64 * b * v[k] - e;
+    }
+    (dp, e)
+}
+
+/// Derivative causality coupling four state derivatives (one inertia's
+/// momentum is m0 times the sum of four velocities): no closed form, so
+/// the derivatives are a coupled block solved at each evaluation. The
+/// outputs (the junction's effort and all five velocities) follow a
+/// hand-written integration of the hand-derived equations (classical RK4,
+/// h = 1e-4 s).
+#[test]
+fn derivative_causality_coupling_four_derivatives_is_solved_as_a_block() {
+    let sys = system_file("tests/models/five_masses.bg");
+    let d = sys.derivative.as_ref().expect("derivative causality");
+    assert_eq!(d.coupled_states.len(), 4, "{:?}", d.coupled_states);
+    assert!(!d.symbolic);
+    assert_eq!(sys.coupled.len(), 1);
+    assert_eq!(sys.coupled[0].unknowns.len(), 4);
+    let model = bg_codegen::eval::compile(&sys);
+    let names = model.output_names();
+    let col = |s: &str| names.iter().position(|x| x == s).unwrap();
+
+    // at rest: e = m0 Σ F_k / m_k / (1 + m0 Σ 1 / m_k)
+    let mut out = vec![0.0; names.len()];
+    model
+        .outputs(0.0, &vec![0.0; model.n_states()], &mut out)
+        .unwrap();
+    let (_, e0) = five_masses_by_hand(&[0.0; 4]);
+    assert!((out[col("e_n")] - e0).abs() < 1e-12, "{out:?} vs {e0}");
+
+    let opts = SolverOptions::new(Method::Rodas, 0.0, 3.0)
+        .tol(1e-9, 1e-12)
+        .output(OutputTimes::Every(0.5));
+    let r = bg_runtime::simulate(&model, &opts);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let h = 1e-4;
+    let mut p = [0.0; 4];
+    let mut t = 0.0;
+    for (k, &tk) in r.traj.times.iter().enumerate() {
+        while t < tk - h / 2.0 {
+            let add = |p: &[f64; 4], d: &[f64; 4], s: f64| {
+                let mut q = *p;
+                for i in 0..4 {
+                    q[i] += s * d[i];
+                }
+                q
+            };
+            let k1 = five_masses_by_hand(&p).0;
+            let k2 = five_masses_by_hand(&add(&p, &k1, h / 2.0)).0;
+            let k3 = five_masses_by_hand(&add(&p, &k2, h / 2.0)).0;
+            let k4 = five_masses_by_hand(&add(&p, &k3, h)).0;
+            for i in 0..4 {
+                p[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            t += h;
+        }
+        let m = [1.0, 3.0, 0.5, 4.0];
+        let v: Vec<f64> = (0..4).map(|i| p[i] / m[i]).collect();
+        let (_, e) = five_masses_by_hand(&p);
+        let o = &r.traj.outputs[k];
+        let want = [
+            ("e_n", e),
+            ("v0", v.iter().sum()),
+            ("v1", v[0]),
+            ("v2", v[1]),
+            ("v3", v[2]),
+            ("v4", v[3]),
+        ];
+        for (name, w) in want {
+            let got = o[col(name)];
+            assert!((got - w).abs() < 1e-7, "{name}({tk}) = {got}, by hand {w}");
+        }
+    }
+}

@@ -261,3 +261,33 @@ fn ladder10_golden_rust_agrees_with_direct_evaluation() {
         }
     }
 }
+
+mod five_masses {
+    include!("golden/five_masses.rs");
+}
+
+/// Derivative causality solved as a block of four (no analytic Jacobian
+/// beyond three): the generated code and the evaluator give the same right
+/// side and outputs, bit for bit.
+#[test]
+fn five_masses_golden_rust_agrees_with_direct_evaluation() {
+    let g = five_masses::Model::new(five_masses::Params::default());
+    let d = direct("tests/models/five_masses.bg");
+    let mut jac = [0.0; 16];
+    assert!(!g.jacobian(0.0, &[0.0; 4], &mut jac).unwrap());
+    assert!(!d.jacobian(0.0, &[0.0; 4], &mut jac).unwrap());
+    for y in [[0.0; 4], [0.3, -0.2, 0.1, 0.4], [-1.0, 2.0, 0.05, -0.7]] {
+        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+        g.rhs(0.5, &y, &mut a).unwrap();
+        d.rhs(0.5, &y, &mut b).unwrap();
+        for i in 0..4 {
+            assert_eq!(a[i].to_bits(), b[i].to_bits(), "rhs[{i}] at {y:?}");
+        }
+        let (mut oa, mut ob) = ([0.0; 6], [0.0; 6]);
+        g.outputs(0.5, &y, &mut oa).unwrap();
+        d.outputs(0.5, &y, &mut ob).unwrap();
+        for i in 0..6 {
+            assert_eq!(oa[i].to_bits(), ob[i].to_bits(), "output {i} at {y:?}");
+        }
+    }
+}

@@ -1535,17 +1535,7 @@ impl Deriver<'_> {
             let u: Vec<usize> = (0..n)
                 .filter(|&j| depends_lam[j] && gmat.iter().any(|row| row[j] != zero))
                 .collect();
-            if u.len() > 3 {
-                let node = self.m.node(self.lambdas[0].node);
-                self.errors.push(Diagnostic::error(
-                    "E0524",
-                    format!(
-                        "derivative causality couples {} state derivatives; at most 3 are supported so far",
-                        u.len()
-                    ),
-                    node.span,
-                ));
-            } else {
+            {
                 let mut wsym = Vec::new();
                 for _ in &u {
                     let (k, w) = self.unknown();
@@ -1601,6 +1591,61 @@ impl Deriver<'_> {
                         "the accelerations enter nonlinearly through derivative causality; not supported",
                         node.span,
                     ));
+                } else if u.len() > MAX_CRAMER {
+                    // Beyond the closed form: the residuals r(W) = 0 (linear
+                    // in the coupled derivatives W) become a coupled block,
+                    // solved at each evaluation after every other block
+                    // (they may read the other loops' unknowns); Newton's
+                    // method on it is one LU solve and a check. Its
+                    // sensitivities, and so the analytic Jacobian, follow
+                    // the block's size limit.
+                    let span = self.m.node(self.lambdas[0].node).span;
+                    let mut residuals = Vec::with_capacity(u.len());
+                    for (i, &j) in u.iter().enumerate() {
+                        let xd = self.a.subst(derivs[j], &lmap);
+                        residuals.push(self.a.sub(wsym[i].1, xd));
+                    }
+                    for d in derivs.iter_mut() {
+                        *d = self.a.subst(*d, &lmap);
+                    }
+                    for (i, &j) in u.iter().enumerate() {
+                        derivs[j] = wsym[i].1;
+                    }
+                    for o in outputs.iter_mut() {
+                        o.expr = self.a.subst(o.expr, &lmap);
+                    }
+                    for x in named.exprs_mut() {
+                        *x = self.a.subst(*x, &lmap);
+                    }
+                    if let Some((s, p, d)) = energy.as_mut() {
+                        *s = self.a.subst(*s, &lmap);
+                        *p = self.a.subst(*p, &lmap);
+                        *d = self.a.subst(*d, &lmap);
+                    }
+                    coupled.push(CoupledBlock {
+                        unknowns: wids.clone(),
+                        residuals,
+                        jacobian: amat.clone(),
+                        guesses: vec![zero; u.len()],
+                        names: u
+                            .iter()
+                            .map(|&j| format!("d/dt {}", self.states[j].name))
+                            .collect(),
+                        spans: vec![span; u.len()],
+                        before: newton.len(),
+                    });
+                    derivative = Some(DerivativeInfo {
+                        elements: self.lambdas.iter().map(|l| l.node).collect(),
+                        element_names: self
+                            .lambdas
+                            .iter()
+                            .map(|l| self.m.node(l.node).name.clone())
+                            .collect(),
+                        coupled_states: u.iter().map(|&j| self.states[j].name.clone()).collect(),
+                        matrix: amat,
+                        rhs: bvec,
+                        symbolic: false,
+                    });
                 } else {
                     // like terms, as a hand derivation collects them (the
                     // pendulum's centripetal terms cancel, sin² + cos² = 1)
@@ -1647,6 +1692,7 @@ impl Deriver<'_> {
                         coupled_states: u.iter().map(|&j| self.states[j].name.clone()).collect(),
                         matrix: amat,
                         rhs: bvec,
+                        symbolic: true,
                     });
                 }
             }

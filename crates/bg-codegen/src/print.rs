@@ -551,6 +551,14 @@ impl<'a> Printer<'a> {
             let _ = writeln!(s, "  elements in derivative causality: {}", els.join(", "));
             let _ = writeln!(s, "  coupled states: {}", d.coupled_states.join(", "));
             let k = d.coupled_states.len();
+            if !d.symbolic {
+                let _ = writeln!(
+                    s,
+                    "  d/dt [{}] solved numerically at each evaluation, as the last algebraic loop below",
+                    d.coupled_states.join(", ")
+                );
+                return self.text_loops(s);
+            }
             let _ = writeln!(
                 s,
                 "  M * d/dt [{}] = b, solved symbolically, with",
@@ -726,7 +734,7 @@ impl<'a> Printer<'a> {
                 self.expr(st.init, 0)
             ));
         }
-        if let Some(d) = &sys.derivative {
+        if let Some(d) = sys.derivative.as_ref().filter(|d| d.symbolic) {
             let k = d.coupled_states.len().max(1);
             for (idx, &m) in d.matrix.iter().enumerate() {
                 rows.push(format!(

@@ -225,6 +225,10 @@ pub struct DerivativeInfo {
     /// with M · dx_U/dt = b.
     pub matrix: Vec<ExprId>,
     pub rhs: Vec<ExprId>,
+    /// Solved in closed form (up to 3 coupled derivatives); else the last
+    /// of `EquationSystem::coupled` solves M · W = b for them at each
+    /// evaluation.
+    pub symbolic: bool,
 }
 
 #[derive(Clone, Debug)]

@@ -211,6 +211,7 @@ fn loop_system() -> EquationSystem {
         coupled_states: vec!["tank.x".into()],
         matrix: vec![r0],
         rhs: vec![d1a],
+        symbolic: true,
     });
     sys
 }
