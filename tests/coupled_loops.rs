@@ -510,3 +510,151 @@ fn derivative_causality_coupling_four_derivatives_is_solved_as_a_block() {
         }
     }
 }
+
+// ------------------ the structural pattern without an analytic Jacobian
+
+/// A chain of `n` mass–spring–damper cells whose driving force comes from
+/// tests/models/ladder4.bg's nonlinear ladder (a block of four, so no
+/// analytic Jacobian), whose source in turn reads the first spring's
+/// displacement: the derivatives read the ladder's unknowns, which read a
+/// state.
+fn chain_with_ladder(n: usize) -> String {
+    let mut s = String::from(
+        "param F0 = 1 [N]
+param b = 0.5 [N*s/m]
+param k = 1000 [N/m]
+param cx = 100 [1/m]
+param E0 = 5
+param cg = 1
+0 n1, n2, n3, n4
+1 j01, j12, j23, j34
+MSe src = E0 + cx * q(k0)
+R r01 { f = 55 * (e + e^3) }
+R r12 { f = 21 * (e + e^3) }
+R r23 { f = 6 * (e + e^3) }
+R r34 { f = 1 * (e + e^3) }
+R g1 { f = cg * (e + e^3) }
+R g2 { f = cg * (e + e^3) }
+R g3 { f = cg * (e + e^3) }
+R g4 { f = cg * (e + e^3) }
+src -> j01 -> n1
+j01 -> r01
+n1 -> j12 -> n2
+j12 -> r12
+n2 -> j23 -> n3
+j23 -> r23
+n3 -> j34 -> n4
+j34 -> r34
+n1 -> g1
+n2 -> g2
+n3 -> g3
+n4 -> g4
+MSe F = F0 * e(n4)
+",
+    );
+    for i in 0..n {
+        let parent = if i == 0 {
+            "F".to_string()
+        } else {
+            format!("n{}c", i - 1)
+        };
+        s.push_str(&format!(
+            "1 v{i}\n0 n{i}c\nI m{i} = {} [kg]\nR b{i} = b\nC k{i} = 1 / k\n{parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}\nv{i} -> n{i}c -> k{i}\n",
+            1 + i % 7
+        ));
+    }
+    s
+}
+
+/// The model above has no analytic Jacobian but its structural pattern:
+/// a superset of the nonzeros of a (central-difference) Jacobian at states
+/// along a run, and sparse, so RODAS differences it in a few column groups
+/// and factors it banded, with the same result as dense differences.
+#[test]
+fn large_block_models_still_give_the_jacobians_structure() {
+    let sys = system_str(&chain_with_ladder(40));
+    assert!(sys.jacobian.is_none());
+    assert_eq!(sys.coupled.len(), 1);
+    let model = bg_codegen::eval::compile(&sys);
+    let n = model.n_states();
+    assert_eq!(n, 80);
+    let pattern = model.jacobian_pattern().expect("a structural pattern");
+    assert!(pattern.len() < 4 * n, "{} entries", pattern.len());
+    let opts = SolverOptions::new(Method::Rodas, 0.0, 0.5)
+        .tol(1e-8, 1e-11)
+        .output(OutputTimes::Every(0.05));
+    let r = bg_runtime::simulate(&model, &opts);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    assert!(
+        r.stats.fd_groups > 0 && r.stats.fd_groups < n / 4,
+        "{:?}",
+        r.stats
+    );
+    assert!(
+        matches!(
+            r.stats.linear_solver,
+            bg_runtime::LinearSolver::Banded { .. }
+        ),
+        "{:?}",
+        r.stats.linear_solver
+    );
+    let mut seen = 0;
+    for (&t, y) in r.traj.times.iter().zip(&r.traj.states) {
+        let mut f0 = vec![0.0; n];
+        model.rhs(t, y, &mut f0).unwrap();
+        for j in 0..n {
+            let h = 1e-6 * y[j].abs().max(1e-6);
+            let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+            yp[j] += h;
+            ym[j] -= h;
+            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+            model.rhs(t, &yp, &mut fp).unwrap();
+            model.rhs(t, &ym, &mut fm).unwrap();
+            for i in 0..n {
+                let d = (fp[i] - fm[i]) / (2.0 * h);
+                // beyond the differences' rounding (about eps |f| / h)
+                if d.abs() > 1e-12 * f0[i].abs().max(1.0) / h {
+                    assert!(
+                        pattern.contains(&(i, j)),
+                        "t = {t}: ∂f{i}/∂x{j} = {d:e} outside the pattern"
+                    );
+                    seen += 1;
+                }
+            }
+        }
+    }
+    assert!(seen > 2 * n, "{seen} nonzeros seen");
+
+    /// The same model with the pattern hidden: dense differences.
+    struct Dense<'a>(&'a bg_codegen::eval::Compiled);
+    impl Model for Dense<'_> {
+        fn name(&self) -> &str {
+            self.0.name()
+        }
+        fn n_states(&self) -> usize {
+            self.0.n_states()
+        }
+        fn state_names(&self) -> Vec<String> {
+            self.0.state_names()
+        }
+        fn initial_state(&self, y: &mut [f64]) {
+            self.0.initial_state(y)
+        }
+        fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), bg_runtime::RhsError> {
+            self.0.rhs(t, y, dy)
+        }
+    }
+    let d = bg_runtime::simulate(&Dense(&model), &opts);
+    assert!(d.error.is_none(), "{:?}", d.error);
+    assert_eq!(d.stats.linear_solver, bg_runtime::LinearSolver::Dense);
+    let (a, b) = (r.traj.states.last().unwrap(), d.traj.states.last().unwrap());
+    let scale = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    for i in 0..n {
+        assert!(
+            (a[i] - b[i]).abs() <= 1e-6 * scale,
+            "x{i}: {} vs {}",
+            a[i],
+            b[i]
+        );
+    }
+}

@@ -248,6 +248,9 @@ fn ladder10_golden_rust_agrees_with_direct_evaluation() {
     let mut jac = [0.0];
     assert!(!g.jacobian(0.0, &[0.0], &mut jac).unwrap());
     assert!(!d.jacobian(0.0, &[0.0], &mut jac).unwrap());
+    // the structural pattern instead, the same from both
+    assert_eq!(g.jacobian_pattern(), Some(vec![(0, 0)]));
+    assert_eq!(g.jacobian_pattern(), d.jacobian_pattern());
     for x in [0.0, 0.3, 0.9, -2.0] {
         let (mut a, mut b) = ([0.0], [0.0]);
         g.rhs(0.5, &[x], &mut a).unwrap();
@@ -276,6 +279,8 @@ fn five_masses_golden_rust_agrees_with_direct_evaluation() {
     let mut jac = [0.0; 16];
     assert!(!g.jacobian(0.0, &[0.0; 4], &mut jac).unwrap());
     assert!(!d.jacobian(0.0, &[0.0; 4], &mut jac).unwrap());
+    assert_eq!(g.jacobian_pattern(), d.jacobian_pattern());
+    assert_eq!(g.jacobian_pattern().map(|p| p.len()), Some(16));
     for y in [[0.0; 4], [0.3, -0.2, 0.1, 0.4], [-1.0, 2.0, 0.05, -0.7]] {
         let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
         g.rhs(0.5, &y, &mut a).unwrap();

@@ -242,6 +242,26 @@ impl Model {
     pub const HAS_JACOBIAN: bool = false;
     /// Whether `energy` counts every storage element.
     pub const ENERGY_COMPLETE: bool = true;
+    /// Structural nonzeros `(row, column)` of the Jacobian, each once (its values are
+    /// not derived: the runtime differences it, grouping columns by this pattern).
+    pub const JACOBIAN_PATTERN: &[(u32, u32)] = &[
+        (0, 0),
+        (0, 1),
+        (0, 2),
+        (0, 3),
+        (1, 0),
+        (1, 1),
+        (1, 2),
+        (1, 3),
+        (2, 0),
+        (2, 1),
+        (2, 2),
+        (2, 3),
+        (3, 0),
+        (3, 1),
+        (3, 2),
+        (3, 3),
+    ];
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
@@ -461,6 +481,14 @@ impl ::bg_runtime::Model for Model {
         _jac: &mut [f64],
     ) -> Result<bool, ::bg_runtime::RhsError> {
         Ok(false)
+    }
+    fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
+        Some(
+            Self::JACOBIAN_PATTERN
+                .iter()
+                .map(|&(i, j)| (i as usize, j as usize))
+                .collect(),
+        )
     }
     fn outputs(
         &self,

@@ -1785,9 +1785,12 @@ impl Deriver<'_> {
             dfdt.push(et);
         }
         self.a.diff_unfocus();
+        let mut jacobian_pattern = None;
         if !has_jacobian {
-            // the sensitivities of a large coupled block are not derived
+            // the sensitivities of a large coupled block are not derived,
+            // but where each derivative can depend on is known
             dfdt.clear();
+            jacobian_pattern = Some(self.structural_pattern(&derivs, &newton, &coupled));
         }
 
         // 4. discontinuity times: comparisons of t with parameter-only expressions.
@@ -1844,6 +1847,7 @@ impl Deriver<'_> {
             outputs,
             named,
             jacobian: has_jacobian.then_some(jac),
+            jacobian_pattern,
             dfdt,
             energy,
             discontinuities: disc,
@@ -1941,6 +1945,59 @@ impl Deriver<'_> {
             spans: group.iter().map(|&i| remaining[i].3).collect(),
             before,
         }
+    }
+
+    /// The structural nonzeros `(i, j)` of ∂f/∂x: the states each
+    /// derivative reads, directly or through the unknowns of the blocks
+    /// (an unknown reads what its block's residuals read, the unknowns of
+    /// earlier blocks included). Rows ascending, columns ascending in each.
+    fn structural_pattern(
+        &self,
+        derivs: &[ExprId],
+        newton: &[NewtonBlock],
+        coupled: &[CoupledBlock],
+    ) -> Vec<(usize, usize)> {
+        // the states each unknown depends on, sorted
+        let mut reads: HashMap<u32, Vec<u32>> = HashMap::default();
+        let states_of = |syms: &[Sym], reads: &HashMap<u32, Vec<u32>>, out: &mut Vec<u32>| {
+            for s in syms {
+                match s {
+                    Sym::State(j) => out.push(*j),
+                    Sym::Unknown(k) => {
+                        if let Some(r) = reads.get(k) {
+                            out.extend_from_slice(r);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        };
+        let before: Vec<usize> = coupled.iter().map(|c| c.before).collect();
+        for b in block_order(newton.len(), &before) {
+            let (unknowns, residuals): (Vec<u32>, Vec<ExprId>) = match b {
+                BlockRef::Scalar(k) => (vec![newton[k].unknown], vec![newton[k].residual]),
+                BlockRef::Coupled(c) => (coupled[c].unknowns.clone(), coupled[c].residuals.clone()),
+            };
+            let mut dep = Vec::new();
+            for syms in self.a.symbols_each(&residuals) {
+                states_of(&syms, &reads, &mut dep);
+            }
+            dep.sort_unstable();
+            dep.dedup();
+            for u in unknowns {
+                reads.insert(u, dep.clone());
+            }
+        }
+        let mut pattern = Vec::new();
+        let mut cols = Vec::new();
+        for (i, syms) in self.a.symbols_each(derivs).iter().enumerate() {
+            cols.clear();
+            states_of(syms, &reads, &mut cols);
+            cols.sort_unstable();
+            cols.dedup();
+            pattern.extend(cols.iter().map(|&j| (i, j as usize)));
+        }
+        pattern
     }
 
     /// dz/dx_j and dz/dt of a coupled block by implicit differentiation,

@@ -239,6 +239,8 @@ pub struct Compiled {
     /// ∂f/∂t: the program and its `(state, register)` entries that are not
     /// identically 0 (with the Jacobian only).
     dfdt: Option<EntryProg>,
+    /// The structural pattern where there is no analytic Jacobian.
+    pattern: Option<Vec<(usize, usize)>>,
     energy: Option<Segment>,
     disc: Vec<u32>,
     regs: RefCell<Vec<f64>>,
@@ -484,9 +486,10 @@ impl Model for Compiled {
     }
     fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> {
         let n = self.n;
-        self.jac
-            .as_ref()
-            .map(|(_, entries)| entries.iter().map(|&(k, _)| (k / n, k % n)).collect())
+        match &self.jac {
+            Some((_, entries)) => Some(entries.iter().map(|&(k, _)| (k / n, k % n)).collect()),
+            None => self.pattern.clone(),
+        }
     }
     fn jacobian_values(&self, t: f64, y: &[f64], vals: &mut [f64]) -> Result<bool, RhsError> {
         let Some((prog, entries)) = &self.jac else {
@@ -830,6 +833,7 @@ impl<'a> Builder<'a> {
             outputs,
             jac,
             dfdt,
+            pattern: sys.jacobian_pattern.clone(),
             energy,
             disc,
             regs: RefCell::new(regs),

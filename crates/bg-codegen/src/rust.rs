@@ -1198,16 +1198,24 @@ impl<'a> Emitter<'a> {
         )
     }
 
-    /// `JACOBIAN_PATTERN` (for models with an analytic Jacobian).
+    /// `JACOBIAN_PATTERN`: the analytic Jacobian's entries, or without one
+    /// the structural nonzeros (`EquationSystem::jacobian_pattern`).
     fn jacobian_pattern_const(&self) -> String {
-        let Some(entries) = self.jacobian_entries() else {
-            return String::new();
+        let pairs: Vec<(usize, usize)> = match (self.jacobian_entries(), &self.sys.jacobian_pattern)
+        {
+            (Some(entries), _) => entries.iter().map(|e| (e.0, e.1)).collect(),
+            (None, Some(p)) => p.clone(),
+            (None, None) => return String::new(),
         };
-        let mut s = String::from(
+        let mut s = String::from(if self.sys.jacobian.is_some() {
             "/// Structural nonzeros `(row, column)` of the Jacobian, each once, in the order of\n\
-             /// `jacobian_values`.\npub const JACOBIAN_PATTERN: &[(u32, u32)] = &[",
-        );
-        for (k, e) in entries.iter().enumerate() {
+             /// `jacobian_values`.\npub const JACOBIAN_PATTERN: &[(u32, u32)] = &["
+        } else {
+            "/// Structural nonzeros `(row, column)` of the Jacobian, each once (its values are\n\
+             /// not derived: the runtime differences it, grouping columns by this pattern).\n\
+             pub const JACOBIAN_PATTERN: &[(u32, u32)] = &["
+        });
+        for (k, e) in pairs.iter().enumerate() {
             if k > 0 {
                 s.push_str(", ");
             }
@@ -1245,9 +1253,16 @@ impl<'a> Emitter<'a> {
         let rt = self.rt.clone();
         let n = self.sys.states.len();
         let Some(entries) = self.jacobian_entries() else {
-            return format!(
+            let mut s = format!(
                 "fn jacobian(&self, _t: f64, _y: &[f64], _jac: &mut [f64]) -> Result<bool, {rt}::RhsError> {{ Ok(false) }}\n"
             );
+            if self.sys.jacobian_pattern.is_some() {
+                s.push_str(
+                    "fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> { \
+                     Some(Self::JACOBIAN_PATTERN.iter().map(|&(i, j)| (i as usize, j as usize)).collect()) }\n",
+                );
+            }
+            return s;
         };
         let nnz = entries.len();
         let roots: Vec<ExprId> = entries.iter().map(|e| e.2).collect();

@@ -249,6 +249,11 @@ pub struct EquationSystem {
     /// Analytic Jacobian, sparse: (row, col, ∂f_row/∂x_col); `None` if not
     /// available (then the runtime uses finite differences).
     pub jacobian: Option<Vec<(usize, usize, ExprId)>>,
+    /// Where `jacobian` is `None` (a coupled block larger than the
+    /// closed-form sensitivities): its structural nonzeros `(row, col)`,
+    /// by which the runtime groups the columns of finite differences and
+    /// picks a banded or sparse LU.
+    pub jacobian_pattern: Option<Vec<(usize, usize)>>,
     /// ∂f_i/∂t, one per state (empty when `jacobian` is `None`).
     pub dfdt: Vec<ExprId>,
     pub energy: Option<EnergyExprs>,

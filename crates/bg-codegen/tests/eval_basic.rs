@@ -51,6 +51,7 @@ fn system(
         outputs: vec![],
         named: NamedList::new(),
         jacobian: None,
+        jacobian_pattern: None,
         dfdt: vec![],
         energy: None,
         discontinuities: vec![],

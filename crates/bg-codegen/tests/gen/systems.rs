@@ -46,6 +46,7 @@ fn empty(name: &str, arena: Arena) -> EquationSystem {
         outputs: vec![],
         named: NamedList::new(),
         jacobian: None,
+        jacobian_pattern: None,
         dfdt: vec![],
         energy: None,
         discontinuities: vec![],
