@@ -1591,96 +1591,74 @@ impl Deriver<'_> {
                         "the accelerations enter nonlinearly through derivative causality; not supported",
                         node.span,
                     ));
-                } else if u.len() > MAX_CRAMER {
-                    // Beyond the closed form: the residuals r(W) = 0 (linear
-                    // in the coupled derivatives W) become a coupled block,
-                    // solved at each evaluation after every other block
-                    // (they may read the other loops' unknowns); Newton's
-                    // method on it is one LU solve and a check. Its
-                    // sensitivities, and so the analytic Jacobian, follow
-                    // the block's size limit.
-                    let span = self.m.node(self.lambdas[0].node).span;
-                    let mut residuals = Vec::with_capacity(u.len());
-                    for (i, &j) in u.iter().enumerate() {
-                        let xd = self.a.subst(derivs[j], &lmap);
-                        residuals.push(self.a.sub(wsym[i].1, xd));
-                    }
-                    for d in derivs.iter_mut() {
-                        *d = self.a.subst(*d, &lmap);
-                    }
-                    for (i, &j) in u.iter().enumerate() {
-                        derivs[j] = wsym[i].1;
-                    }
-                    for o in outputs.iter_mut() {
-                        o.expr = self.a.subst(o.expr, &lmap);
-                    }
-                    for x in named.exprs_mut() {
-                        *x = self.a.subst(*x, &lmap);
-                    }
-                    if let Some((s, p, d)) = energy.as_mut() {
-                        *s = self.a.subst(*s, &lmap);
-                        *p = self.a.subst(*p, &lmap);
-                        *d = self.a.subst(*d, &lmap);
-                    }
-                    coupled.push(CoupledBlock {
-                        unknowns: wids.clone(),
-                        residuals,
-                        jacobian: amat.clone(),
-                        guesses: vec![zero; u.len()],
-                        names: u
-                            .iter()
-                            .map(|&j| format!("d/dt {}", self.states[j].name))
-                            .collect(),
-                        spans: vec![span; u.len()],
-                        before: newton.len(),
-                    });
-                    derivative = Some(DerivativeInfo {
-                        elements: self.lambdas.iter().map(|l| l.node).collect(),
-                        element_names: self
-                            .lambdas
-                            .iter()
-                            .map(|l| self.m.node(l.node).name.clone())
-                            .collect(),
-                        coupled_states: u.iter().map(|&j| self.states[j].name.clone()).collect(),
-                        matrix: amat,
-                        rhs: bvec,
-                        symbolic: false,
-                    });
                 } else {
-                    // like terms, as a hand derivation collects them (the
-                    // pendulum's centripetal terms cancel, sin² + cos² = 1)
-                    for x in amat.iter_mut().chain(bvec.iter_mut()) {
-                        *x = crate::collect::collect_terms(&mut self.a, *x);
-                    }
-                    let sol = solve_small(&mut self.a, &amat, &bvec, u.len());
-                    let mut wmap = HashMap::default();
-                    for (i, &(k, _)) in wsym.iter().enumerate() {
-                        wmap.insert(Sym::Unknown(k), sol[i]);
-                    }
-                    let mut lfinal = HashMap::default();
-                    for (k, l) in self.lambdas.iter().enumerate() {
-                        let e = self.a.subst(lam_expr[k], &wmap);
-                        lfinal.insert(Sym::Unknown(l.unknown), e);
-                    }
+                    let symbolic = u.len() <= MAX_CRAMER;
+                    // λ as it is substituted from here on, and the coupled
+                    // derivatives' values
+                    let (lsub, wval) = if symbolic {
+                        // like terms, as a hand derivation collects them (the
+                        // pendulum's centripetal terms cancel, sin² + cos² = 1)
+                        for x in amat.iter_mut().chain(bvec.iter_mut()) {
+                            *x = crate::collect::collect_terms(&mut self.a, *x);
+                        }
+                        let sol = solve_small(&mut self.a, &amat, &bvec, u.len());
+                        let mut wmap = HashMap::default();
+                        for (i, &(k, _)) in wsym.iter().enumerate() {
+                            wmap.insert(Sym::Unknown(k), sol[i]);
+                        }
+                        let mut lfinal = HashMap::default();
+                        for (k, l) in self.lambdas.iter().enumerate() {
+                            let e = self.a.subst(lam_expr[k], &wmap);
+                            lfinal.insert(Sym::Unknown(l.unknown), e);
+                        }
+                        (lfinal, sol)
+                    } else {
+                        // Beyond the closed form: the residuals r(W) = 0
+                        // (linear in the coupled derivatives W) become a
+                        // coupled block, solved at each evaluation after
+                        // every other block (they may read the other loops'
+                        // unknowns); Newton's method on it is one LU solve
+                        // and a check. Its sensitivities, and so the
+                        // analytic Jacobian, follow the block's size limit.
+                        let span = self.m.node(self.lambdas[0].node).span;
+                        let mut residuals = Vec::with_capacity(u.len());
+                        for (i, &j) in u.iter().enumerate() {
+                            let xd = self.a.subst(derivs[j], &lmap);
+                            residuals.push(self.a.sub(wsym[i].1, xd));
+                        }
+                        coupled.push(CoupledBlock {
+                            unknowns: wids.clone(),
+                            residuals,
+                            jacobian: amat.clone(),
+                            guesses: vec![zero; u.len()],
+                            names: u
+                                .iter()
+                                .map(|&j| format!("d/dt {}", self.states[j].name))
+                                .collect(),
+                            spans: vec![span; u.len()],
+                            before: newton.len(),
+                        });
+                        (lmap, wsym.iter().map(|w| w.1).collect())
+                    };
                     for d in derivs.iter_mut() {
-                        *d = self.a.subst(*d, &lfinal);
+                        *d = self.a.subst(*d, &lsub);
                     }
                     // The coupled states' derivatives are the solution itself
                     // (r_i = W_i − ẋ_i = 0 there): the same value as ẋ_i with
                     // λ substituted, without computing the balance again.
                     for (i, &j) in u.iter().enumerate() {
-                        derivs[j] = sol[i];
+                        derivs[j] = wval[i];
                     }
                     for o in outputs.iter_mut() {
-                        o.expr = self.a.subst(o.expr, &lfinal);
+                        o.expr = self.a.subst(o.expr, &lsub);
                     }
                     for x in named.exprs_mut() {
-                        *x = self.a.subst(*x, &lfinal);
+                        *x = self.a.subst(*x, &lsub);
                     }
                     if let Some((s, p, d)) = energy.as_mut() {
-                        *s = self.a.subst(*s, &lfinal);
-                        *p = self.a.subst(*p, &lfinal);
-                        *d = self.a.subst(*d, &lfinal);
+                        *s = self.a.subst(*s, &lsub);
+                        *p = self.a.subst(*p, &lsub);
+                        *d = self.a.subst(*d, &lsub);
                     }
                     derivative = Some(DerivativeInfo {
                         elements: self.lambdas.iter().map(|l| l.node).collect(),
@@ -1692,7 +1670,7 @@ impl Deriver<'_> {
                         coupled_states: u.iter().map(|&j| self.states[j].name.clone()).collect(),
                         matrix: amat,
                         rhs: bvec,
-                        symbolic: true,
+                        symbolic,
                     });
                 }
             }

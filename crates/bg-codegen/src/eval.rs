@@ -781,13 +781,7 @@ impl<'a> Builder<'a> {
             (seg.prog, entries)
         });
         let dfdt = (sys.jacobian.is_some() && sys.dfdt.len() == n).then(|| {
-            let (at, roots): (Vec<usize>, Vec<ExprId>) = sys
-                .dfdt
-                .iter()
-                .enumerate()
-                .filter(|(_, &e)| sys.arena.as_const(e) != Some(0.0))
-                .map(|(i, &e)| (i, e))
-                .unzip();
+            let (at, roots) = sys.dfdt_nonzero();
             let seg = self.segment(&roots, &done);
             (seg.prog, at.into_iter().zip(seg.out).collect())
         });

@@ -1096,23 +1096,11 @@ impl<'a> Emitter<'a> {
         s
     }
 
-    /// Shared shape of `rhs`, `outputs` and `jacobian`.
-    fn fn_eval(
-        &self,
-        used: &mut Used,
-        head: &str,
-        out: &str,
-        out_len: usize,
-        roots: &[ExprId],
-        ok: &str,
-    ) -> String {
-        self.fn_eval_at(used, head, out, out_len, roots, None, ok)
-    }
-
-    /// [`Self::fn_eval`]; with `at` (ascending), root `i` goes to
-    /// `out[at[i]]` and every other entry is 0.
+    /// Shared shape of `rhs`, `outputs`, `jacobian_values` and
+    /// `time_derivative`: root `i` into `out[i]`, or with `at` (ascending)
+    /// into `out[at[i]]` and every other entry 0.
     #[allow(clippy::too_many_arguments)]
-    fn fn_eval_at(
+    fn fn_eval(
         &self,
         used: &mut Used,
         head: &str,
@@ -1172,7 +1160,7 @@ impl<'a> Emitter<'a> {
     fn fn_rhs(&self, used: &mut Used) -> String {
         let n = self.sys.states.len();
         let roots = &self.sys.derivs;
-        let mut s = self.fn_eval(used, "rhs", "dy", n, roots, "()");
+        let mut s = self.fn_eval(used, "rhs", "dy", n, roots, None, "()");
         s.push_str("Ok(())\n}\n");
         s
     }
@@ -1180,7 +1168,7 @@ impl<'a> Emitter<'a> {
     fn fn_outputs(&self, used: &mut Used) -> String {
         let m = self.sys.outputs.len();
         let roots: Vec<ExprId> = self.sys.outputs.iter().map(|o| o.expr).collect();
-        let mut s = self.fn_eval(used, "outputs", "out", m, &roots, "()");
+        let mut s = self.fn_eval(used, "outputs", "out", m, &roots, None, "()");
         s.push_str("Ok(())\n}\n");
         s
     }
@@ -1270,7 +1258,7 @@ impl<'a> Emitter<'a> {
             "fn jacobian_pattern(&self) -> Option<Vec<(usize, usize)>> { \
              Some(Self::JACOBIAN_PATTERN.iter().map(|&(i, j)| (i as usize, j as usize)).collect()) }\n",
         );
-        s.push_str(&self.fn_eval(used, "jacobian_values", "vals", nnz, &roots, "bool"));
+        s.push_str(&self.fn_eval(used, "jacobian_values", "vals", nnz, &roots, None, "bool"));
         s.push_str("Ok(true)\n}\n");
         let nn = n * n;
         let nn_entries = counted(nn, "entry", "entries");
@@ -1306,14 +1294,8 @@ impl<'a> Emitter<'a> {
         if sys.jacobian.is_none() || sys.dfdt.len() != n {
             return String::new();
         }
-        let (at, roots): (Vec<usize>, Vec<ExprId>) = sys
-            .dfdt
-            .iter()
-            .enumerate()
-            .filter(|(_, &e)| sys.arena.as_const(e) != Some(0.0))
-            .map(|(i, &e)| (i, e))
-            .unzip();
-        let mut s = self.fn_eval_at(
+        let (at, roots) = sys.dfdt_nonzero();
+        let mut s = self.fn_eval(
             used,
             "time_derivative",
             "dfdt",

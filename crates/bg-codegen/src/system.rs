@@ -265,6 +265,17 @@ pub struct EquationSystem {
 }
 
 impl EquationSystem {
+    /// The entries of `dfdt` that are not identically 0: their states and
+    /// expressions (empty without an analytic Jacobian).
+    pub fn dfdt_nonzero(&self) -> (Vec<usize>, Vec<ExprId>) {
+        self.dfdt
+            .iter()
+            .enumerate()
+            .filter(|(_, &e)| self.arena.as_const(e) != Some(0.0))
+            .map(|(i, &e)| (i, e))
+            .unzip()
+    }
+
     /// Default parameter values, indexed like `Sym::Param`.
     pub fn param_values(&self) -> Vec<f64> {
         self.params.iter().map(|p| p.value).collect()
