@@ -1524,7 +1524,31 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         fnew: &mut [f64],
         seg_end: f64,
     ) -> Result<Attempt, RhsError> {
-        let n = self.n;
+        macro_rules! sizes {
+            ($($k:literal)*) => {
+                match self.n {
+                    $($k => self.rodas_core::<$k>(t, h, y, f0, ynew, fnew, seg_end),)*
+                    _ => self.rodas_core::<0>(t, h, y, f0, ynew, fnew, seg_end),
+                }
+            };
+        }
+        sizes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    }
+
+    /// [`Self::rodas_attempt`] for `N = self.n` states, or any number with
+    /// `N = 0` (the stage loops then run to a size known at compile time).
+    #[allow(clippy::too_many_arguments)]
+    fn rodas_core<const N: usize>(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+        seg_end: f64,
+    ) -> Result<Attempt, RhsError> {
+        let n = if N == 0 { self.n } else { N };
         if !self.jac_current {
             match self.jacobian(t, y, f0)? {
                 Attempt::Done(_) => {}
@@ -1570,6 +1594,8 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         let ft = std::mem::take(&mut self.ft);
         let hi = 1.0 / h;
         let r = (|| -> Result<bool, RhsError> {
+            // a literal again: the closure does not see the outer `n` as one
+            let n = if N == 0 { self.n } else { N };
             // every vector as a slice of length n, so the stage loops
             // below carry no bounds checks
             let [k0, k1, k2, k3, k4, k5] = &mut k[..] else {
@@ -1662,10 +1688,10 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         if !r? {
             return Ok(Attempt::Singular);
         }
-        let mut bad = self.non_finite(ynew, fnew);
-        let err = self.err_norm(&self.k[5], y, ynew);
+        let mut bad = self.non_finite_n(n, ynew, fnew);
+        let err = self.err_norm_n(n, &self.k[5], y, ynew);
         if bad.is_empty() && !err.is_finite() {
-            bad = self.non_finite(&self.k[5], &self.k[5]);
+            bad = self.non_finite_n(n, &self.k[5], &self.k[5]);
         }
         Ok(if bad.is_empty() {
             Attempt::Done(err)
