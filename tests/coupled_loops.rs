@@ -658,3 +658,35 @@ fn large_block_models_still_give_the_jacobians_structure() {
         );
     }
 }
+
+/// The five masses' energy closes: the kinetic energy of all five (the
+/// one in derivative causality included, through the block's solution)
+/// changes by the sources' work less the dampers' (trapezoidal rule).
+#[test]
+fn five_masses_energy_balance_closes() {
+    let model = bg_codegen::eval::compile(&system_file("tests/models/five_masses.bg"));
+    let opts = SolverOptions::new(Method::Rodas, 0.0, 3.0)
+        .tol(1e-10, 1e-13)
+        .output(OutputTimes::Every(1e-3));
+    let r = bg_runtime::simulate(&model, &opts);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let e: Vec<bg_runtime::Energy> = r
+        .traj
+        .times
+        .iter()
+        .zip(&r.traj.states)
+        .map(|(&t, y)| model.energy(t, y).expect("energy"))
+        .collect();
+    let (mut supplied, mut dissipated) = (0.0, 0.0);
+    for k in 1..e.len() {
+        let dt = r.traj.times[k] - r.traj.times[k - 1];
+        supplied += 0.5 * dt * (e[k].supplied + e[k - 1].supplied);
+        dissipated += 0.5 * dt * (e[k].dissipated + e[k - 1].dissipated);
+    }
+    let stored = e.last().unwrap().stored - e[0].stored;
+    assert!(stored > 0.1, "stored {stored}");
+    assert!(
+        (stored - (supplied - dissipated)).abs() < 1e-5 * supplied,
+        "ΔE {stored}, supplied {supplied}, dissipated {dissipated}"
+    );
+}
