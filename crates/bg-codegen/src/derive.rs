@@ -1586,11 +1586,17 @@ impl Deriver<'_> {
                 }
                 if !ok {
                     let node = self.m.node(self.lambdas[0].node);
-                    self.errors.push(Diagnostic::error(
-                        "E0525",
-                        "the accelerations enter nonlinearly through derivative causality; not supported",
-                        node.span,
-                    ));
+                    self.errors.push(
+                        Diagnostic::error(
+                            "E0525",
+                            "the accelerations enter nonlinearly through derivative causality; not supported",
+                            node.span,
+                        )
+                        .with_label("in derivative causality")
+                        .with_help(
+                            "add a compliance or an inertia beside this element so that it gets integral causality, or make the law it feeds linear in its input",
+                        ),
+                    );
                 } else {
                     let symbolic = u.len() <= MAX_CRAMER;
                     // λ as it is substituted from here on, and the coupled
