@@ -509,7 +509,7 @@ impl Model for Compiled {
         let Some((prog, entries)) = &self.dfdt else {
             return Ok(false);
         };
-        dfdt[..self.n].fill(0.0);
+        dfdt.fill(0.0);
         if entries.is_empty() {
             return Ok(true);
         }
@@ -519,7 +519,9 @@ impl Model for Compiled {
         self.solve_newton(r, t)?;
         run(prog, r, &self.tables);
         for &(i, reg) in entries {
-            dfdt[i] = r[reg as usize];
+            if let Some(d) = dfdt.get_mut(i) {
+                *d = r[reg as usize];
+            }
         }
         Ok(true)
     }
