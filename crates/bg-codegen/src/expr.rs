@@ -144,10 +144,17 @@ impl TableData {
     }
 }
 
-/// The interning table of an [`Arena`]: open addressing over node ids, an
+/// An interning table of an [`Arena`]: open addressing over node ids, an
 /// id (4 bytes) per slot, compared through the arena's nodes. (A map of
 /// `(Node, ExprId)` entries takes 24 bytes a slot, and at 100,000 cells,
 /// 1.8 million nodes, a lookup missed the cache wherever it probed.)
+///
+/// The arena keeps two: the old table holds the ids below a boundary `G`,
+/// a small young one (in cache) the ids from `G` on, and the young table is
+/// merged into the old when it fills. A node's id is greater than its
+/// children's, so a node with a child at or above `G` can only be young:
+/// most new nodes are built on recent ones and are looked up in the young
+/// table alone, instead of missing the cache in the old one.
 #[derive(Clone, Debug, Default)]
 struct InternTable {
     /// [`EMPTY`] or a node id; a power of two long, at most half full.
@@ -172,19 +179,33 @@ impl InternTable {
         (h.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
     }
 
-    /// Room for `n` ids without growing.
+    /// Room for `n` ids without growing; the table holds the non-leaf nodes
+    /// of `nodes`.
     fn reserve(&mut self, n: usize, nodes: &[Node]) {
         let want = (2 * n.max(self.len + 1)).next_power_of_two().max(16);
         if want > self.slots.len() {
             self.slots = vec![EMPTY; want];
-            let mask = want - 1;
-            for (id, n) in nodes.iter().enumerate().take(self.len) {
-                let mut i = self.home(Self::hash(n));
-                while self.slots[i] != EMPTY {
-                    i = (i + 1) & mask;
-                }
-                self.slots[i] = id as u32;
+            self.len = 0;
+            self.insert_new(nodes, 0..nodes.len());
+        }
+    }
+
+    /// Insert the ids of `range` but the leaves (found in the arena's own
+    /// tables of symbols and constants), none of which is in the table yet (no comparisons: the probes of
+    /// successive ids overlap in the memory system). The caller keeps the
+    /// table at most half full.
+    fn insert_new(&mut self, nodes: &[Node], range: std::ops::Range<usize>) {
+        let mask = self.slots.len() - 1;
+        for id in range {
+            if matches!(nodes[id], Node::Sym(_) | Node::Const(_)) {
+                continue;
             }
+            self.len += 1;
+            let mut i = self.home(Self::hash(&nodes[id]));
+            while self.slots[i] != EMPTY {
+                i = (i + 1) & mask;
+            }
+            self.slots[i] = id as u32;
         }
     }
 
@@ -208,8 +229,21 @@ pub struct Arena {
     nodes: Vec<Node>,
     /// Per node: parameter-only (no state, time or unknown below it).
     stat: Vec<bool>,
-    /// The interning table: node → id.
+    /// The interning table of the old nodes (ids below `young_from`).
     map: InternTable,
+    /// The interning table of the young nodes (ids from `young_from` on),
+    /// growing to [`YOUNG_SLOTS`] slots.
+    young: InternTable,
+    young_from: u32,
+    /// Sym nodes by symbol (direct-indexed, [`EMPTY`] when not built yet):
+    /// states, parameters, unknowns, and time.
+    sym_state: Vec<u32>,
+    sym_param: Vec<u32>,
+    sym_unknown: Vec<u32>,
+    sym_time: Option<ExprId>,
+    /// Const nodes by bit pattern: few distinct values, looked up millions
+    /// of times on large models (each time in both interning tables).
+    consts: HashMap<u64, ExprId>,
     pub tables: Vec<TableData>,
     /// ∂n/∂s per symbol s: one small map per symbol keeps the lookups of
     /// one differentiation in cache (a single map keyed by (n, s) grew to
@@ -240,6 +274,21 @@ pub struct Arena {
 
 /// A node whose derivative is being computed in the current `diff` call.
 const PENDING: ExprId = ExprId(u32::MAX);
+
+/// Slots of the young interning table (256 KB; it is merged into the old
+/// table at half full, 32,768 nodes, whose 512 KB stay in cache too).
+const YOUNG_SLOTS: usize = 1 << 16;
+
+/// The largest child of a node (None for a leaf).
+#[inline]
+fn max_child(n: &Node) -> Option<u32> {
+    match *n {
+        Node::Const(_) | Node::Sym(_) => None,
+        Node::F1(_, a) | Node::Table(_, a) | Node::TableSlope(_, a) => Some(a.0),
+        Node::F2(_, a, b) => Some(a.0.max(b.0)),
+        Node::Select(c, a, b) => Some(c.0.max(a.0).max(b.0)),
+    }
+}
 
 pub fn f1_eval(f: F1, a: f64) -> f64 {
     match f {
@@ -393,14 +442,95 @@ impl Arena {
         self.f2(F2::Div, n, d)
     }
 
-    fn intern(&mut self, n: Node) -> ExprId {
-        if 2 * (self.map.len + 1) > self.map.slots.len() {
-            self.map.reserve(2 * self.map.len + 1, &self.nodes);
+    /// The slot of a symbol's node in the direct-indexed tables (grown to
+    /// hold it).
+    fn sym_slot(&mut self, s: Sym) -> &mut u32 {
+        let (v, i) = match s {
+            Sym::State(i) => (&mut self.sym_state, i),
+            Sym::Param(i) => (&mut self.sym_param, i),
+            Sym::Unknown(i) => (&mut self.sym_unknown, i),
+            Sym::Time => unreachable!("time has its own slot"),
+        };
+        let i = i as usize;
+        if v.len() <= i {
+            v.resize(i + 1, EMPTY);
         }
-        let slot = match self.map.find(&n, &self.nodes) {
+        &mut v[i]
+    }
+
+    /// Move the young nodes into the old table.
+    fn merge_young(&mut self) {
+        let len = self.nodes.len();
+        let from = self.young_from as usize;
+        let young = self.young.len;
+        if 2 * (self.map.len + young + 1) > self.map.slots.len() {
+            self.map
+                .reserve(2 * (self.map.len + young) + 1, &self.nodes[..from]);
+        }
+        self.map.insert_new(&self.nodes, from..len);
+        self.young.slots.fill(EMPTY);
+        self.young.len = 0;
+        self.young_from = len as u32;
+    }
+
+    fn intern(&mut self, n: Node) -> ExprId {
+        // symbols: direct-indexed, not hashed
+        if let Node::Sym(s) = n {
+            let known = match s {
+                Sym::Time => self.sym_time,
+                _ => {
+                    let slot = *self.sym_slot(s);
+                    (slot != EMPTY).then_some(ExprId(slot))
+                }
+            };
+            if let Some(id) = known {
+                return id;
+            }
+            let id = self.push_node(n);
+            match s {
+                Sym::Time => self.sym_time = Some(id),
+                _ => *self.sym_slot(s) = id.0,
+            }
+            return id;
+        }
+        if let Node::Const(b) = n {
+            if let Some(&id) = self.consts.get(&b) {
+                return id;
+            }
+            let id = self.push_node(n);
+            self.consts.insert(b, id);
+            return id;
+        }
+        if 2 * (self.young.len + 1) > self.young.slots.len() {
+            if self.young.slots.len() < YOUNG_SLOTS {
+                // a small arena stays small: the young table grows to its size
+                let want = (2 * self.young.slots.len()).max(16);
+                self.young.slots = vec![EMPTY; want];
+                self.young.len = 0;
+                let from = self.young_from as usize;
+                self.young.insert_new(&self.nodes, from..self.nodes.len());
+            } else {
+                self.merge_young();
+            }
+        }
+        let slot = match self.young.find(&n, &self.nodes) {
             Ok(id) => return id,
             Err(slot) => slot,
         };
+        // a node with a young child is young: the old table need not be searched
+        if self.map.len > 0 && max_child(&n).is_some_and(|c| c < self.young_from) {
+            if let Ok(id) = self.map.find(&n, &self.nodes) {
+                return id;
+            }
+        }
+        let id = self.push_node(n);
+        self.young.slots[slot] = id.0;
+        self.young.len += 1;
+        id
+    }
+
+    /// Append a node that is not in the arena; its id.
+    fn push_node(&mut self, n: Node) -> ExprId {
         let id = ExprId(self.nodes.len() as u32);
         let st = match n {
             Node::Const(_) | Node::Sym(Sym::Param(_)) => true,
@@ -411,8 +541,6 @@ impl Arena {
         };
         self.stat.push(st);
         self.nodes.push(n);
-        self.map.slots[slot] = id.0;
-        self.map.len += 1;
         id
     }
 
