@@ -514,3 +514,55 @@ fn name_parts_and_list_read_as_str_and_slices() {
     }
     assert_eq!(l, (0..5).collect::<ast::List<u32>>());
 }
+
+/// Parsing in two halves on two threads gives what one pass gives, on
+/// texts split between statements, inside a component, in a statement
+/// running over the middle, and with syntax errors in either half.
+#[test]
+fn split_parse_matches_one_pass() {
+    let mut chain = String::from("// chain\nparam k = 1000 [N/m]\nSe F = F0\n");
+    for i in 0..200 {
+        chain += &format!(
+            "1 v{i}\n0 n{i}\n// doc of m{i}\nI m{i} = {}\nR b{i} = b * (1 +\n 2)\nC k{i} = 1 / k\n",
+            1 + i % 7
+        );
+        let parent = if i == 0 {
+            "F".to_string()
+        } else {
+            format!("n{}", i - 1)
+        };
+        chain += &format!("{parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}; v{i} -> n{i} -> k{i}\n");
+    }
+    let mut texts = vec![chain.clone()];
+    // one component around the middle
+    let mid = chain.len() / 2;
+    let cut = chain[..mid].rfind('\n').unwrap() + 1;
+    let end = chain[mid..].find('\n').unwrap() + mid + 1;
+    texts.push(format!(
+        "{}component Big {{\n{}}}\n{}",
+        &chain[..cut],
+        &chain[cut..end],
+        &chain[end..]
+    ));
+    // errors in each half, and an unclosed bracket over the middle
+    texts.push(chain.replacen("R b3 =", "R b3 ==", 1));
+    texts.push(chain.replacen("R b190 =", "R b190 ==", 1));
+    texts.push(format!(
+        "{}signal s = (1 +\n{}",
+        &chain[..cut],
+        &chain[cut..]
+    ));
+    texts.push(format!("{}}}\n{}", &chain[..cut], &chain[cut..]));
+    for t in &texts {
+        for fast in [true, false] {
+            let one = parser::parse_split(t, 0, fast, usize::MAX);
+            let two = parser::parse_split(t, 0, fast, 0);
+            assert_eq!(one.0, two.0, "statements differ on:\n{t}");
+            assert_eq!(
+                format!("{:?}", one.1),
+                format!("{:?}", two.1),
+                "diagnostics differ on:\n{t}"
+            );
+        }
+    }
+}
