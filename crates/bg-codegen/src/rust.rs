@@ -355,8 +355,12 @@ fn push_digits(s: &mut String, mut n: u64) {
             break;
         }
     }
-    // ASCII digits: always valid UTF-8, copied in one go
-    s.push_str(std::str::from_utf8(&buf[k..]).unwrap_or_default());
+    // ASCII digits, pushed as chars: no UTF-8 validation of the buffer
+    // (`from_utf8` cost more than the digits themselves)
+    s.reserve(buf.len() - k);
+    for &d in &buf[k..] {
+        s.push(d as char);
+    }
 }
 
 /// `lhs[i] = r;` and a newline, appended to `s` (one per output value).
