@@ -25,29 +25,12 @@ pub fn parse_file(text: &str, file: FileId) -> (File, Vec<Diagnostic>) {
 /// [`parse_file`], with the hand-written fast path for the simplest
 /// statements (see [`Driver::fast_stmt`]) on or off.
 pub(crate) fn parse_file_with(text: &str, file: FileId, fast: bool) -> (File, Vec<Diagnostic>) {
-    parse_split(text, file, fast, SPLIT_MIN)
-}
-
-/// Files from this size on are parsed in two halves on two threads
-/// ([`Driver::top_level`]).
-const SPLIT_MIN: usize = 1 << 20;
-
-/// [`parse_file_with`], parsing in two halves when the text has at least
-/// `split_min` bytes.
-pub(crate) fn parse_split(
-    text: &str,
-    file: FileId,
-    fast: bool,
-    split_min: usize,
-) -> (File, Vec<Diagnostic>) {
-    let (ptext, mid) = separators(text);
     let mut p = Driver {
         text,
-        ptext: &ptext,
+        ptext: separators(text),
         file,
         diags: Vec::new(),
         fast,
-        stop: text.len(),
     };
     if let Some(pos) = too_deep(text) {
         p.diags.push(
@@ -61,10 +44,7 @@ pub(crate) fn parse_split(
         );
         return (File::default(), p.diags);
     }
-    let stmts = match mid {
-        Some(mid) if text.len() >= split_min => p.top_level(mid),
-        _ => p.block(0, None).0,
-    };
+    let (stmts, _) = p.block(0, None);
     (File { stmts }, p.diags)
 }
 
@@ -108,14 +88,12 @@ fn too_deep(text: &str) -> Option<usize> {
     None
 }
 
-/// Replace every newline that ends a statement by NUL (see `grammar.pest`),
-/// and give the first offset from the middle of the text on that follows a
-/// top-level statement-ending newline (where [`Driver::top_level`] splits).
+/// Replace every newline that ends a statement by NUL (see `grammar.pest`).
 /// Newlines inside `( )`, `[ ]` and non-component `{ }` stay whitespace,
 /// except that a line starting with a statement keyword (or, after an
 /// element's `{`, an element kind) is taken to start a new statement: the
 /// open bracket is then reported as unclosed by the parser.
-fn separators(text: &str) -> (String, Option<usize>) {
+fn separators(text: &str) -> String {
     #[derive(PartialEq, Clone, Copy)]
     enum Open {
         Paren,
@@ -125,8 +103,6 @@ fn separators(text: &str) -> (String, Option<usize>) {
     let b = text.as_bytes();
     let mut out = b.to_vec();
     let mut stack: Vec<Open> = Vec::new();
-    let mut mid = None;
-    let half = b.len() / 2;
     let mut i = 0;
     while i < b.len() {
         match b[i] {
@@ -194,17 +170,13 @@ fn separators(text: &str) -> (String, Option<usize>) {
                 }
                 if matches!(stack.last(), None | Some(Open::Comp)) {
                     out[i] = 0;
-                    if stack.is_empty() && mid.is_none() && i >= half {
-                        mid = Some(i + 1);
-                    }
                 }
             }
             _ => {}
         }
         i += 1;
     }
-    let out = String::from_utf8(out).unwrap_or_else(|_| text.to_string());
-    (out, mid)
+    String::from_utf8(out).unwrap_or_else(|_| text.to_string())
 }
 
 /// `STMT_KEYWORDS.contains(&w)`, as one `match` (run at every newline).
@@ -447,7 +419,7 @@ impl Driver<'_> {
     fn fast_stmt(&self, pos: usize) -> Option<(Stmt, usize)> {
         let mut f = Fast {
             b: self.ptext.as_bytes(),
-            text: self.ptext,
+            text: &self.ptext,
             pos,
             file: self.file,
         };
@@ -565,14 +537,11 @@ fn is_ident_byte(c: u8) -> bool {
 struct Driver<'t> {
     text: &'t str,
     /// `text` with statement-ending newlines replaced by NUL (same offsets).
-    ptext: &'t str,
+    ptext: String,
     file: FileId,
     diags: Vec<Diagnostic>,
     /// Try [`Driver::fast_stmt`] before pest.
     fast: bool,
-    /// The top-level [`Driver::block`] returns at the first statement
-    /// starting at or after this offset.
-    stop: usize,
 }
 
 const STMT_KEYWORDS: [&str; 13] = [
@@ -618,77 +587,15 @@ impl<'t> Driver<'t> {
         pos
     }
 
-    /// The top level in two halves, `..mid` here and `mid..` on a second
-    /// thread, concatenated. The top level of [`Driver::block`] carries
-    /// nothing from one statement to the next but the offset, so when the
-    /// first half ends exactly at `mid` the halves are what one pass gives;
-    /// otherwise (a statement running over `mid`), or when either half
-    /// reports anything, the whole text is parsed again in one pass, so that
-    /// results and diagnostics never depend on the split.
-    fn top_level(&mut self, mid: usize) -> Vec<Stmt> {
-        let mut second = Driver {
-            diags: Vec::new(),
-            ..*self
-        };
-        let halves = std::thread::scope(|s| {
-            let h = std::thread::Builder::new()
-                .name("bg-parse".into())
-                .stack_size(256 << 20)
-                .spawn_scoped(s, move || {
-                    let r = second.block(mid, None);
-                    (r, second.diags)
-                })
-                .ok()?;
-            self.stop = mid;
-            let first = self.block(0, None);
-            self.stop = self.text.len();
-            let second = h.join().ok()?;
-            Some((first, second))
-        });
-        match halves {
-            Some(((mut stmts, end), ((rest, _), diags)))
-                if end == mid && diags.is_empty() && self.diags.is_empty() =>
-            {
-                stmts.extend(rest);
-                stmts
-            }
-            _ => {
-                self.diags.clear();
-                self.block(0, None).0
-            }
-        }
-    }
-
     fn block(&mut self, mut pos: usize, open: Option<(Span, String)>) -> (Vec<Stmt>, usize) {
         let mut stmts = Vec::new();
-        let stop = if open.is_none() {
-            // at most one statement per line, bar `;`: room for the
-            // statements up front (large flat models), not regrown (nor
-            // when the second half of a split is appended)
-            let rest = self.text.get(pos..).unwrap_or("");
-            stmts.reserve(rest.bytes().filter(|&b| b == b'\n').count() + 1);
-            self.stop
-        } else {
-            usize::MAX
-        };
+        if open.is_none() {
+            // at most one statement per line, bar `;`: room for the file's
+            // statements up front (large flat models), not regrown
+            stmts.reserve(self.text.bytes().filter(|&b| b == b'\n').count() + 1);
+        }
         let len = self.text.len();
         loop {
-            if stop < len {
-                if pos >= stop {
-                    return (stmts, pos);
-                }
-                // a statement ends before its newline: only trivia without
-                // comments up to `stop` means the next statement is parsed
-                // from `stop` alike (same position, same docs)
-                let gap = &self.text.as_bytes()[pos..stop];
-                if gap.len() <= 64
-                    && gap
-                        .iter()
-                        .all(|b| matches!(b, b' ' | b'\t' | b'\r' | b'\n' | b';'))
-                {
-                    return (stmts, stop);
-                }
-            }
             let mut docs = Vec::new();
             pos = self.skip_trivia(pos, &mut docs);
             if pos >= len {
