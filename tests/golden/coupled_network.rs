@@ -541,13 +541,13 @@ impl ::bg_runtime::Model for Model {
         _y: &[f64],
         dfdt: &mut [f64],
     ) -> Result<bool, ::bg_runtime::RhsError> {
-        let Ok(dfdt) = <&mut [f64; 1]>::try_from(dfdt) else {
+        if dfdt.len() != 1 {
             return Err(
                 ::bg_runtime::RhsError::Fatal(
                     String::from("time_derivative: `dfdt` must have 1 entry"),
                 ),
             );
-        };
+        }
         dfdt.fill(0.0);
         Ok(true)
     }

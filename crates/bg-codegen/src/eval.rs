@@ -784,6 +784,10 @@ impl<'a> Builder<'a> {
         });
         let dfdt = (sys.jacobian.is_some() && sys.dfdt.len() == n).then(|| {
             let (at, roots) = sys.dfdt_nonzero();
+            if roots.is_empty() {
+                // autonomous between discontinuities (no walk over the DAG)
+                return (Vec::new(), Vec::new());
+            }
             let seg = self.segment(&roots, &done);
             (seg.prog, at.into_iter().zip(seg.out).collect())
         });

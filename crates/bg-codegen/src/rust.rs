@@ -1299,6 +1299,16 @@ impl<'a> Emitter<'a> {
             return String::new();
         }
         let (at, roots) = sys.dfdt_nonzero();
+        if roots.is_empty() {
+            // autonomous between discontinuities (no walk over the DAG)
+            let rt = &self.rt;
+            return format!(
+                "fn time_derivative(&self, _t: f64, _y: &[f64], dfdt: &mut [f64]) -> Result<bool, {rt}::RhsError> {{\n\
+                 if dfdt.len() != {n} {{ return Err({rt}::RhsError::Fatal(String::from(\"time_derivative: `dfdt` must have {}\"))); }}\n\
+                 dfdt.fill(0.0);\nOk(true)\n}}\n",
+                counted(n, "entry", "entries")
+            );
+        }
         let mut s = self.fn_eval(
             used,
             "time_derivative",
