@@ -140,7 +140,7 @@ def main():
                     print(f"| {name} | {rtol:.0e} | {method} | failed: {e} | | |")
                     continue
                 err = max_rel_error(ref, rows)
-                reps = 1 if quick else 3
+                reps = 1 if quick else 5
                 best = []
                 for _ in range(reps):
                     t0 = time.perf_counter()
