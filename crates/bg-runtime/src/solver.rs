@@ -942,6 +942,27 @@ fn setup_linear<M: Model + ?Sized>(
     ))
 }
 
+/// `$body` with the constant `$N` equal to the model's size `$n` for
+/// 1 ≤ n ≤ 16 (a copy of the code per size, loops unrolled to it), and
+/// `$N = 0` beyond (the code then reads the size at run time).
+macro_rules! with_size {
+    ($n:expr, $N:ident => $body:expr) => {
+        with_size!(@arms $n, $N, $body, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    };
+    (@arms $n:expr, $N:ident, $body:expr, $($k:literal)*) => {
+        match $n {
+            $($k => {
+                const $N: usize = $k;
+                $body
+            })*
+            _ => {
+                const $N: usize = 0;
+                $body
+            }
+        }
+    };
+}
+
 struct Work<'m, M: Model + ?Sized> {
     model: &'m M,
     n: usize,
@@ -1214,15 +1235,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         ynew: &mut [f64],
         fnew: &mut [f64],
     ) -> Result<Attempt, RhsError> {
-        macro_rules! sizes {
-            ($($k:literal)*) => {
-                match self.n {
-                    $($k => self.tsit5_core::<$k>(t, h, y, f0, ynew, fnew),)*
-                    _ => self.tsit5_core::<0>(t, h, y, f0, ynew, fnew),
-                }
-            };
-        }
-        sizes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+        with_size!(self.n, N => self.tsit5_core::<N>(t, h, y, f0, ynew, fnew))
     }
 
     /// [`Self::tsit5_attempt`] for `N = self.n` states, or any number
@@ -1309,15 +1322,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             unreachable!("tsit5 has six stage vectors")
         };
         let k = [f0, k1, k2, k3, k4, k5, fnew];
-        macro_rules! sizes {
-            ($($n:literal)*) => {
-                match self.n {
-                    $($n => lin_comb::<$n, 7>($n, out, Some(y), h, b, k),)*
-                    n => lin_comb::<0, 7>(n, out, Some(y), h, b, k),
-                }
-            };
-        }
-        sizes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+        with_size!(self.n, N => lin_comb::<N, 7>(self.n, out, Some(y), h, b, k))
     }
 
     fn dopri_dense_prepare(&mut self, h: f64, y: &[f64], f0: &[f64], ynew: &[f64], fnew: &[f64]) {
@@ -1524,15 +1529,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         fnew: &mut [f64],
         seg_end: f64,
     ) -> Result<Attempt, RhsError> {
-        macro_rules! sizes {
-            ($($k:literal)*) => {
-                match self.n {
-                    $($k => self.rodas_core::<$k>(t, h, y, f0, ynew, fnew, seg_end),)*
-                    _ => self.rodas_core::<0>(t, h, y, f0, ynew, fnew, seg_end),
-                }
-            };
-        }
-        sizes!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+        with_size!(self.n, N => self.rodas_core::<N>(t, h, y, f0, ynew, fnew, seg_end))
     }
 
     /// [`Self::rodas_attempt`] for `N = self.n` states, or any number with
