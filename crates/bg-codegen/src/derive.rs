@@ -1571,9 +1571,11 @@ impl Deriver<'_> {
                     zero_w.insert(Sym::Unknown(k), zero);
                 }
                 let mut ok = true;
+                let mut residuals = Vec::with_capacity(u.len());
                 for (i, &j) in u.iter().enumerate() {
                     let xd = self.a.subst(derivs[j], &lmap);
                     let r = self.a.sub(wsym[i].1, xd);
+                    residuals.push(r);
                     for &(k, _) in &wsym {
                         let a_il = self.a.diff(r, Sym::Unknown(k));
                         if self.is_unknown_in(a_il, &wids) {
@@ -1627,11 +1629,6 @@ impl Deriver<'_> {
                         // and a check. Its sensitivities, and so the
                         // analytic Jacobian, follow the block's size limit.
                         let span = self.m.node(self.lambdas[0].node).span;
-                        let mut residuals = Vec::with_capacity(u.len());
-                        for (i, &j) in u.iter().enumerate() {
-                            let xd = self.a.subst(derivs[j], &lmap);
-                            residuals.push(self.a.sub(wsym[i].1, xd));
-                        }
                         coupled.push(CoupledBlock {
                             unknowns: wids.clone(),
                             residuals,
@@ -1774,7 +1771,7 @@ impl Deriver<'_> {
             // the sensitivities of a large coupled block are not derived,
             // but where each derivative can depend on is known
             dfdt.clear();
-            jacobian_pattern = Some(self.structural_pattern(&derivs, &newton, &coupled));
+            jacobian_pattern = Some(self.structural_pattern(&all_syms, &newton, &coupled));
         }
 
         // 4. discontinuity times: comparisons of t with parameter-only expressions.
@@ -1931,13 +1928,14 @@ impl Deriver<'_> {
         }
     }
 
-    /// The structural nonzeros `(i, j)` of ∂f/∂x: the states each
-    /// derivative reads, directly or through the unknowns of the blocks
+    /// The structural nonzeros `(i, j)` of ∂f/∂x from the symbols each
+    /// derivative reads (`deriv_syms`): its states, directly or through the
+    /// unknowns of the blocks
     /// (an unknown reads what its block's residuals read, the unknowns of
     /// earlier blocks included). Rows ascending, columns ascending in each.
     fn structural_pattern(
         &self,
-        derivs: &[ExprId],
+        deriv_syms: &[Vec<Sym>],
         newton: &[NewtonBlock],
         coupled: &[CoupledBlock],
     ) -> Vec<(usize, usize)> {
@@ -1974,7 +1972,7 @@ impl Deriver<'_> {
         }
         let mut pattern = Vec::new();
         let mut cols = Vec::new();
-        for (i, syms) in self.a.symbols_each(derivs).iter().enumerate() {
+        for (i, syms) in deriv_syms.iter().enumerate() {
             cols.clear();
             states_of(syms, &reads, &mut cols);
             cols.sort_unstable();
