@@ -365,7 +365,9 @@ fn bench_model<G: Model>(
         bgc("bgc", "dopri5", "gen", Method::Dopri5, false);
         bgc("bgc", "tsit5", "gen", Method::Tsit5, false);
         bgc("bgc-states", "rodas4", "gen", Method::Rodas, true);
+        bgc("bgc", "bdf", "gen", Method::Bdf, false);
         bgc("bgc-states", "tsit5", "gen", Method::Tsit5, true);
+        bgc("bgc-states", "bdf", "gen", Method::Bdf, true);
         bgc("bgc-eval", "rodas4", "eval", Method::Rodas, false);
         #[cfg(feature = "bench-diffsol")]
         {

@@ -21,7 +21,7 @@ pub struct RunArgs {
     /// Output interval [s] (default: the model's `dt_out`, else t_end / 500).
     #[arg(long)]
     pub dt_out: Option<f64>,
-    /// Integrator: rk4, dopri5, tsit5 or rodas (default: the model's, else rodas).
+    /// Integrator: rk4, dopri5, tsit5, rodas or bdf (default: the model's, else rodas).
     #[arg(long)]
     pub solver: Option<String>,
     /// Relative tolerance (default: the model's, else 1e-6).
@@ -87,9 +87,10 @@ pub fn solver_options(args: &RunArgs, sys: &EquationSystem) -> Result<SolverOpti
         "dopri5" => Method::Dopri5,
         "tsit5" => Method::Tsit5,
         "rodas" | "rodas4" => Method::Rodas,
+        "bdf" => Method::Bdf,
         other => {
             return Err(format!(
-                "unknown solver `{other}`: choose rk4, dopri5, tsit5 or rodas"
+                "unknown solver `{other}`: choose rk4, dopri5, tsit5, rodas or bdf"
             ))
         }
     };
@@ -555,8 +556,8 @@ fn stiffness_note(method: &str, s: &bg_runtime::Stats) -> Option<String> {
     }
     Some(format!(
         "note: {} % of {method}'s steps were at its stability limit (h·ρ ≥ {}): the model is stiff \
-         here and the step size was set by stability, not by the tolerance; `--solver rodas` is not \
-         limited so",
+         here and the step size was set by stability, not by the tolerance; `--solver rodas` and \
+         `--solver bdf` are not limited so",
         (100 * s.stiff_steps) / s.stiff_tests,
         bg_runtime::STIFF_H_RHO
     ))

@@ -88,7 +88,12 @@ fn run_writes_csv_matching_the_closed_form() {
 #[test]
 fn every_solver_matches_the_closed_form() {
     let model = write("osc2.bg", OSC);
-    for (solver, tol) in [("rodas", 1e-7), ("dopri5", 1e-7), ("rk4", 1e-7)] {
+    for (solver, tol) in [
+        ("rodas", 1e-7),
+        ("dopri5", 1e-7),
+        ("rk4", 1e-7),
+        ("bdf", 1e-7),
+    ] {
         let out = tmp(&format!("osc_{solver}.csv"));
         let st = bgc()
             .args([

@@ -27,9 +27,14 @@ fn compile(path: &str) -> bg_codegen::EquationSystem {
         .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)))
 }
 
-fn simulate(sys: &bg_codegen::EquationSystem, t_end: f64, rtol: f64) -> bg_runtime::SimResult {
+fn simulate(
+    sys: &bg_codegen::EquationSystem,
+    method: Method,
+    t_end: f64,
+    rtol: f64,
+) -> bg_runtime::SimResult {
     let model = bg_codegen::eval::compile(sys);
-    let mut opts = SolverOptions::new(Method::Rodas, 0.0, t_end)
+    let mut opts = SolverOptions::new(method, 0.0, t_end)
         .tol(rtol, rtol * 1e-3)
         .output(OutputTimes::Every(DT_OUT));
     opts.max_step = Some(1e-3);
@@ -54,11 +59,15 @@ fn simulate(sys: &bg_codegen::EquationSystem, t_end: f64, rtol: f64) -> bg_runti
 }
 
 fn check(case: Case, file: &str) {
+    check_with(case, file, Method::Rodas);
+}
+
+fn check_with(case: Case, file: &str, method: Method) {
     let sys = compile(file);
     let names = case.state_names();
     let (times, refs) = reference::reference_trajectory(case, DT_OUT);
     let t_end = *times.last().unwrap();
-    let r = simulate(&sys, t_end, 1e-8);
+    let r = simulate(&sys, method.clone(), t_end, 1e-8);
     assert_eq!(r.traj.times.len(), times.len(), "sample times");
     let cols: Vec<Vec<f64>> = names
         .iter()
@@ -73,12 +82,12 @@ fn check(case: Case, file: &str) {
         .collect();
     let devs = reference::compare(&times, &refs, &rows, names);
     for (name, dev) in &devs {
-        eprintln!("{file}: {name}: max deviation {dev:.2e} of range");
+        eprintln!("{file} ({method:?}): {name}: max deviation {dev:.2e} of range");
     }
     for (name, dev) in devs {
         assert!(
             dev < 1e-4,
-            "{file}: state {name} deviates by {dev:.3e} of its range"
+            "{file} ({method:?}): state {name} deviates by {dev:.3e} of its range"
         );
     }
 }
@@ -86,6 +95,16 @@ fn check(case: Case, file: &str) {
 #[test]
 fn h1_hydraulic_load_simulator() {
     check(Case::H1, "models/scenarios/h1.bg");
+}
+
+#[test]
+fn h1_and_p1_with_bdf() {
+    check_with(Case::H1, "models/scenarios/h1.bg", Method::Bdf);
+    check_with(
+        Case::Pendulum(Scenario::P1),
+        "models/scenarios/p1.bg",
+        Method::Bdf,
+    );
 }
 
 #[test]

@@ -2,9 +2,11 @@
 //!
 //! Takes anything implementing [`Model`] (generated Rust, or the direct
 //! evaluator of `bgc run`) and integrates it with [`simulate`]: fixed-step
-//! RK4, Dormand–Prince 5(4) with PI step control and dense output, and the
-//! stiff Rosenbrock method RODAS4 using the model's Jacobian (or finite
-//! differences), factorised densely, or, when the model gives its sparsity
+//! RK4, Dormand–Prince 5(4) and Tsitouras 5(4) with PI step control and
+//! dense output, and two stiff methods using the model's Jacobian (or finite
+//! differences): the Rosenbrock method RODAS4 and a variable-order BDF (NDF
+//! form, Jacobian and factors kept over many steps). Their iteration matrix
+//! is factorised densely, or, when the model gives its sparsity
 //! pattern, with a banded LU in reverse Cuthill–McKee order or a sparse LU
 //! in minimum-degree order ([`linalg`]). Hands back a [`SimResult`]: a [`Trajectory`] sampled at the
 //! requested output times (states and outputs each in one buffer,

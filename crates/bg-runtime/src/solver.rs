@@ -1,6 +1,6 @@
 //! Integrators and the common driver: options, results, statistics, errors.
 //!
-//! Three methods share one driver ([`simulate`]):
+//! Five methods share one driver ([`simulate`]):
 //!
 //! * [`Method::Rk4`]: classical fixed-step Runge–Kutta of order 4; output
 //!   between steps by cubic Hermite interpolation.
@@ -34,6 +34,13 @@
 //!   ([`crate::linalg::DenseLu`], the same arithmetic as nalgebra's, in
 //!   place) is used, up to [`RODAS_MAX_STATES`] states.
 //!   [`Stats::linear_solver`] says which.
+//! * [`Method::Bdf`]: variable-order (1–5), variable-step BDF in the NDF
+//!   form of Shampine and Reichelt (module `bdf`): a multistep method,
+//!   on most steps one or two rhs and no Jacobian; the iteration matrix
+//!   (the same linear solvers as RODAS's) is factorised only when the step
+//!   size or the order changes, the Jacobian re-evaluated only when
+//!   Newton's iteration stalls or after 50 steps. Dense output by the
+//!   interpolating polynomial.
 //!
 //! The driver splits `[t_start, t_end]` at [`Model::discontinuities`] and
 //! restarts the method at each (fresh initial step, fresh `f(t, y)`), so no
@@ -120,6 +127,11 @@ pub enum Method {
     Tsit5,
     /// RODAS4 (Hairer–Wanner) Rosenbrock method for stiff problems.
     Rodas,
+    /// Variable-order (1–5) BDF in the NDF form of Shampine and Reichelt
+    /// (MATLAB's `ode15s`, SciPy's `BDF`), for stiff problems: one or two
+    /// rhs and no Jacobian per step on most steps, the iteration matrix
+    /// factorised only when the step or order changes.
+    Bdf,
 }
 
 impl Method {
@@ -130,6 +142,7 @@ impl Method {
             Method::Dopri5 => "dopri5",
             Method::Tsit5 => "tsit5",
             Method::Rodas => "rodas4",
+            Method::Bdf => "bdf",
         }
     }
 }
@@ -722,6 +735,8 @@ enum Attempt {
     NonFinite(Vec<usize>),
     /// Iteration matrix singular.
     Singular,
+    /// BDF: Newton's iteration did not converge, with a fresh Jacobian.
+    NotConverged,
 }
 
 /// Why the last attempt was rejected.
@@ -731,6 +746,7 @@ enum Reject {
     Recoverable(String),
     NonFinite(Vec<usize>),
     Singular,
+    NotConverged,
 }
 
 /// A Jacobian given by its sparsity pattern: values in pattern order and
@@ -962,6 +978,8 @@ macro_rules! with_size {
         }
     };
 }
+
+mod bdf;
 
 struct Work<'m, M: Model + ?Sized> {
     model: &'m M,
@@ -1518,6 +1536,38 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         r
     }
 
+    /// Factorise the iteration matrix `W = fac·I − J` from the current
+    /// Jacobian (RODAS: `fac = 1/(γh)`; BDF: `1/c`); `false` on a zero pivot.
+    #[inline(always)]
+    fn factor_w<const N: usize>(&mut self, fac: f64) -> bool {
+        let n = if N == 0 { self.n } else { N };
+        self.stats.factorizations += 1;
+        match &mut self.lin {
+            Lin::None => true,
+            Lin::Dense(lu) => {
+                for j in 0..n {
+                    for i in 0..n {
+                        *lu.at(i, j) = -self.jac[i * n + j];
+                    }
+                    *lu.at(j, j) += fac;
+                }
+                lu.factor()
+            }
+            Lin::Banded { lu, pos, dpos, .. } => {
+                lu.clear();
+                let vals = &self.sp.as_ref().expect("banded needs the pattern").vals;
+                assemble_w(lu.values_mut(), pos, dpos, vals, fac);
+                lu.factor()
+            }
+            Lin::Sparse { lu, pos, dpos } => {
+                lu.clear();
+                let vals = &self.sp.as_ref().expect("sparse needs the pattern").vals;
+                assemble_w(lu.values_mut(), pos, dpos, vals, fac);
+                lu.factor()
+            }
+        }
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn rodas_attempt(
         &mut self,
@@ -1554,33 +1604,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             self.time_derivative(t, y, f0, seg_end)?;
             self.jac_current = true;
         }
-        let fac = 1.0 / (RO_GAMMA * h);
-        self.stats.factorizations += 1;
-        let ok = match &mut self.lin {
-            Lin::None => true,
-            Lin::Dense(lu) => {
-                for j in 0..n {
-                    for i in 0..n {
-                        *lu.at(i, j) = -self.jac[i * n + j];
-                    }
-                    *lu.at(j, j) += fac;
-                }
-                lu.factor()
-            }
-            Lin::Banded { lu, pos, dpos, .. } => {
-                lu.clear();
-                let vals = &self.sp.as_ref().expect("banded needs the pattern").vals;
-                assemble_w(lu.values_mut(), pos, dpos, vals, fac);
-                lu.factor()
-            }
-            Lin::Sparse { lu, pos, dpos } => {
-                lu.clear();
-                let vals = &self.sp.as_ref().expect("sparse needs the pattern").vals;
-                assemble_w(lu.values_mut(), pos, dpos, vals, fac);
-                lu.factor()
-            }
-        };
-        if !ok {
+        if !self.factor_w::<N>(1.0 / (RO_GAMMA * h)) {
             return Ok(Attempt::Singular);
         }
         let mut lin = std::mem::take(&mut self.lin);
@@ -1736,6 +1760,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
                 }
             }
             Method::Tsit5 => unreachable!("tsit5's dense output is Work::tsit5_dense"),
+            Method::Bdf => unreachable!("bdf's dense output is Work::bdf_dense"),
             Method::Rodas => {
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = c[0][i] * s1 + s * (c[1][i] + s1 * (c[2][i] + s * c[3][i]));
@@ -2018,8 +2043,10 @@ fn drive<M: Model + ?Sized, S: Sink>(
         Method::Rk4 { .. } => 4,
         Method::Dopri5 | Method::Tsit5 => 6,
         Method::Rodas => 6,
+        Method::Bdf => 0,
     };
-    let (lin, sp, linear_solver) = if method == Method::Rodas {
+    let implicit = matches!(method, Method::Rodas | Method::Bdf);
+    let (lin, sp, linear_solver) = if implicit {
         match setup_linear(model, n) {
             Ok(x) => x,
             Err(m) => {
@@ -2049,7 +2076,14 @@ fn drive<M: Model + ?Sized, S: Sink>(
         atol,
         k: vec![vec![0.0; n]; nk],
         ytmp: vec![0.0; n],
-        cont: vec![vec![0.0; n]; if method == Method::Tsit5 { 0 } else { 5 }],
+        cont: vec![
+            vec![0.0; n];
+            if matches!(method, Method::Tsit5 | Method::Bdf) {
+                0
+            } else {
+                5
+            }
+        ],
         jac: vec![0.0; nn * nn],
         sp,
         lin,
@@ -2063,6 +2097,11 @@ fn drive<M: Model + ?Sized, S: Sink>(
         bad_f: Vec::new(),
         test_stiff: false,
         stiff: false,
+    };
+    let mut bdf = if method == Method::Bdf {
+        bdf::Bdf::new(n)
+    } else {
+        bdf::Bdf::default()
     };
     // the state names, asked of the model only for a message
     let name_list = |idx: &[usize]| -> Vec<String> {
@@ -2148,6 +2187,8 @@ fn drive<M: Model + ?Sized, S: Sink>(
         Method::Rk4 { .. } => 4.0,
         Method::Dopri5 | Method::Tsit5 => 5.0,
         Method::Rodas => 4.0,
+        // order 1 with its error estimate of order 2, as SciPy's BDF
+        Method::Bdf => 2.0,
     };
     let mut attempts = 0usize;
 
@@ -2198,6 +2239,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
             },
         };
         wk.jac_current = false;
+        bdf.restart();
         // DOPRI5's PI memory, ln(facold): the controller's powers are
         // taken as exp(a·ln err − β·ln facold), one ln and one exp a step
         // instead of two powf, which cost twice as much
@@ -2270,6 +2312,13 @@ fn drive<M: Model + ?Sized, S: Sink>(
                             "step size underflow at t = {t:e}, h = {hs}: singular iteration matrix"
                         )
                     ),
+                    Some(Reject::NotConverged) => bail!(
+                        h,
+                        SimErrorKind::StepUnderflow,
+                        format!(
+                            "step size underflow at t = {t:e}, h = {hs}: Newton's iteration does not converge, even with a fresh Jacobian"
+                        )
+                    ),
                     _ => {
                         // name the states that change fastest in the
                         // failing attempt (where the error test fails)
@@ -2303,6 +2352,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                 Method::Dopri5 => wk.dopri_attempt(t, h, &y, &f0, &mut ynew, &mut fnew),
                 Method::Tsit5 => wk.tsit5_attempt(t, h, &y, &f0, &mut ynew, &mut fnew),
                 Method::Rodas => wk.rodas_attempt(t, h, &y, &f0, &mut ynew, &mut fnew, seg_end),
+                Method::Bdf => wk.bdf_attempt(&mut bdf, t, h, &y, &f0, &mut ynew, &mut fnew),
             };
             let err = match res {
                 Err(RhsError::Fatal(m)) => bail!(
@@ -2337,6 +2387,13 @@ fn drive<M: Model + ?Sized, S: Sink>(
                     h *= 0.5;
                     continue;
                 }
+                Ok(Attempt::NotConverged) => {
+                    last_reason = Some(Reject::NotConverged);
+                    wk.stats.rejected += 1;
+                    last_rejected = true;
+                    h *= 0.5;
+                    continue;
+                }
                 Ok(Attempt::Done(e)) => e,
             };
             let accept = fixed_h.is_some() || err <= 1.0;
@@ -2349,6 +2406,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                         let fac11 = (DP_EXPO1 * err.ln()).exp(); // err^expo1
                         h / (1.0 / DP_FACMIN).min(fac11 / SAFE)
                     }
+                    Method::Bdf => bdf.reject_h(h, err),
                     _ => {
                         let fac =
                             (1.0 / RO_FACMAX).max((1.0 / RO_FACMIN).min(err.powf(0.25) / SAFE));
@@ -2359,6 +2417,9 @@ fn drive<M: Model + ?Sized, S: Sink>(
             }
             // ---- accepted ----
             let t_new = if last { seg_end } else { t + h };
+            if method == Method::Bdf {
+                bdf.accept();
+            }
             // the dense output is needed only for output times inside the step
             let dense_needed = grid
                 .as_ref()
@@ -2369,6 +2430,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                     Method::Dopri5 => wk.dopri_dense_prepare(h, &y, &f0, &ynew, &fnew),
                     Method::Tsit5 => {} // straight from the stages
                     Method::Rodas => wk.rodas_dense_prepare(&y, &ynew),
+                    Method::Bdf => {} // the differences are the polynomial
                 }
             }
             match &grid {
@@ -2381,6 +2443,8 @@ fn drive<M: Model + ?Sized, S: Sink>(
                             let theta = (to - t) / h;
                             if method == Method::Tsit5 {
                                 wk.tsit5_dense(theta, h, &y, &f0, &fnew, &mut yout);
+                            } else if method == Method::Bdf {
+                                bdf.dense(to, t_new, h, &mut yout);
                             } else {
                                 wk.dense(&method, theta, &mut yout);
                             }
@@ -2420,6 +2484,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                         ln_facold = ln_err.max(LN_FACOLD_MIN);
                         h / fac
                     }
+                    Method::Bdf => bdf.next_h(h),
                     _ => {
                         let mut fac =
                             (1.0 / RO_FACMAX).max((1.0 / RO_FACMIN).min(err.powf(0.25) / SAFE));

@@ -155,7 +155,11 @@ impl Model for Heat {
 }
 
 fn opts(t_end: f64, rtol: f64) -> SolverOptions {
-    let mut o = SolverOptions::new(Method::Rodas, 0.0, t_end)
+    opts_with(Method::Rodas, t_end, rtol)
+}
+
+fn opts_with(method: Method, t_end: f64, rtol: f64) -> SolverOptions {
+    let mut o = SolverOptions::new(method, 0.0, t_end)
         .output(OutputTimes::Times(vec![0.25 * t_end, 0.5 * t_end]));
     o.rtol = rtol;
     o.atol = vec![rtol * 1e-3];
@@ -199,6 +203,23 @@ fn banded_heat_chain_matches_the_closed_form() {
             }
         }
     }
+}
+
+#[test]
+fn bdf_on_the_banded_path_matches_the_closed_form() {
+    let m = Heat::new(200, 1e4, Jac::Values);
+    let r = simulate(&m, &opts_with(Method::Bdf, 0.1, 1e-8));
+    assert!(r.is_ok(), "{:?}", r.error);
+    let e = max_err(&m, &r);
+    eprintln!("heat, bdf: error {e:e}, {:?}", r.stats);
+    assert!(e < 2e-7, "error {e:e}");
+    assert_eq!(
+        r.stats.linear_solver,
+        LinearSolver::Banded { lower: 1, upper: 1 }
+    );
+    // a linear problem: Newton never stalls, so the Jacobian is evaluated
+    // only at the start and then every 50 steps by age
+    assert_eq!(r.stats.jac_evals, 1 + r.stats.steps / 50, "{:?}", r.stats);
 }
 
 #[test]

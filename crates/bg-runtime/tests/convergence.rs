@@ -195,6 +195,9 @@ fn dense_output_accuracy() {
     let (e, steps) = dense_error(Method::Rodas, 1e-10);
     eprintln!("rodas dense output max error {e:.3e} in {steps} steps");
     assert!(e < 2e-8, "rodas dense error {e}");
+    let (e, steps) = dense_error(Method::Bdf, 1e-10);
+    eprintln!("bdf dense output max error {e:.3e} in {steps} steps");
+    assert!(e < 2e-8, "bdf dense error {e}");
     let (e, _) = dense_error(Method::Rk4 { h: 0.01 }, 1e-10);
     eprintln!("rk4 (h = 0.01) Hermite output max error {e:.3e}");
     assert!(e < 1e-6, "rk4 dense error {e}");
@@ -203,7 +206,7 @@ fn dense_output_accuracy() {
 /// Tolerance proportionality of the adaptive methods: error shrinks with rtol.
 #[test]
 fn tolerance_proportionality() {
-    for m in [Method::Dopri5, Method::Tsit5, Method::Rodas] {
+    for m in [Method::Dopri5, Method::Tsit5, Method::Rodas, Method::Bdf] {
         let mut prev = f64::INFINITY;
         for rtol in [1e-4, 1e-6, 1e-8, 1e-10] {
             let o = SolverOptions::new(m.clone(), 0.0, T_END)

@@ -7,7 +7,12 @@ use bg_runtime::{
 };
 use common::FnModel;
 
-const ALL: [Method; 3] = [Method::Rk4 { h: 0.01 }, Method::Dopri5, Method::Rodas];
+const ALL: [Method; 4] = [
+    Method::Rk4 { h: 0.01 },
+    Method::Dopri5,
+    Method::Rodas,
+    Method::Bdf,
+];
 
 fn decay_nan_after_half() -> FnModel {
     FnModel {
@@ -86,7 +91,7 @@ fn fatal_error_stops() {
 fn recoverable_error_rejects_and_halves() {
     // "Newton fails" when a stage value strays from the true solution by
     // more than 1e-3: a large first step is rejected, smaller ones pass.
-    for m in [Method::Dopri5, Method::Rodas] {
+    for m in [Method::Dopri5, Method::Rodas, Method::Bdf] {
         let model = FnModel {
             name: "recover",
             names: vec!["x"],
@@ -129,7 +134,7 @@ fn too_many_steps_and_invalid_options() {
 #[test]
 fn blow_up_fails_near_singularity() {
     // x' = x^2, x(0) = 1: x = 1/(1 - t) blows up at t = 1.
-    for m in [Method::Dopri5, Method::Rodas] {
+    for m in [Method::Dopri5, Method::Rodas, Method::Bdf] {
         let model = FnModel {
             name: "blowup",
             names: vec!["x"],
@@ -166,7 +171,12 @@ fn step_model() -> FnModel {
 
 #[test]
 fn discontinuity_hit_exactly() {
-    for m in [Method::Rk4 { h: 0.003 }, Method::Dopri5, Method::Rodas] {
+    for m in [
+        Method::Rk4 { h: 0.003 },
+        Method::Dopri5,
+        Method::Rodas,
+        Method::Bdf,
+    ] {
         let o = SolverOptions::new(m.clone(), 0.0, 4.0)
             .tol(1e-10, 1e-12)
             .output(OutputTimes::Every(0.05));
@@ -198,6 +208,7 @@ fn simulate_with_hands_over_the_samples_of_simulate() {
             Method::Dopri5,
             Method::Tsit5,
             Method::Rodas,
+            Method::Bdf,
         ] {
             let o = SolverOptions::new(m.clone(), 0.0, t_end)
                 .tol(1e-7, 1e-9)

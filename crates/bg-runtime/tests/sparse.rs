@@ -151,6 +151,26 @@ fn sparse_heat_tree_matches_the_closed_form() {
 }
 
 #[test]
+fn bdf_on_the_sparse_path_matches_the_closed_form() {
+    let m = Tree::new(255, 1e4, 0.01);
+    let mut o = SolverOptions::new(Method::Bdf, 0.0, 0.05)
+        .output(OutputTimes::Times(vec![0.0125, 0.025, 0.05]));
+    o.rtol = 1e-8;
+    o.atol = vec![1e-11];
+    let r = simulate(&m, &o);
+    assert!(r.is_ok(), "{:?}", r.error);
+    assert!(matches!(r.stats.linear_solver, LinearSolver::Sparse { .. }));
+    let mut worst: f64 = 0.0;
+    for (t, y) in r.traj.times.iter().zip(&r.traj.states) {
+        for (a, b) in y.iter().zip(m.exact(*t)) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    eprintln!("tree, bdf: error {worst:e}, {:?}", r.stats);
+    assert!(worst < 1e-6, "error {worst:e}");
+}
+
+#[test]
 fn sparse_and_dense_agree() {
     let sparse = Tree::new(127, 1e3, 0.1);
     let dense = Tree {

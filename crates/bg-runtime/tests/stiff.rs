@@ -22,8 +22,8 @@ mod common;
 use bg_runtime::{simulate, Method, OutputTimes, SolverOptions};
 use common::{check_mixed, Hires, Robertson, VanDerPol};
 
-fn opts(t_end: f64, rtol: f64, atol: Vec<f64>) -> SolverOptions {
-    let mut o = SolverOptions::new(Method::Rodas, 0.0, t_end).output(OutputTimes::Times(vec![]));
+fn opts(method: Method, t_end: f64, rtol: f64, atol: Vec<f64>) -> SolverOptions {
+    let mut o = SolverOptions::new(method, 0.0, t_end).output(OutputTimes::Times(vec![]));
     o.rtol = rtol;
     o.atol = atol;
     o
@@ -32,8 +32,8 @@ fn opts(t_end: f64, rtol: f64, atol: Vec<f64>) -> SolverOptions {
 // VDPOL reference at t = 2000 (unscaled): y1, y2 (Test Set: y2_scaled = -0.8928097010248125e0).
 const VDPOL_REF: [f64; 2] = [0.1706167732170469e1, -0.8928097010248125e-3];
 
-fn vdpol(analytic_jac: bool) {
-    let o = opts(2000.0, 1e-9, vec![1e-9]);
+fn vdpol(method: Method, analytic_jac: bool) {
+    let o = opts(method.clone(), 2000.0, 1e-9, vec![1e-9]);
     let r = simulate(
         &VanDerPol {
             mu: 1000.0,
@@ -42,7 +42,10 @@ fn vdpol(analytic_jac: bool) {
         &o,
     );
     assert!(r.is_ok(), "{:?}", r.error);
-    eprintln!("vdpol (analytic J = {analytic_jac}): {:?}", r.stats);
+    eprintln!(
+        "vdpol ({method:?}, analytic J = {analytic_jac}): {:?}",
+        r.stats
+    );
     let y = r.traj.last_state().unwrap();
     // y2 is O(1e-3) on the slow manifold and O(1) in the fast jumps.
     check_mixed("vdpol", y, &VDPOL_REF, 1e-6, &[1.0, 1e-3]);
@@ -50,12 +53,18 @@ fn vdpol(analytic_jac: bool) {
 
 #[test]
 fn van_der_pol_mu_1000_analytic_jacobian() {
-    vdpol(true);
+    vdpol(Method::Rodas, true);
+}
+
+#[test]
+fn van_der_pol_mu_1000_bdf() {
+    vdpol(Method::Bdf, true);
+    vdpol(Method::Bdf, false);
 }
 
 #[test]
 fn van_der_pol_mu_1000_fd_jacobian() {
-    vdpol(false);
+    vdpol(Method::Rodas, false);
 }
 
 // ROBER reference at t = 1e11.
@@ -67,12 +76,22 @@ const ROBER_REF: [f64; 3] = [
 
 #[test]
 fn robertson_to_1e11() {
+    robertson(Method::Rodas);
+}
+
+#[test]
+fn robertson_to_1e11_bdf() {
+    robertson(Method::Bdf);
+}
+
+fn robertson(method: Method) {
     // y2 peaks at 3.65e-5; y1, y3 are O(1) for most of the run.
     let times: Vec<f64> = (0..=11).map(|k| 10f64.powi(k)).collect();
-    let o = opts(1e11, 1e-9, vec![1e-14, 1e-20, 1e-14]).output(OutputTimes::Times(times));
+    let o = opts(method.clone(), 1e11, 1e-9, vec![1e-14, 1e-20, 1e-14])
+        .output(OutputTimes::Times(times));
     let r = simulate(&Robertson, &o);
     assert!(r.is_ok(), "{:?}", r.error);
-    eprintln!("rober: {:?}", r.stats);
+    eprintln!("rober ({method:?}): {:?}", r.stats);
     let mut worst: f64 = 0.0;
     for (t, y) in r.traj.times.iter().zip(&r.traj.states) {
         let s = y[0] + y[1] + y[2];
@@ -99,22 +118,39 @@ const HIRES_REF: [f64; 8] = [
     0.2850001604814231e-2,
 ];
 
-fn hires(analytic_jac: bool) {
-    let o = opts(321.8122, 1e-9, vec![1e-13]);
+fn hires(method: Method, analytic_jac: bool) {
+    let o = opts(method.clone(), 321.8122, 1e-9, vec![1e-13]);
     let r = simulate(&Hires { analytic_jac }, &o);
     assert!(r.is_ok(), "{:?}", r.error);
-    eprintln!("hires (analytic J = {analytic_jac}): {:?}", r.stats);
+    eprintln!(
+        "hires ({method:?}, analytic J = {analytic_jac}): {:?}",
+        r.stats
+    );
     let y = r.traj.last_state().unwrap();
     // all components are >= 5.9e-5 at the end: pure relative criterion.
     check_mixed("hires", y, &HIRES_REF, 1e-6, &[0.0; 8]);
+    if method == Method::Bdf {
+        // the multistep method keeps its Jacobian and factors over many steps
+        assert!(
+            10 * r.stats.jac_evals < r.stats.steps && 5 * r.stats.factorizations < r.stats.steps,
+            "{:?}",
+            r.stats
+        );
+    }
 }
 
 #[test]
 fn hires_analytic_jacobian() {
-    hires(true);
+    hires(Method::Rodas, true);
+}
+
+#[test]
+fn hires_bdf() {
+    hires(Method::Bdf, true);
+    hires(Method::Bdf, false);
 }
 
 #[test]
 fn hires_fd_jacobian() {
-    hires(false);
+    hires(Method::Rodas, false);
 }

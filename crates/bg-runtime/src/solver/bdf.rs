@@ -1,0 +1,697 @@
+//! Variable-order (1–5), variable-step BDF in Shampine's quasi-constant
+//! step form (the method of MATLAB's `ode15s` and SciPy's `BDF`), with the
+//! numerical differentiation formulas' κ (NDF: about a quarter larger steps
+//! than plain BDF at the same error, orders 1–4).
+//!
+//! The solution is kept as backward differences `D_0 = y_n, D_1, …, D_q`
+//! of the interpolating polynomial at steps of size `h`; a change of `h`
+//! rescales them (`change_d`), a change of order uses `D_{q+1}`. Each step
+//! predicts `Σ D_j`, corrects by a simplified Newton iteration with the
+//! iteration matrix `I − cJ` (`c = h/α_q`), factorised only when `c`
+//! changes and from a Jacobian that is re-evaluated only when the
+//! iteration fails to converge (or grows old). The local error is
+//! `err_q · (y − y_pred)`; the order is chosen after `q + 1` equal steps
+//! from the estimates at `q − 1`, `q`, `q + 1`. Dense output is the
+//! interpolating polynomial.
+//!
+//! References: L. F. Shampine, M. W. Reichelt, "The MATLAB ODE Suite",
+//! SIAM J. Sci. Comput. 18 (1997); E. Hairer, G. Wanner, *Solving Ordinary
+//! Differential Equations II*, §III.5 and §VI.
+
+use super::{surely_finite, Attempt, Work};
+use crate::model::{Model, RhsError};
+
+/// Highest order.
+pub(super) const MAX_ORDER: usize = 5;
+/// Newton iterations per attempt before it counts as not converging.
+const NEWTON_MAXITER: usize = 4;
+/// Bounds on the step-size factor.
+const MIN_FACTOR: f64 = 0.2;
+const MAX_FACTOR: f64 = 10.0;
+/// The iteration matrix is kept while `c` stays within this relative
+/// distance of the `c` it was factorised for (CVODE's 0.3).
+const LU_KEEP: f64 = 0.3;
+/// Newton's iteration has converged when its estimated remaining
+/// correction is below this, in the error test's norm: about a tenth of
+/// what the error test allows the correction (`1/err_q`, 2.2–3.7 at orders
+/// 1–5), as CVODE's. Tighter values (SciPy's √rtol) cost up to twice the
+/// rhs on P1 and H1 and gave no smaller errors against the reference.
+const NEWTON_TOL: f64 = 0.33;
+/// After an accepted step the step size is kept unless it may grow by at
+/// least this factor (CVODE's 1.5): each change rescales the differences
+/// and, beyond [`LU_KEEP`], costs a factorisation.
+const KEEP_H: f64 = 1.5;
+/// Accepted steps after which the Jacobian is re-evaluated anyway.
+const JAC_MAX_AGE: usize = 50;
+/// NDF coefficients κ_q (Shampine–Reichelt; κ_5 = 0: BDF5).
+const KAPPA: [f64; MAX_ORDER + 1] = [0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0];
+
+/// γ_q = Σ_{j ≤ q} 1/j.
+const fn gamma() -> [f64; MAX_ORDER + 1] {
+    let mut g = [0.0; MAX_ORDER + 1];
+    let mut q = 1;
+    while q <= MAX_ORDER {
+        g[q] = g[q - 1] + 1.0 / q as f64;
+        q += 1;
+    }
+    g
+}
+const GAMMA: [f64; MAX_ORDER + 1] = gamma();
+
+/// α_q = (1 − κ_q) γ_q.
+const fn alpha() -> [f64; MAX_ORDER + 1] {
+    let mut a = [0.0; MAX_ORDER + 1];
+    let mut q = 0;
+    while q <= MAX_ORDER {
+        a[q] = (1.0 - KAPPA[q]) * GAMMA[q];
+        q += 1;
+    }
+    a
+}
+const ALPHA: [f64; MAX_ORDER + 1] = alpha();
+
+/// Error constants κ_q γ_q + 1/(q + 1), and at q = 6 (for order 5's
+/// estimate of order 6) 1/7.
+const fn error_const() -> [f64; MAX_ORDER + 2] {
+    let mut e = [0.0; MAX_ORDER + 2];
+    let mut q = 0;
+    while q <= MAX_ORDER {
+        e[q] = KAPPA[q] * GAMMA[q] + 1.0 / (q as f64 + 1.0);
+        q += 1;
+    }
+    e[MAX_ORDER + 1] = 1.0 / (MAX_ORDER as f64 + 2.0);
+    e
+}
+const ERROR_CONST: [f64; MAX_ORDER + 2] = error_const();
+
+/// `$body` with the constant `$Q` equal to the order `$q` (1 to
+/// [`MAX_ORDER`]): the loops over the differences unroll.
+macro_rules! with_order {
+    ($q:expr, $Q:ident => $body:expr) => {
+        match $q {
+            1 => {
+                const $Q: usize = 1;
+                $body
+            }
+            2 => {
+                const $Q: usize = 2;
+                $body
+            }
+            3 => {
+                const $Q: usize = 3;
+                $body
+            }
+            4 => {
+                const $Q: usize = 4;
+                $body
+            }
+            _ => {
+                const $Q: usize = MAX_ORDER;
+                $body
+            }
+        }
+    };
+}
+
+/// The method's state between steps.
+#[derive(Default)]
+pub(super) struct Bdf {
+    /// Number of states.
+    n: usize,
+    /// Backward differences `D_0 … D_{MAX_ORDER+2}`, row `j` at `j·n`.
+    d: Vec<f64>,
+    /// Current order.
+    order: usize,
+    /// Step size the differences are scaled to.
+    h: f64,
+    /// Steps taken at this `h` and order.
+    n_equal: usize,
+    /// The differences are to be started afresh (segment start).
+    fresh: bool,
+    /// A Jacobian is stored (dense `Work::jac` or the pattern's values).
+    have_jac: bool,
+    /// The stored Jacobian was evaluated at the current step's start.
+    jac_fresh: bool,
+    /// Accepted steps since the Jacobian was evaluated.
+    jac_age: usize,
+    /// `c` the factors are for (NaN: none).
+    lu_c: f64,
+    /// Newton's contraction rate, carried from step to step (CVODE's
+    /// `crate`); 1 after a new factorisation.
+    rate: f64,
+    /// `f0` handed over by the driver is `f(t, y)` exactly (segment start);
+    /// after a step it is Newton's last evaluation, good enough for nothing
+    /// but the finite-difference Jacobian's base point is then recomputed.
+    f_exact: bool,
+    /// Of the last successful attempt: its correction `y − y_pred`, error
+    /// norm, Newton iterations, and the reciprocal error scale at `y`.
+    corr: Vec<f64>,
+    err: f64,
+    iters: usize,
+    scale: Vec<f64>,
+    // scratch
+    ypred: Vec<f64>,
+    psi: Vec<f64>,
+    dy: Vec<f64>,
+    ybase: Vec<f64>,
+}
+
+impl Bdf {
+    pub(super) fn new(n: usize) -> Self {
+        Bdf {
+            n,
+            d: vec![0.0; (MAX_ORDER + 3) * n],
+            order: 1,
+            h: 0.0,
+            n_equal: 0,
+            fresh: true,
+            have_jac: false,
+            jac_fresh: false,
+            jac_age: 0,
+            lu_c: f64::NAN,
+            rate: 1.0,
+            f_exact: true,
+            corr: vec![0.0; n],
+            err: 0.0,
+            iters: 1,
+            scale: vec![0.0; n],
+            ypred: vec![0.0; n],
+            psi: vec![0.0; n],
+            dy: vec![0.0; n],
+            ybase: vec![0.0; n],
+        }
+    }
+
+    /// Start afresh at the next attempt (a segment start): order 1, the
+    /// differences from `y` and `h·f`.
+    pub(super) fn restart(&mut self) {
+        self.fresh = true;
+        self.f_exact = true;
+        self.jac_fresh = false;
+    }
+
+    /// Safety factor of the step-size choice, smaller when Newton needed
+    /// many iterations.
+    fn safety(&self) -> f64 {
+        0.9 * (2 * NEWTON_MAXITER + 1) as f64 / (2 * NEWTON_MAXITER + self.iters) as f64
+    }
+
+    /// Rescale the differences of order `q` from step `h` to `factor·h`:
+    /// `D ← (R·U)ᵀ D` (Shampine–Reichelt). `D_0` is unchanged (the first
+    /// column of `R·U` is `e_0`).
+    fn change_d<const N: usize>(&mut self, n: usize, factor: f64) {
+        with_order!(self.order, Q => self.change_d_q::<N, Q>(n, factor))
+    }
+
+    /// The prediction `Σ D_j`, `ψ/c = Σ γ_j D_j/(α_q c)`, and the
+    /// reciprocal error scale at the prediction.
+    fn predict<const N: usize, const Q: usize>(&mut self, w: f64, atol: &[f64], rtol: f64) {
+        let n = if N == 0 { self.n } else { N };
+        let (ypred, psi) = (&mut self.ypred[..n], &mut self.psi[..n]);
+        let scale = &mut self.scale[..n];
+        let atol = &atol[..n];
+        let d = &self.d[..(Q + 1) * n];
+        for i in 0..n {
+            let mut yp = d[i];
+            let mut ps = 0.0;
+            for j in 1..=Q {
+                let v = d[j * n + i];
+                yp += v;
+                ps += GAMMA[j] * v;
+            }
+            ypred[i] = yp;
+            psi[i] = ps * w;
+            scale[i] = 1.0 / (atol[i] + rtol * yp.abs());
+        }
+    }
+
+    /// [`Self::change_d`] at order `Q`.
+    fn change_d_q<const N: usize, const Q: usize>(&mut self, n: usize, factor: f64) {
+        let r = r_matrix(Q, factor);
+        let u = &U[Q];
+        // RU[k][j] for 1 ≤ k, j ≤ Q (R[k][0] = 0 for k ≥ 1, U[0][j] = 1)
+        let mut ru = [[0.0; MAX_ORDER + 1]; MAX_ORDER + 1];
+        for k in 1..=Q {
+            for j in 1..=Q {
+                let mut s = 0.0;
+                for m in 1..=Q {
+                    s += r[k][m] * u[m][j];
+                }
+                ru[k][j] = s;
+            }
+        }
+        let d = &mut self.d[..(Q + 1) * n];
+        for i in 0..n {
+            let mut old = [0.0; MAX_ORDER + 1];
+            for k in 1..=Q {
+                old[k] = d[k * n + i];
+            }
+            for j in 1..=Q {
+                let mut s = 0.0;
+                for k in 1..=Q {
+                    s += ru[k][j] * old[k];
+                }
+                d[j * n + i] = s;
+            }
+        }
+    }
+}
+
+/// `U[q] = R(q, 1)`, which [`Bdf::change_d`] multiplies by.
+const U: [[[f64; MAX_ORDER + 1]; MAX_ORDER + 1]; MAX_ORDER + 1] = {
+    let mut u = [[[0.0; MAX_ORDER + 1]; MAX_ORDER + 1]; MAX_ORDER + 1];
+    let mut q = 1;
+    while q <= MAX_ORDER {
+        u[q] = r_matrix(q, 1.0);
+        q += 1;
+    }
+    u
+};
+
+/// Shampine–Reichelt's `R(q, ρ)`: `R[0][j] = 1`, and for `i ≥ 1`
+/// `R[i][j] = Π_{m=1..i} (m − 1 − ρ j)/m` (with `R[i][0] = 0`).
+const fn r_matrix(q: usize, rho: f64) -> [[f64; MAX_ORDER + 1]; MAX_ORDER + 1] {
+    let mut r = [[0.0; MAX_ORDER + 1]; MAX_ORDER + 1];
+    let mut j = 0;
+    while j <= q {
+        r[0][j] = 1.0;
+        j += 1;
+    }
+    let mut i = 1;
+    while i <= q {
+        let mut j = 1;
+        while j <= q {
+            let m = (i as f64 - 1.0 - rho * j as f64) / i as f64;
+            r[i][j] = r[i - 1][j] * m;
+            j += 1;
+        }
+        i += 1;
+    }
+    r
+}
+
+impl<M: Model + ?Sized> Work<'_, M> {
+    /// One BDF attempt from `(t, y)` with step `h`; `ynew` the corrected
+    /// solution, `fnew` the rhs of Newton's last iterate.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn bdf_attempt(
+        &mut self,
+        b: &mut Bdf,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+    ) -> Result<Attempt, RhsError> {
+        with_size!(self.n, N => self.bdf_step::<N>(b, t, h, y, f0, ynew, fnew))
+    }
+
+    /// [`Self::bdf_attempt`] for `N = self.n` states, or any number with
+    /// `N = 0`.
+    #[allow(clippy::too_many_arguments)]
+    fn bdf_step<const N: usize>(
+        &mut self,
+        b: &mut Bdf,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+    ) -> Result<Attempt, RhsError> {
+        let n = if N == 0 { self.n } else { N };
+        if b.fresh {
+            b.d.fill(0.0);
+            b.d[..n].copy_from_slice(&y[..n]);
+            let d1 = &mut b.d[n..2 * n];
+            for i in 0..n {
+                d1[i] = h * f0[i];
+            }
+            b.order = 1;
+            b.h = h;
+            b.n_equal = 0;
+            b.fresh = false;
+        } else if h != b.h {
+            b.change_d::<N>(n, h / b.h);
+            b.h = h;
+            b.n_equal = 0;
+        }
+        if b.jac_age >= JAC_MAX_AGE {
+            b.have_jac = false;
+        }
+        let q = b.order;
+        let c = h / ALPHA[q];
+        let ci = 1.0 / c;
+        // ψ/c enters the residual with the correction's d/c
+        let w = ci / ALPHA[q];
+        with_order!(q, Q => b.predict::<N, Q>(w, &self.atol, self.rtol));
+        let t_new = t + h;
+        loop {
+            if !b.have_jac {
+                let r = if b.f_exact || self.analytic_jac == Some(true) {
+                    self.jacobian(t, y, f0)?
+                } else {
+                    // finite differences need f(t, y) itself, and `f0` is
+                    // Newton's last evaluation, not quite at `y`
+                    self.eval(t, y, &mut b.ybase)?;
+                    self.jacobian(t, y, &b.ybase)?
+                };
+                if !matches!(r, Attempt::Done(_)) {
+                    return Ok(r);
+                }
+                b.have_jac = true;
+                b.jac_fresh = true;
+                b.jac_age = 0;
+                b.lu_c = f64::NAN;
+            }
+            if !(b.lu_c == c || (b.lu_c / c - 1.0).abs() <= LU_KEEP) {
+                if !self.factor_w::<N>(ci) {
+                    b.lu_c = f64::NAN;
+                    return Ok(Attempt::Singular);
+                }
+                b.lu_c = c;
+                b.rate = 1.0;
+            }
+            match self.bdf_newton::<N>(b, t_new, ci, ynew, fnew)? {
+                Some(iters) => {
+                    b.iters = iters;
+                    break;
+                }
+                None if !self.bad_f.is_empty() => {
+                    return Ok(Attempt::NonFinite(std::mem::take(&mut self.bad_f)));
+                }
+                None if b.jac_fresh => {
+                    // refactor at the exact c before giving up on this h
+                    if b.lu_c != c {
+                        b.lu_c = f64::NAN;
+                        continue;
+                    }
+                    return Ok(Attempt::NotConverged);
+                }
+                None => b.have_jac = false,
+            }
+        }
+        let (corr, scale, ynew) = (&b.corr[..n], &mut b.scale[..n], &ynew[..n]);
+        let atol = &self.atol[..n];
+        let mut s = 0.0;
+        for i in 0..n {
+            scale[i] = 1.0 / (atol[i] + self.rtol * ynew[i].abs());
+            let e = corr[i] * scale[i];
+            s += e * e;
+        }
+        b.err = ERROR_CONST[q] * (s / n.max(1) as f64).sqrt();
+        if !b.err.is_finite() {
+            let bad = self.non_finite(ynew, fnew);
+            if !bad.is_empty() {
+                return Ok(Attempt::NonFinite(bad));
+            }
+        }
+        Ok(Attempt::Done(b.err))
+    }
+
+    /// Simplified Newton iteration from the prediction: the number of
+    /// iterations when it converged, `None` when it did not (diverging,
+    /// too slow, or a non-finite rhs). The correction is left in `b.corr`,
+    /// the iterate in `y`.
+    fn bdf_newton<const N: usize>(
+        &mut self,
+        b: &mut Bdf,
+        t_new: f64,
+        ci: f64,
+        y: &mut [f64],
+        f: &mut [f64],
+    ) -> Result<Option<usize>, RhsError> {
+        let n = if N == 0 { self.n } else { N };
+        // the factors are for c_lu = h_lu/α: scale the step towards the
+        // exact Newton step (CVODE's 2/(1 + γ/γ_lu))
+        let damp = 2.0 / (1.0 + b.lu_c * ci);
+        // the rhs as `Work::eval`, on the fields apart from the factors
+        let (model, t_cap) = (self.model, self.t_cap);
+        let (stats, bad_f, lin) = (&mut self.stats, &mut self.bad_f, &mut self.lin);
+        let (y, f, dy) = (&mut y[..n], &mut f[..n], &mut b.dy[..n]);
+        let (ypred, psi, corr) = (&b.ypred[..n], &b.psi[..n], &mut b.corr[..n]);
+        let scale = &b.scale[..n];
+        y.copy_from_slice(ypred);
+        corr.fill(0.0);
+        let mut old = f64::NAN;
+        for k in 0..NEWTON_MAXITER {
+            stats.rhs_evals += 1;
+            model.rhs(t_new.min(t_cap), y, f)?;
+            if !surely_finite(f) {
+                if bad_f.is_empty() {
+                    *bad_f = (0..n).filter(|&i| !f[i].is_finite()).collect();
+                }
+                return Ok(None);
+            }
+            for i in 0..n {
+                dy[i] = f[i] - psi[i] - corr[i] * ci;
+            }
+            if !lin.solve(dy) {
+                return Ok(None);
+            }
+            let mut s = 0.0;
+            for i in 0..n {
+                dy[i] *= damp;
+                let e = dy[i] * scale[i];
+                s += e * e;
+            }
+            let norm = (s / n.max(1) as f64).sqrt();
+            if !norm.is_finite() {
+                return Ok(None);
+            }
+            if k > 0 {
+                let rate = norm / old;
+                if rate >= 1.0
+                    || rate.powi((NEWTON_MAXITER - k) as i32) / (1.0 - rate) * norm > NEWTON_TOL
+                {
+                    return Ok(None);
+                }
+                b.rate = rate.max(0.3 * b.rate);
+            }
+            for i in 0..n {
+                y[i] += dy[i];
+                corr[i] += dy[i];
+            }
+            // converged on the rate carried over from earlier iterations
+            // and steps (as CVODE's test)
+            if norm == 0.0 || b.rate.min(1.0) * norm < NEWTON_TOL {
+                return Ok(Some(k + 1));
+            }
+            old = norm;
+        }
+        Ok(None)
+    }
+}
+
+impl Bdf {
+    /// After the driver accepted the attempt: the differences take the
+    /// new point.
+    pub(super) fn accept(&mut self) {
+        with_size!(self.n, N => with_order!(self.order, Q => self.accept_n::<N, Q>()))
+    }
+
+    fn accept_n<const N: usize, const Q: usize>(&mut self) {
+        let n = if N == 0 { self.n } else { N };
+        let b = self;
+        let corr = &b.corr[..n];
+        let d = &mut b.d[..(Q + 3) * n];
+        for i in 0..n {
+            // D_{q+2} = d − D_{q+1}, D_{q+1} = d, D_j += D_{j+1} downwards
+            let mut acc = corr[i];
+            d[(Q + 2) * n + i] = acc - d[(Q + 1) * n + i];
+            d[(Q + 1) * n + i] = acc;
+            for j in (0..=Q).rev() {
+                acc += d[j * n + i];
+                d[j * n + i] = acc;
+            }
+        }
+        b.n_equal += 1;
+        b.jac_age += 1;
+        b.jac_fresh = false;
+        b.f_exact = false;
+    }
+
+    /// Step size after a rejection on the error test.
+    pub(super) fn reject_h(&self, h: f64, err: f64) -> f64 {
+        let b = self;
+        let p = -1.0 / (b.order as f64 + 1.0);
+        h * MIN_FACTOR.max(b.safety() * err.powf(p))
+    }
+
+    /// Step size (and order) after an accepted step: unchanged until
+    /// `q + 1` steps at this size, then the order among `q − 1, q, q + 1`
+    /// that allows the largest step.
+    pub(super) fn next_h(&mut self, h: f64) -> f64 {
+        let n = self.n;
+        let b = self;
+        let q = b.order;
+        if b.n_equal < q + 1 {
+            return h;
+        }
+        let norm = |row: usize, c: f64| {
+            let d = &b.d[row * n..][..n];
+            let scale = &b.scale[..n];
+            let mut s = 0.0;
+            for i in 0..n {
+                let e = d[i] * scale[i];
+                s += e * e;
+            }
+            c * (s / n.max(1) as f64).sqrt()
+        };
+        let fac = |e: f64, k: usize| {
+            if e.is_finite() {
+                e.powf(-1.0 / (k as f64 + 1.0))
+            } else {
+                0.0
+            }
+        };
+        let down = if q > 1 {
+            fac(norm(q, ERROR_CONST[q - 1]), q - 1)
+        } else {
+            0.0
+        };
+        let same = fac(b.err, q);
+        let up = if q < MAX_ORDER {
+            fac(norm(q + 2, ERROR_CONST[q + 1]), q + 1)
+        } else {
+            0.0
+        };
+        let (best, dq) = if up > same && up > down {
+            (up, 1isize)
+        } else if down > same {
+            (down, -1)
+        } else {
+            (same, 0)
+        };
+        let mut factor = MAX_FACTOR.min(b.safety() * best);
+        // a step that could grow by less than KEEP_H is kept (CVODE's
+        // rule): fewer rescalings and factorisations
+        if factor < KEEP_H {
+            factor = 1.0;
+        }
+        // a new order: the next attempt rescales the differences of that
+        // order, and q + 1 steps pass before the next choice
+        b.order = (q as isize + dq) as usize;
+        b.n_equal = 0;
+        h * factor
+    }
+
+    /// Dense output at `to` in the last accepted step, which ended at
+    /// `t_new` with step `h`: the interpolating polynomial.
+    pub(super) fn dense(&self, to: f64, t_new: f64, h: f64, out: &mut [f64]) {
+        with_size!(self.n, N => with_order!(self.order, Q => self.dense_n::<N, Q>(to, t_new, h, out)))
+    }
+
+    fn dense_n<const N: usize, const Q: usize>(
+        &self,
+        to: f64,
+        t_new: f64,
+        h: f64,
+        out: &mut [f64],
+    ) {
+        let n = if N == 0 { self.n } else { N };
+        let out = &mut out[..n];
+        let d = &self.d[..(Q + 1) * n];
+        let x = (to - t_new) / h;
+        let mut p = [0.0; MAX_ORDER + 1];
+        let mut acc = 1.0;
+        for (j, pj) in p.iter_mut().enumerate().take(Q + 1).skip(1) {
+            let m = (j - 1) as f64;
+            acc *= (x + m) / (m + 1.0);
+            *pj = acc;
+        }
+        for i in 0..n {
+            let mut v = d[i];
+            for j in 1..=Q {
+                v += p[j] * d[j * n + i];
+            }
+            out[i] = v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Backward differences `∇^j p(t_n)`, `j = 0..=q`, of `p` on the grid
+    /// `t_n, t_n − h, …`.
+    fn differences(p: impl Fn(f64) -> f64, tn: f64, h: f64, q: usize) -> Vec<f64> {
+        let mut v: Vec<f64> = (0..=q).map(|k| p(tn - k as f64 * h)).collect();
+        let mut d = vec![v[0]];
+        for _ in 1..=q {
+            v = v.windows(2).map(|w| w[0] - w[1]).collect();
+            d.push(v[0]);
+        }
+        d
+    }
+
+    fn bdf_with(d: &[f64], q: usize) -> Bdf {
+        let mut b = Bdf::new(1);
+        b.order = q;
+        b.d[..d.len()].copy_from_slice(d);
+        b
+    }
+
+    #[test]
+    fn rescaling_gives_the_differences_of_the_same_polynomial() {
+        // a polynomial of degree q is represented exactly by q + 1
+        // differences, so rescaling must be exact up to round-off
+        let p = |t: f64| 1.5 - 2.0 * t + 0.7 * t * t - 0.3 * t.powi(3) + 0.05 * t.powi(4);
+        for q in 4..=MAX_ORDER {
+            for rho in [0.2, 0.5, 1.7, 10.0] {
+                let (tn, h) = (0.8, 0.1);
+                let mut b = bdf_with(&differences(p, tn, h, q), q);
+                b.change_d::<1>(1, rho);
+                let want = differences(p, tn, rho * h, q);
+                // round-off in the highest differences grows as ρ^q
+                let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                let tol = 1e-14 * rho.max(1.0).powi(q as i32) * scale;
+                for j in 0..=q {
+                    assert!(
+                        (b.d[j] - want[j]).abs() <= tol,
+                        "q {q}, rho {rho}, D_{j}: {} vs {}",
+                        b.d[j],
+                        want[j]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rescaling_a_low_order_interpolant_is_exact_too() {
+        // a quadratic with q = 2: its interpolant is itself
+        let p = |t: f64| 3.0 + t - 4.0 * t * t;
+        let mut b = bdf_with(&differences(p, 2.0, 0.05, 2), 2);
+        b.change_d::<1>(1, 0.3);
+        let want = differences(p, 2.0, 0.015, 2);
+        for j in 0..=2 {
+            assert!((b.d[j] - want[j]).abs() <= 1e-12, "D_{j}");
+        }
+    }
+
+    #[test]
+    fn dense_output_is_the_interpolating_polynomial() {
+        let p = |t: f64| 0.5 + 2.0 * t - t.powi(3) + 0.25 * t.powi(5);
+        let (tn, h) = (1.0, 0.02);
+        let b = bdf_with(&differences(p, tn, h, MAX_ORDER), MAX_ORDER);
+        for th in [0.0, 0.1, 0.37, 0.5, 0.99, 1.0] {
+            let t = tn - h + th * h;
+            let mut out = [0.0];
+            b.dense(t, tn, h, &mut out);
+            assert!((out[0] - p(t)).abs() <= 1e-12, "t {t}: {} vs {}", out[0], p(t));
+        }
+    }
+
+    #[test]
+    fn method_coefficients() {
+        // γ_q = Σ 1/j; BDF5 has κ = 0, so its α and error constant are
+        // the plain BDF's; NDF2's error constant is 1/3 − 0.1111·1.5
+        assert!((GAMMA[3] - 11.0 / 6.0).abs() < 1e-15);
+        assert!((ALPHA[5] - GAMMA[5]).abs() < 1e-15);
+        assert!((ERROR_CONST[5] - 1.0 / 6.0).abs() < 1e-15);
+        assert!((ERROR_CONST[2] - (1.0 / 3.0 - 1.5 / 9.0)).abs() < 1e-15);
+    }
+}
