@@ -144,11 +144,15 @@ pub(super) struct Bdf {
     /// but the finite-difference Jacobian's base point is then recomputed.
     f_exact: bool,
     /// Of the last successful attempt: its correction `y − y_pred`, error
-    /// norm, Newton iterations, and the reciprocal error scale at `y`.
+    /// norm, and Newton iterations.
     corr: Vec<f64>,
     err: f64,
     iters: usize,
+    /// Reciprocal error scale `1/(atol + rtol·|y_n|)` at the step's start,
+    /// for Newton's test and the error test of every attempt from there
+    /// (as CVODE's weights); `scale_ok` false after a step.
     scale: Vec<f64>,
+    scale_ok: bool,
     // scratch
     ypred: Vec<f64>,
     psi: Vec<f64>,
@@ -175,6 +179,7 @@ impl Bdf {
             err: 0.0,
             iters: 1,
             scale: vec![0.0; n],
+            scale_ok: false,
             ypred: vec![0.0; n],
             psi: vec![0.0; n],
             dy: vec![0.0; n],
@@ -186,6 +191,7 @@ impl Bdf {
     /// differences from `y` and `h·f`.
     pub(super) fn restart(&mut self) {
         self.fresh = true;
+        self.scale_ok = false;
         self.f_exact = true;
         self.jac_fresh = false;
     }
@@ -203,13 +209,10 @@ impl Bdf {
         with_order!(self.order, Q => self.change_d_q::<N, Q>(n, factor))
     }
 
-    /// The prediction `Σ D_j`, `ψ/c = Σ γ_j D_j/(α_q c)`, and the
-    /// reciprocal error scale at the prediction.
-    fn predict<const N: usize, const Q: usize>(&mut self, w: f64, atol: &[f64], rtol: f64) {
+    /// The prediction `Σ D_j` and `ψ/c = Σ γ_j D_j/(α_q c)`.
+    fn predict<const N: usize, const Q: usize>(&mut self, w: f64) {
         let n = if N == 0 { self.n } else { N };
         let (ypred, psi) = (&mut self.ypred[..n], &mut self.psi[..n]);
-        let scale = &mut self.scale[..n];
-        let atol = &atol[..n];
         let d = &self.d[..(Q + 1) * n];
         for i in 0..n {
             let mut yp = d[i];
@@ -221,7 +224,6 @@ impl Bdf {
             }
             ypred[i] = yp;
             psi[i] = ps * w;
-            scale[i] = 1.0 / (atol[i] + rtol * yp.abs());
         }
     }
 
@@ -345,7 +347,14 @@ impl<M: Model + ?Sized> Work<'_, M> {
         let ci = 1.0 / c;
         // ψ/c enters the residual with the correction's d/c
         let w = ci / ALPHA[q];
-        with_order!(q, Q => b.predict::<N, Q>(w, &self.atol, self.rtol));
+        with_order!(q, Q => b.predict::<N, Q>(w));
+        if !b.scale_ok {
+            let (scale, atol) = (&mut b.scale[..n], &self.atol[..n]);
+            for i in 0..n {
+                scale[i] = 1.0 / (atol[i] + self.rtol * y[i].abs());
+            }
+            b.scale_ok = true;
+        }
         let t_new = t + h;
         loop {
             if !b.have_jac {
@@ -392,11 +401,9 @@ impl<M: Model + ?Sized> Work<'_, M> {
                 None => b.have_jac = false,
             }
         }
-        let (corr, scale, ynew) = (&b.corr[..n], &mut b.scale[..n], &ynew[..n]);
-        let atol = &self.atol[..n];
+        let (corr, scale) = (&b.corr[..n], &b.scale[..n]);
         let mut s = 0.0;
         for i in 0..n {
-            scale[i] = 1.0 / (atol[i] + self.rtol * ynew[i].abs());
             let e = corr[i] * scale[i];
             s += e * e;
         }
@@ -450,9 +457,13 @@ impl<M: Model + ?Sized> Work<'_, M> {
             if !lin.solve(dy) {
                 return Ok(None);
             }
+            if damp != 1.0 {
+                for v in dy.iter_mut() {
+                    *v *= damp;
+                }
+            }
             let mut s = 0.0;
             for i in 0..n {
-                dy[i] *= damp;
                 let e = dy[i] * scale[i];
                 s += e * e;
             }
@@ -507,6 +518,7 @@ impl Bdf {
             }
         }
         b.n_equal += 1;
+        b.scale_ok = false;
         b.jac_age += 1;
         b.jac_fresh = false;
         b.f_exact = false;
@@ -681,7 +693,12 @@ mod tests {
             let t = tn - h + th * h;
             let mut out = [0.0];
             b.dense(t, tn, h, &mut out);
-            assert!((out[0] - p(t)).abs() <= 1e-12, "t {t}: {} vs {}", out[0], p(t));
+            assert!(
+                (out[0] - p(t)).abs() <= 1e-12,
+                "t {t}: {} vs {}",
+                out[0],
+                p(t)
+            );
         }
     }
 
