@@ -180,9 +180,10 @@ pub struct SolverOptions {
     pub t_end: f64,
     /// Output times.
     pub output: OutputTimes,
-    /// Testing aid: if set, `Dopri5` and `Rodas` take constant steps of this
-    /// size (last step of a segment shortened) and never reject on the error
-    /// estimate. Used to measure orders of convergence.
+    /// Testing aid: if set, `Dopri5`, `Tsit5`, `Rodas` and `Bdf` take
+    /// constant steps of this size (last step of a segment shortened) and
+    /// never reject on the error estimate (`Bdf` then stays at order 1).
+    /// Used to measure orders of convergence.
     pub fixed_step: Option<f64>,
     /// Checked once per step: when set, the simulation stops with
     /// [`SimErrorKind::Cancelled`], keeping the trajectory computed so far.

@@ -157,6 +157,18 @@ fn rodas_order_4_fd_jacobian() {
     assert!((p - 4.0).abs() <= 0.2, "rodas order {p}");
 }
 
+#[test]
+fn bdf_with_fixed_steps_is_ndf1_of_order_1() {
+    // with constant steps the order is never raised: the first-order NDF
+    let p = observed_order(
+        "bdf (fixed steps)",
+        Method::Bdf,
+        &[0.02, 0.01, 0.005, 0.0025],
+        true,
+    );
+    assert!((p - 1.0).abs() <= 0.1, "bdf order {p}");
+}
+
 /// Dense output at many interior times, adaptive steps.
 fn dense_error(method: Method, rtol: f64) -> (f64, usize) {
     let times: Vec<f64> = (0..=400).map(|k| k as f64 * 0.0123).collect();
