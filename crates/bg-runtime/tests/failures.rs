@@ -228,3 +228,31 @@ fn simulate_with_hands_over_the_samples_of_simulate() {
         }
     }
 }
+
+/// A model without states (only inputs and outputs): every method runs to
+/// the end and records the samples.
+#[test]
+fn a_model_without_states_runs_with_every_method() {
+    fn none(_: f64, _: &[f64], _: &mut [f64]) -> Result<(), RhsError> {
+        Ok(())
+    }
+    let m = FnModel {
+        name: "empty",
+        names: vec![],
+        y0: vec![],
+        f: none,
+        disc: vec![0.5],
+    };
+    for method in [
+        Method::Rk4 { h: 0.1 },
+        Method::Dopri5,
+        Method::Tsit5,
+        Method::Rodas,
+        Method::Bdf,
+    ] {
+        let o = SolverOptions::new(method.clone(), 0.0, 1.0).output(OutputTimes::Every(0.25));
+        let r = simulate(&m, &o);
+        assert!(r.is_ok(), "{method:?}: {:?}", r.error);
+        assert_eq!(r.traj.times, vec![0.0, 0.25, 0.5, 0.75, 1.0], "{method:?}");
+    }
+}
