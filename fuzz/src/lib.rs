@@ -96,8 +96,10 @@ pub fn evaluate(sys: &bg_codegen::EquationSystem) {
     let mut jac = vec![0.0; n * n];
     let _ = c.jacobian(0.0, &y, &mut jac);
     let _ = c.energy(0.0, &y);
-    let mut o = bg_runtime::SolverOptions::new(bg_runtime::Method::Rodas, 0.0, 1e-3)
-        .output(bg_runtime::OutputTimes::Every(1e-4));
-    o.max_steps = 200;
-    let _ = bg_runtime::simulate(&c, &o);
+    for method in [bg_runtime::Method::Rodas, bg_runtime::Method::Bdf] {
+        let mut o = bg_runtime::SolverOptions::new(method, 0.0, 1e-3)
+            .output(bg_runtime::OutputTimes::Every(1e-4));
+        o.max_steps = 200;
+        let _ = bg_runtime::simulate(&c, &o);
+    }
 }
