@@ -3,9 +3,13 @@
 //! computed once per simulation from the Jacobian's sparsity pattern.
 //!
 //! * [`DenseLu`]: dense LU with partial pivoting, factorised in place (no
-//!   allocation per factorisation). It performs the same floating-point
-//!   operations in the same order as nalgebra's `LU` (and its triangular
-//!   solves), so results are bit-for-bit those of nalgebra.
+//!   allocation per factorisation). The factorisation performs the same
+//!   floating-point operations in the same order as nalgebra's `LU`, so its
+//!   factors are bit-for-bit those of nalgebra, except that U's diagonal is
+//!   kept as the pivots' reciprocals (which the factorisation computes
+//!   anyway): the triangular solves then multiply instead of dividing, and
+//!   agree with nalgebra's to round-off. A solve's divisions were a chain
+//!   of latencies on every Newton iteration and RODAS stage.
 //! * [`BandLu`]: banded LU with partial pivoting in the style of LAPACK's
 //!   `dgbtrf`/`dgbtrs`: `kl` sub- and `ku` superdiagonals, room for the
 //!   upper bandwidth to grow to `kl + ku` by row interchanges. Cost
@@ -25,7 +29,8 @@
 pub struct DenseLu {
     n: usize,
     /// The matrix (column-major, `a[j * n + i]` = row `i`, column `j`);
-    /// after [`DenseLu::factor`], L (unit diagonal, below) and U.
+    /// after [`DenseLu::factor`], L (unit diagonal, below) and U, whose
+    /// diagonal is kept as reciprocals (the solves multiply: no division).
     a: Vec<f64>,
     /// Row interchanges `(i, p)` in the order they were made.
     swaps: Vec<(usize, usize)>,
@@ -115,6 +120,8 @@ fn factor_dyn(n: usize, a: &mut [f64], swaps: &mut Vec<(usize, usize)>) -> bool 
             }
         }
         let inv = 1.0 / diag;
+        // the solves multiply by the pivot's reciprocal, kept in its place
+        a[i * n + i] = inv;
         let (left, right) = a.split_at_mut((i + 1) * n);
         let coeffs = &mut left[i * n + i + 1..];
         for l in coeffs.iter_mut() {
@@ -139,11 +146,12 @@ fn solve_dyn(n: usize, a: &[f64], b: &mut [f64]) -> bool {
         }
     }
     for i in (0..n).rev() {
+        // the pivot's reciprocal (0 only for a matrix never factorised)
         let d = a[i * n + i];
         if d == 0.0 {
             return false;
         }
-        let c = b[i] / d;
+        let c = b[i] * d;
         b[i] = c;
         let c = -c;
         for (y, &u) in b[..i].iter_mut().zip(&a[i * n..i * n + i]) {
@@ -181,6 +189,7 @@ fn factor_cols<const N: usize>(a: &mut [f64], swaps: &mut Vec<(usize, usize)>) -
             }
         }
         let inv = 1.0 / diag;
+        cols[i][i] = inv;
         for r in i + 1..N {
             cols[i][r] *= inv;
         }
@@ -216,7 +225,7 @@ fn solve_cols<const N: usize>(a: &[f64], b: &mut [f64]) -> bool {
         if d == 0.0 {
             return false;
         }
-        let c = b[i] / d;
+        let c = b[i] * d;
         b[i] = c;
         let c = -c;
         for r in 0..i {
@@ -911,7 +920,8 @@ mod tests {
         assert!(!z.factor());
     }
 
-    /// The dense LU does what nalgebra's does, bit for bit: every order
+    /// The dense LU does what nalgebra's does: the factors bit for bit
+    /// (U's diagonal as reciprocals), the solves to round-off; every order
     /// with a fixed-size kernel (1..=12), the general kernel beyond.
     #[test]
     fn dense_lu_is_nalgebra_bit_for_bit() {
@@ -938,12 +948,19 @@ mod tests {
                 let mut x = rhs.clone();
                 assert!(d.solve(&mut x));
                 let lu = a.clone().lu();
-                assert_eq!(d.a.as_slice(), lu.lu_internal().as_slice(), "n = {n}");
+                let mut want = lu.lu_internal().clone();
+                for i in 0..n {
+                    want[(i, i)] = 1.0 / want[(i, i)];
+                }
+                assert_eq!(d.a.as_slice(), want.as_slice(), "n = {n}");
                 let mut xr = DVector::from_vec(rhs);
                 if n > 0 {
                     assert!(lu.solve_mut(&mut xr));
                 }
-                assert_eq!(x.as_slice(), xr.as_slice(), "n = {n}");
+                let scale = xr.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                for (p, q) in x.iter().zip(xr.iter()) {
+                    assert!((p - q).abs() <= 1e-13 * scale, "n = {n}: {p} vs {q}");
+                }
             }
         }
         let mut s = DenseLu::new(3);
