@@ -53,7 +53,15 @@ struct Scope<'a> {
     fns: HashMap<String, FnDef<'a>>,
     stmts: &'a [ast::Stmt],
     is_top: bool,
+    /// The ends of this scope's bond statements, in order, that were already
+    /// declared nodes of this scope when the bond statement was reached
+    /// (`NO_NODE` for the others): looked up while the scope's table entry is
+    /// still in cache, and not again by [`Elab::resolve_bonds`].
+    early: Vec<u32>,
 }
+
+/// An end of a bond left to [`Elab::resolve_bonds`] (see `Scope::early`).
+const NO_NODE: u32 = u32::MAX;
 
 #[derive(Clone, Copy)]
 enum PSrc<'a> {
@@ -685,6 +693,7 @@ impl<'a> Elab<'a> {
             fns: HashMap::default(),
             stmts,
             is_top: true,
+            early: Vec::new(),
         });
         let mut stack = Vec::new();
         self.declare_body(0, stmts, &mut stack);
@@ -702,6 +711,7 @@ impl<'a> Elab<'a> {
             fns: HashMap::default(),
             stmts: &c.body,
             is_top: false,
+            early: Vec::new(),
         });
         let mut stack = vec![c.name.name.as_str().to_owned()];
         self.declare_body(0, &c.body, &mut stack);
@@ -913,6 +923,25 @@ impl<'a> Elab<'a> {
                 StmtKind::Instance { comp, name, args } => {
                     self.instantiate(scope, comp, name, args, doc, stack);
                 }
+                StmtKind::Bond { nodes, .. } => {
+                    // An end that names a node of this scope declared above
+                    // resolves now, as `node_path` would later (no
+                    // diagnostic is possible for it); the rest wait for
+                    // `resolve_bonds`, which reports in its own order.
+                    let Some(sc) = self.scopes.get_mut(scope) else {
+                        continue;
+                    };
+                    for p in nodes {
+                        let id = match &*p.parts {
+                            [part] => match sc.names.get(part.name.as_str()) {
+                                Some((Ent::Node(id), _)) => id.0,
+                                _ => NO_NODE,
+                            },
+                            _ => NO_NODE,
+                        };
+                        sc.early.push(id);
+                    }
+                }
                 StmtKind::Component(_) if !is_top => {}
                 _ => {}
             }
@@ -922,7 +951,7 @@ impl<'a> Elab<'a> {
     /// Room for the nodes, elements, bonds and names that `stmts` declare
     /// (large flat models: no regrowth of these tables while declaring).
     fn reserve_for(&mut self, scope: usize, stmts: &[ast::Stmt]) {
-        let (mut nodes, mut elems, mut bonds, mut names) = (0, 0, 0, 0);
+        let (mut nodes, mut elems, mut bonds, mut names, mut ends) = (0, 0, 0, 0, 0);
         for st in stmts {
             match &st.kind {
                 StmtKind::Junction { names: n, .. } => {
@@ -934,7 +963,10 @@ impl<'a> Elab<'a> {
                     elems += 1;
                     names += 1;
                 }
-                StmtKind::Bond { arrows, .. } => bonds += arrows.len(),
+                StmtKind::Bond { arrows, nodes: n } => {
+                    bonds += arrows.len();
+                    ends += n.len();
+                }
                 StmtKind::Component(_) | StmtKind::Import { .. } | StmtKind::Sim { .. } => {}
                 _ => names += 1,
             }
@@ -946,6 +978,7 @@ impl<'a> Elab<'a> {
         if let Some(sc) = self.scopes.get_mut(scope) {
             sc.names.reserve(names);
             sc.order.reserve(names);
+            sc.early.reserve(ends);
         }
     }
 
@@ -1020,6 +1053,7 @@ impl<'a> Elab<'a> {
             fns: HashMap::default(),
             stmts: &c.body,
             is_top: false,
+            early: Vec::new(),
         });
         self.inst_count += 1;
         self.declare(parent, name, Ent::Inst(child));
@@ -1408,14 +1442,21 @@ impl<'a> Elab<'a> {
         // one buffer for the endpoints of every bond statement
         let mut ids: Vec<Option<NodeId>> = Vec::new();
         for s in 0..self.scopes.len() {
-            let stmts = self.scopes.get(s).map(|x| x.stmts).unwrap_or(&[]);
+            let (stmts, early) = match self.scopes.get_mut(s) {
+                Some(x) => (x.stmts, std::mem::take(&mut x.early)),
+                None => (&[][..], Vec::new()),
+            };
+            let mut early = early.into_iter();
             for st in stmts {
                 let StmtKind::Bond { nodes, arrows } = &st.kind else {
                     continue;
                 };
                 ids.clear();
                 for p in nodes {
-                    let id = self.node_path(s, p, true, 0);
+                    let id = match early.next() {
+                        Some(e) if e != NO_NODE => Some(NodeId(e)),
+                        _ => self.node_path(s, p, true, 0),
+                    };
                     ids.push(id);
                 }
                 for (i, (stroke, _asp)) in arrows.iter().enumerate() {
