@@ -47,8 +47,7 @@ struct Scope<'a> {
     path: String,
     comp_name: String,
     /// Names borrow the AST's identifiers (no allocation per declaration).
-    names: HashMap<&'a str, (Ent, Span)>,
-    order: Vec<&'a str>,
+    names: Names<'a>,
     ports: Vec<PortDecl<'a>>,
     fns: HashMap<String, FnDef<'a>>,
     stmts: &'a [ast::Stmt],
@@ -58,6 +57,92 @@ struct Scope<'a> {
     /// (`NO_NODE` for the others): looked up while the scope's table entry is
     /// still in cache, and not again by [`Elab::resolve_bonds`].
     early: Vec<u32>,
+}
+
+/// A scope's names in declaration order, with their entities, found through
+/// an open-addressing table of `u64` slots (the name's 32-bit hash, then its
+/// index + 1; linear probing, at most half full). At 100,000 cells the top
+/// scope holds 500,000 names: the slots take 8 MB, probed at random, the
+/// names and entities are written in order and read mostly near the last
+/// declarations (a `HashMap` of the same put 49 MB of 48-byte buckets under
+/// random access).
+#[derive(Default)]
+struct Names<'a> {
+    keys: Vec<&'a str>,
+    vals: Vec<(Ent, Span)>,
+    slots: Vec<u64>,
+}
+
+impl<'a> Names<'a> {
+    fn hash(key: &str) -> u32 {
+        use std::hash::Hasher;
+        let mut h = crate::fxhash::FxHasher::default();
+        h.write(key.as_bytes());
+        h.finish() as u32
+    }
+    /// The slot holding `key`, or the empty one where it would go.
+    fn find(&self, key: &str, h: u32) -> usize {
+        let mask = self.slots.len() - 1;
+        let mut i = h as usize & mask;
+        loop {
+            let s = self.slots[i];
+            if s == 0 {
+                return i;
+            }
+            if (s >> 32) as u32 == h && self.keys[(s as u32 - 1) as usize] == key {
+                return i;
+            }
+            i = (i + 1) & mask;
+        }
+    }
+    fn get(&self, key: &str) -> Option<&(Ent, Span)> {
+        if self.slots.is_empty() {
+            return None;
+        }
+        let s = self.slots[self.find(key, Self::hash(key))];
+        match s {
+            0 => None,
+            _ => self.vals.get((s as u32 - 1) as usize),
+        }
+    }
+    /// Room for `n` more names.
+    fn reserve(&mut self, n: usize) {
+        self.keys.reserve(n);
+        self.vals.reserve(n);
+        self.grow_to(self.keys.len() + n);
+    }
+    fn grow_to(&mut self, len: usize) {
+        let want = (2 * len).next_power_of_two().max(16);
+        if want <= self.slots.len() {
+            return;
+        }
+        let old = std::mem::replace(&mut self.slots, vec![0; want]);
+        let mask = want - 1;
+        for s in old.into_iter().filter(|&s| s != 0) {
+            let mut i = (s >> 32) as usize & mask;
+            while self.slots[i] != 0 {
+                i = (i + 1) & mask;
+            }
+            self.slots[i] = s;
+        }
+    }
+    /// Declare `key`; if it is already declared, the span of that declaration.
+    fn insert_new(&mut self, key: &'a str, ent: Ent, span: Span) -> Option<Span> {
+        self.grow_to(self.keys.len() + 1);
+        let h = Self::hash(key);
+        let i = self.find(key, h);
+        if let Some(s) = self.slots.get(i).copied().filter(|&s| s != 0) {
+            return self.vals.get((s as u32 - 1) as usize).map(|v| v.1);
+        }
+        self.keys.push(key);
+        self.vals.push((ent, span));
+        self.slots[i] = (u64::from(h) << 32) | self.keys.len() as u64;
+        None
+    }
+    /// The names in declaration order.
+    fn order(&self) -> &[&'a str] {
+        &self.keys
+    }
 }
 
 /// An end of a bond left to [`Elab::resolve_bonds`] (see `Scope::early`).
@@ -573,14 +658,7 @@ impl<'a> Elab<'a> {
         };
         // one probe of the scope's table for the check and the insertion
         let key: &'a str = &name.name;
-        let prev = match sc.names.entry(key) {
-            std::collections::hash_map::Entry::Occupied(o) => Some(o.get().1),
-            std::collections::hash_map::Entry::Vacant(v) => {
-                v.insert((ent, name.span));
-                None
-            }
-        };
-        if let Some(prev) = prev {
+        if let Some(prev) = sc.names.insert_new(key, ent, name.span) {
             let d = Diagnostic::error(
                 "E0202",
                 format!("`{}` is declared twice", name.name),
@@ -590,9 +668,7 @@ impl<'a> Elab<'a> {
             .with_secondary(prev, "first declared here")
             .with_help("names in one component (or at the top level) must be unique");
             self.err(d);
-            return;
         }
-        sc.order.push(key);
     }
 
     fn new_param(
@@ -687,8 +763,7 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path: String::new(),
             comp_name: String::new(),
-            names: HashMap::default(),
-            order: Vec::new(),
+            names: Names::default(),
             ports: Vec::new(),
             fns: HashMap::default(),
             stmts,
@@ -705,8 +780,7 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path: String::new(),
             comp_name: c.name.name.as_str().to_owned(),
-            names: HashMap::default(),
-            order: Vec::new(),
+            names: Names::default(),
             ports: Vec::new(),
             fns: HashMap::default(),
             stmts: &c.body,
@@ -977,7 +1051,6 @@ impl<'a> Elab<'a> {
         self.m.bonds.reserve(bonds);
         if let Some(sc) = self.scopes.get_mut(scope) {
             sc.names.reserve(names);
-            sc.order.reserve(names);
             sc.early.reserve(ends);
         }
     }
@@ -1047,8 +1120,7 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path,
             comp_name: comp.name.as_str().to_owned(),
-            names: HashMap::default(),
-            order: Vec::new(),
+            names: Names::default(),
             ports: Vec::new(),
             fns: HashMap::default(),
             stmts: &c.body,
@@ -1134,13 +1206,13 @@ impl<'a> Elab<'a> {
         let order = self
             .scopes
             .get(child)
-            .map(|s| s.order.clone())
+            .map(|s| s.names.order().to_vec())
             .unwrap_or_default();
         for n in order {
             let Some((Ent::Signal(s), sp)) = self
                 .scopes
                 .get(child)
-                .and_then(|sc| sc.names.get(&n))
+                .and_then(|sc| sc.names.get(n))
                 .copied()
             else {
                 continue;
@@ -1169,7 +1241,8 @@ impl<'a> Elab<'a> {
         let Some(sc) = self.scopes.get(scope) else {
             return Vec::new();
         };
-        sc.order
+        sc.names
+            .order()
             .iter()
             .filter(|n| match sc.names.get(*n).map(|x| x.0) {
                 Some(Ent::Param(_)) => true,
@@ -1381,7 +1454,8 @@ impl<'a> Elab<'a> {
             };
         } else {
             let cands: Vec<String> = sc
-                .order
+                .names
+                .order()
                 .iter()
                 .filter(|n| {
                     matches!(
@@ -1831,7 +1905,7 @@ impl<'a> Elab<'a> {
                             format!(
                                 "use one of its names, e.g. `{}.{}`",
                                 p.text(),
-                                self.scopes.get(c).and_then(|s| s.order.first().cloned()).unwrap_or("x")
+                                self.scopes.get(c).and_then(|s| s.names.order().first().copied()).unwrap_or("x")
                             ),
                         ),
                         Ent::Table(_) => ("a table", format!("read a table with `table({}, x)`", p.text())),
@@ -1875,7 +1949,8 @@ impl<'a> Elab<'a> {
             return;
         };
         let mut cands: Vec<String> = sc
-            .order
+            .names
+            .order()
             .iter()
             .filter(|n| {
                 let e = sc.names.get(*n).map(|x| x.0);
@@ -2064,7 +2139,8 @@ impl<'a> Elab<'a> {
                     .scopes
                     .get(cx.scope)
                     .map(|s| {
-                        s.order
+                        s.names
+                            .order()
                             .iter()
                             .filter(|n| matches!(s.names.get(*n).map(|x| x.0), Some(Ent::Table(_))))
                             .map(|n| n.to_string())
@@ -3246,7 +3322,8 @@ impl<'a> Elab<'a> {
                     .scopes
                     .get(s)
                     .map(|sc| {
-                        sc.order
+                        sc.names
+                            .order()
                             .iter()
                             .filter(|n| match sc.names.get(*n).map(|x| x.0) {
                                 Some(Ent::Signal(id)) => {
