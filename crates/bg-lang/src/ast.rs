@@ -409,7 +409,7 @@ pub struct Unit {
 pub struct Arg {
     pub name: Ident,
     pub value: Expr,
-    pub unit: Option<Unit>,
+    pub unit: Option<Box<Unit>>,
     pub span: Span,
 }
 
@@ -451,17 +451,17 @@ pub enum StmtKind {
     Param {
         name: Ident,
         value: Expr,
-        unit: Option<Unit>,
+        unit: Option<Box<Unit>>,
     },
     Signal {
         name: Ident,
         value: Expr,
-        unit: Option<Unit>,
+        unit: Option<Box<Unit>>,
     },
     State {
         name: Ident,
         init: Expr,
-        unit: Option<Unit>,
+        unit: Option<Box<Unit>>,
     },
     Der {
         name: Ident,
@@ -470,11 +470,11 @@ pub enum StmtKind {
     Output {
         name: Ident,
         value: Expr,
-        unit: Option<Unit>,
+        unit: Option<Box<Unit>>,
     },
     Input {
         name: Ident,
-        unit: Option<Unit>,
+        unit: Option<Box<Unit>>,
     },
     Port {
         name: Ident,
@@ -502,8 +502,8 @@ pub enum StmtKind {
         kind_span: Span,
         name: Ident,
         value: Option<Expr>,
-        unit: Option<Unit>,
-        law: Vec<LawItem>,
+        unit: Option<Box<Unit>>,
+        law: Box<[LawItem]>,
     },
     /// A chain `a -> b ->| c`: `arrows[i]` joins `nodes[i]` and `nodes[i+1]`.
     Bond {
@@ -521,7 +521,7 @@ pub enum StmtKind {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stmt {
     pub kind: StmtKind,
-    pub doc: Option<String>,
+    pub doc: Option<Box<str>>,
     pub span: Span,
 }
 

@@ -675,7 +675,7 @@ impl<'a> Elab<'a> {
         &mut self,
         scope: usize,
         name: &'a ast::Ident,
-        doc: &Option<String>,
+        doc: Option<&str>,
         src: PSrc<'a>,
         unit: &str,
     ) -> ParamId {
@@ -691,7 +691,7 @@ impl<'a> Elab<'a> {
             dim: Dim::ONE,
             unit: unit.to_string(),
             expr: None,
-            doc: doc.clone(),
+            doc: doc.map(str::to_owned),
             span: name.span,
         });
         self.psrc.push(src);
@@ -705,7 +705,7 @@ impl<'a> Elab<'a> {
         &mut self,
         scope: usize,
         name: &'a ast::Ident,
-        doc: &Option<String>,
+        doc: Option<&str>,
         src: SSrc<'a>,
     ) -> SignalId {
         let id = SignalId::from(self.m.signals.len());
@@ -718,7 +718,7 @@ impl<'a> Elab<'a> {
             name: join(&path, &name.name),
             kind: SignalKind::Algebraic(Expr::Num(0.0)),
             dim: None,
-            doc: doc.clone(),
+            doc: doc.map(str::to_owned),
             span: name.span,
         });
         self.ssrc.push(src);
@@ -733,7 +733,7 @@ impl<'a> Elab<'a> {
         scope: usize,
         name: &'a ast::Ident,
         kind: NodeKind,
-        doc: &Option<String>,
+        doc: Option<&str>,
     ) -> NodeId {
         let id = NodeId::from(self.m.nodes.len());
         let path = self
@@ -747,7 +747,7 @@ impl<'a> Elab<'a> {
             law: Law::None,
             init: None,
             domain: None,
-            doc: doc.clone(),
+            doc: doc.map(str::to_owned),
             instance: path,
             span: name.span,
         });
@@ -796,7 +796,7 @@ impl<'a> Elab<'a> {
         let is_top = self.scopes.get(scope).is_some_and(|s| s.is_top);
         self.reserve_for(scope, stmts);
         for st in stmts {
-            let doc = &st.doc;
+            let doc = st.doc.as_deref();
             match &st.kind {
                 StmtKind::Param { name, value, unit } => {
                     let u = unit
@@ -810,7 +810,7 @@ impl<'a> Elab<'a> {
                         PSrc::Default {
                             scope,
                             expr: value,
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                         },
                         &u,
                     );
@@ -823,7 +823,7 @@ impl<'a> Elab<'a> {
                         SSrc::Alg {
                             scope,
                             expr: value,
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                         },
                     );
                 }
@@ -835,7 +835,7 @@ impl<'a> Elab<'a> {
                         SSrc::Alg {
                             scope,
                             expr: value,
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                         },
                     );
                 }
@@ -847,7 +847,7 @@ impl<'a> Elab<'a> {
                         SSrc::State {
                             scope,
                             init,
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                         },
                     );
                 }
@@ -868,7 +868,7 @@ impl<'a> Elab<'a> {
                         name,
                         doc,
                         SSrc::Input {
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                             binding: None,
                         },
                     );
@@ -990,7 +990,7 @@ impl<'a> Elab<'a> {
                         kind: *kind,
                         name,
                         value: value.as_ref(),
-                        unit: unit.as_ref(),
+                        unit: unit.as_deref(),
                         law,
                     });
                 }
@@ -1061,7 +1061,7 @@ impl<'a> Elab<'a> {
         comp: &'a ast::Ident,
         name: &'a ast::Ident,
         args: &'a [ast::Arg],
-        _doc: &Option<String>,
+        _doc: Option<&str>,
         stack: &mut Vec<String>,
     ) {
         let Some(&(_, c)) = self.comps.get(comp.name.as_str()) else {
@@ -1162,7 +1162,7 @@ impl<'a> Elab<'a> {
                         *s = PSrc::Override {
                             scope: parent,
                             expr: &a.value,
-                            unit: a.unit.as_ref(),
+                            unit: a.unit.as_deref(),
                             declared,
                         };
                     }
@@ -1171,7 +1171,7 @@ impl<'a> Elab<'a> {
                     if matches!(self.ssrc.get(s.idx()), Some(SSrc::Input { .. })) =>
                 {
                     if let Some(SSrc::Input { binding, .. }) = self.ssrc.get_mut(s.idx()) {
-                        *binding = Some((parent, &a.value, a.unit.as_ref()));
+                        *binding = Some((parent, &a.value, a.unit.as_deref()));
                     }
                 }
                 _ => {
@@ -3248,14 +3248,14 @@ impl<'a> Elab<'a> {
                     StmtKind::Output { name, value, unit } if is_top => {
                         let mut cx = Ctx::new(s);
                         let (x, d) = self.resolve(value, &mut cx);
-                        let u = self.unit_of(unit.as_ref());
+                        let u = self.unit_of(unit.as_deref());
                         let (x, _) = self.apply_unit(
                             "output",
                             &name.name,
                             x,
                             d,
                             u,
-                            unit.as_ref().map(|u| u.span),
+                            unit.as_deref().map(|u| u.span),
                             value.span,
                         );
                         if let Some(prev) = self.m.outputs.iter().find(|o| o.name == name.name) {

@@ -472,7 +472,7 @@ impl Driver<'_> {
                     name,
                     value,
                     unit: None,
-                    law: Vec::new(),
+                    law: Box::default(),
                 }
             } else {
                 f.pos = ws;
@@ -633,7 +633,7 @@ impl<'t> Driver<'t> {
             if self.fast {
                 if let Some((mut st, end)) = self.fast_stmt(pos) {
                     if !docs.is_empty() {
-                        st.doc = Some(docs.join("\n"));
+                        st.doc = Some(docs.join("\n").into());
                     }
                     stmts.push(st);
                     pos = end.max(pos + 1).min(len);
@@ -679,7 +679,7 @@ impl<'t> Driver<'t> {
                                 docs.push(t);
                             }
                             if !docs.is_empty() {
-                                st.doc = Some(docs.join("\n"));
+                                st.doc = Some(docs.join("\n").into());
                             }
                             stmts.push(st);
                         }
@@ -763,7 +763,7 @@ impl<'t> Driver<'t> {
                         doc: if docs.is_empty() {
                             None
                         } else {
-                            Some(docs.join("\n"))
+                            Some(docs.join("\n").into())
                         },
                         kind: StmtKind::Component(Component {
                             name,
@@ -1094,12 +1094,12 @@ impl Builder<'_> {
             span,
         }
     }
-    fn unit(&self, p: Pair<Rule>) -> Option<Unit> {
+    fn unit(&self, p: Pair<Rule>) -> Option<Box<Unit>> {
         let t = p.into_inner().find(|i| i.as_rule() == Rule::unit_text)?;
-        Some(Unit {
+        Some(Box::new(Unit {
             text: t.as_str().to_string(),
             span: self.sp(&t),
-        })
+        }))
     }
     fn str_lit(&mut self, p: Pair<Rule>) -> (String, Span) {
         let span = self.sp(&p);
@@ -1296,7 +1296,7 @@ impl Builder<'_> {
                     name,
                     value,
                     unit,
-                    law,
+                    law: law.into_boxed_slice(),
                 }
             }
             Rule::bond_stmt => {
