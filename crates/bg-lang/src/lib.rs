@@ -78,6 +78,24 @@ fn split(diags: Vec<Diagnostic>) -> (bool, Vec<Diagnostic>) {
     (has_err, diags)
 }
 
+/// Statements from which [`drop_soon`] frees the syntax trees on a thread of
+/// their own.
+const DROP_APART: usize = 20_000;
+
+/// Free the syntax trees once elaborated. A large model's (900,000
+/// statements, 216 MB at 100,000 cells) takes 40-60 ms to free, page by
+/// page: a thread of its own does it while the caller goes on (causality);
+/// small ones, or if no thread can be started, here.
+fn drop_soon(files: Vec<load::LoadedFile>) {
+    let stmts: usize = files.iter().map(|f| f.ast.stmts.len()).sum();
+    if stmts >= DROP_APART {
+        // On failure the closure, and the trees with it, are dropped here.
+        let _ = std::thread::Builder::new()
+            .name("bg-lang-drop".into())
+            .spawn(move || drop(files));
+    }
+}
+
 fn load_impl(path: PathBuf, text: Option<String>, base: Option<PathBuf>) -> LoadResult {
     let loaded = load::load(&path, text, base.as_deref());
     let mut diags = loaded.diags;
@@ -111,6 +129,7 @@ fn load_impl(path: PathBuf, text: Option<String>, base: Option<PathBuf>) -> Load
     }
     let el = elab::Elab::new(&files, false);
     let out = el.run_model();
+    drop_soon(files);
     diags.extend(out.diags);
     let mut model = out.model;
     model.name = path
