@@ -55,6 +55,14 @@ fn too_deep(text: &str) -> Option<usize> {
     let mut chain: usize = 0;
     let mut i = 0;
     while i < b.len() {
+        // most bytes change nothing (nor the test at the end of the loop)
+        if !matches!(
+            b[i],
+            b'/' | b'"' | b'(' | b'[' | b')' | b']' | b'^' | b'i' | b'\n'
+        ) {
+            i += 1;
+            continue;
+        }
         match b[i] {
             b'/' if b.get(i + 1) == Some(&b'/') => {
                 while i < b.len() && b[i] != b'\n' {
@@ -143,6 +151,9 @@ fn separators(text: &str) -> String {
             b'}' => {
                 stack.pop();
             }
+            // with nothing open, or a component's `{` on top, nothing closes
+            // here: no need to read the next line's first word
+            b'\n' if matches!(stack.last(), None | Some(Open::Comp)) => out[i] = 0,
             b'\n' => {
                 let line = text[i + 1..].trim_start_matches([' ', '\t', '\r']);
                 let first: &str = line
