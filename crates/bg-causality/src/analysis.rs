@@ -2,7 +2,6 @@
 //! storage causality with the dependencies of derivative elements, and the
 //! algebraic loops (strongly connected components of the variable graph).
 
-use bg_lang::diag::Diagnostic;
 use bg_lang::ir::{BondId, FlatModel, NodeId, NodeKind, Stroke};
 
 use crate::engine::recv_effort;
@@ -29,10 +28,10 @@ pub struct VarGraph {
 pub(crate) fn var_graph(m: &FlatModel, adj: &Adjacency, strokes: &[Stroke]) -> VarGraph {
     let recv = |b: BondId, n: NodeId| recv_effort(m, b, n, strokes[b.idx()]);
     let mut edges: Vec<(u32, u32)> = Vec::with_capacity(2 * strokes.len());
-    for (i, node) in m.nodes.iter().enumerate() {
+    for (i, &kind) in adj.kinds().iter().enumerate() {
         let p = NodeId::from(i);
         let bs = &adj[i];
-        match node.kind {
+        match kind {
             NodeKind::Zero => {
                 if let Some(&s) = bs.iter().find(|&&b| recv(b, p)) {
                     for &b in bs.iter().filter(|&&b| b != s) {
@@ -256,12 +255,13 @@ fn depends(
     StorageCausality::Derivative { depends_on, path }
 }
 
+/// The causal model of `strokes`; the bond graph `g` moves into it (its
+/// petgraph and warnings, not copied).
 pub(crate) fn finalize(
     m: &FlatModel,
-    g: &BondGraph,
+    g: BondGraph,
     strokes: Vec<Stroke>,
     trace: Vec<TraceStep>,
-    warnings: Vec<Diagnostic>,
     pre: Option<(VarGraph, Vec<AlgebraicLoop>)>,
 ) -> CausalModel {
     let adj = &g.adj;
@@ -272,8 +272,7 @@ pub(crate) fn finalize(
     };
     let mut direction = vec![None; n];
     let mut is_int = vec![false; n];
-    for (i, node) in m.nodes.iter().enumerate() {
-        let k = node.kind;
+    for (i, &k) in adj.kinds().iter().enumerate() {
         if k.is_junction() || k.is_two_port() {
             continue;
         }
@@ -289,8 +288,8 @@ pub(crate) fn finalize(
         }
     }
     let mut storage = vec![None; n];
-    for (i, node) in m.nodes.iter().enumerate() {
-        if !node.kind.is_storage() {
+    for (i, &k) in adj.kinds().iter().enumerate() {
+        if !k.is_storage() {
             continue;
         }
         let Some(&b) = adj[i].first() else { continue };
@@ -305,12 +304,12 @@ pub(crate) fn finalize(
         None => loops(m, adj, &strokes, &vg),
     };
     CausalModel {
-        graph: g.graph.clone(),
+        graph: g.graph,
         strokes,
         storage,
         direction,
         loops,
         trace,
-        warnings,
+        warnings: g.warnings,
     }
 }

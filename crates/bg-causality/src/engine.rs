@@ -27,8 +27,8 @@ pub(crate) fn is_constraint(k: NodeKind) -> bool {
 /// iff (`n` receives effort on `b`) XOR τ. For one-ports τ is chosen so that
 /// "special" means the preferred or required causality (integral storage,
 /// source causality); for R it means "receives effort".
-pub(crate) fn tau(model: &FlatModel, adj: &Adjacency, n: NodeId, b: BondId) -> bool {
-    match model.node(n).kind {
+pub(crate) fn tau(adj: &Adjacency, n: NodeId, b: BondId) -> bool {
+    match adj.kind(n.idx()) {
         NodeKind::Zero | NodeKind::TF | NodeKind::MTF => false,
         NodeKind::One => true,
         NodeKind::GY | NodeKind::MGY => adj[n.idx()].first() != Some(&b),
@@ -114,7 +114,7 @@ impl<'a> Engine<'a> {
     }
 
     fn is_special(&self, n: NodeId, b: BondId, s: Stroke) -> bool {
-        recv_effort(self.m, b, n, s) ^ tau(self.m, self.adj, n, b)
+        recv_effort(self.m, b, n, s) ^ tau(self.adj, n, b)
     }
 
     pub fn rollback(&mut self, mark: Mark) {
@@ -125,7 +125,7 @@ impl<'a> Engine<'a> {
             };
             let bond = self.m.bond(b);
             for n in [bond.from, bond.to] {
-                if is_constraint(self.m.node(n).kind) {
+                if is_constraint(self.adj.kind(n.idx())) {
                     self.decided[n.idx()] -= 1;
                     if self.is_special(n, b, s) {
                         self.special[n.idx()] -= 1;
@@ -156,7 +156,7 @@ impl<'a> Engine<'a> {
         });
         let bond = self.m.bond(b);
         for n in [bond.from, bond.to] {
-            if is_constraint(self.m.node(n).kind) {
+            if is_constraint(self.adj.kind(n.idx())) {
                 self.decided[n.idx()] += 1;
                 if self.is_special(n, b, s) {
                     self.special[n.idx()] += 1;
@@ -182,14 +182,14 @@ impl<'a> Engine<'a> {
             if sp == 1 {
                 for &b in &adj[n.idx()] {
                     if self.stroke[b.idx()].is_none() {
-                        let recv = tau(self.m, adj, n, b); // special=false
+                        let recv = tau(adj, n, b); // special=false
                         let s = stroke_for(self.m, b, n, recv);
                         self.set(b, s, Rule::Propagated, n)?;
                     }
                 }
             } else if dec + 1 == deg {
                 if let Some(&b) = adj[n.idx()].iter().find(|b| self.stroke[b.idx()].is_none()) {
-                    let recv = !tau(self.m, adj, n, b); // special=true
+                    let recv = !tau(adj, n, b); // special=true
                     let s = stroke_for(self.m, b, n, recv);
                     self.set(b, s, Rule::Propagated, n)?;
                 }

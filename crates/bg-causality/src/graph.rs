@@ -5,15 +5,19 @@ use bg_lang::ir::{BondId, FlatModel, NodeId, NodeKind};
 use petgraph::graph::DiGraph;
 
 /// Bonds per node in compressed (CSR) form: `adj[i]` is the slice of the
-/// bonds of node i, in declaration order.
+/// bonds of node i, in declaration order; and each node's kind, dense
+/// (`kind(i)`: the passes over all nodes read one byte a node, not the
+/// 168-byte `Node`, which at 100,000 cells is 84 MB).
 #[derive(Clone, Debug, Default)]
 pub struct Adjacency {
     start: Vec<u32>,
     bonds: Vec<BondId>,
+    kinds: Vec<NodeKind>,
 }
 
 impl Adjacency {
-    fn from_lists(n: usize, pairs: &[(usize, usize, BondId)]) -> Self {
+    fn from_lists(kinds: Vec<NodeKind>, pairs: &[(usize, usize, BondId)]) -> Self {
+        let n = kinds.len();
         let mut start = vec![0u32; n + 1];
         for &(a, b, _) in pairs {
             start[a + 1] += 1;
@@ -30,7 +34,19 @@ impl Adjacency {
                 fill[v] += 1;
             }
         }
-        Adjacency { start, bonds }
+        Adjacency {
+            start,
+            bonds,
+            kinds,
+        }
+    }
+    /// The kind of node i.
+    pub fn kind(&self, i: usize) -> NodeKind {
+        self.kinds[i]
+    }
+    /// The kinds of all nodes, by index.
+    pub fn kinds(&self) -> &[NodeKind] {
+        &self.kinds
     }
     /// Number of nodes.
     pub fn len(&self) -> usize {
@@ -123,11 +139,13 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
         }
         pairs.push((b.from.idx(), b.to.idx(), BondId::from(j)));
     }
-    let adj = Adjacency::from_lists(n, &pairs);
+    let adj = Adjacency::from_lists(model.nodes.iter().map(|x| x.kind).collect(), &pairs);
     drop(pairs);
-    for (i, node) in model.nodes.iter().enumerate() {
+    for i in 0..n {
         let deg = adj[i].len();
-        let kind = node.kind;
+        let kind = adj.kind(i);
+        // read only on the error paths
+        let node = &model.nodes[i];
         if deg == 0 {
             errors.push(
                 Diagnostic::error(
@@ -247,7 +265,7 @@ fn component_warnings(model: &FlatModel, adj: &Adjacency, warnings: &mut Vec<Dia
         let mut driven = false;
         while let Some(v) = stack.pop() {
             members.push(v);
-            let k = model.nodes[v].kind;
+            let k = adj.kind(v);
             driven |= k.is_storage() || k.is_source();
             for b in adj[v].iter() {
                 let bond = &model.bonds[b.idx()];

@@ -143,26 +143,19 @@ fn with_warnings(mut d: Vec<Diagnostic>, g: &BondGraph) -> Vec<Diagnostic> {
 pub fn scap(model: &FlatModel) -> Result<CausalModel, Vec<Diagnostic>> {
     let g = build(model)?;
     match scap::run(model, &g, Plan::Scap) {
-        Ok((strokes, trace)) => Ok(analysis::finalize(
-            model,
-            &g,
-            strokes,
-            trace,
-            g.warnings.clone(),
-            None,
-        )),
+        Ok((strokes, trace)) => Ok(analysis::finalize(model, g, strokes, trace, None)),
         Err(StagedErr::Fixed(d)) => Err(with_warnings(d, &g)),
         Err(StagedErr::DeadEnd(d)) => Err(with_warnings(vec![*d], &g)),
     }
 }
 
 fn derivative_count(model: &FlatModel, g: &BondGraph, strokes: &[Stroke]) -> usize {
-    model
-        .nodes
+    g.adj
+        .kinds()
         .iter()
         .enumerate()
-        .filter(|(i, n)| {
-            n.kind.is_storage()
+        .filter(|(i, k)| {
+            k.is_storage()
                 && g.adj[*i].first().is_some_and(|&b| {
                     strokes[b.idx()] != scap::integral_stroke(model, b, NodeId::from(*i))
                 })
@@ -218,8 +211,8 @@ fn optimal_strokes(
         }
     }
     // R elements: the written law direction where possible.
-    for (i, node) in model.nodes.iter().enumerate() {
-        if !node.kind.is_resistor() {
+    for (i, k) in g.adj.kinds().iter().enumerate() {
+        if !k.is_resistor() {
             continue;
         }
         match optimal::r_preference(model, NodeId::from(i)) {
@@ -309,12 +302,5 @@ pub fn assign(model: &FlatModel) -> Result<CausalModel, Vec<Diagnostic>> {
                 .collect(),
         },
     };
-    Ok(analysis::finalize(
-        model,
-        &g,
-        strokes,
-        trace,
-        g.warnings.clone(),
-        Some(an),
-    ))
+    Ok(analysis::finalize(model, g, strokes, trace, Some(an)))
 }

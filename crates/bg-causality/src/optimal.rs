@@ -51,10 +51,11 @@ impl Matching {
             nv: nn,
             forbidden: Vec::new(),
             locked: Vec::new(),
-            required: m
-                .nodes
+            required: g
+                .adj
+                .kinds()
                 .iter()
-                .map(|n| is_constraint(n.kind) || n.kind.is_source())
+                .map(|&k| is_constraint(k) || k.is_source())
                 .collect(),
             accepted: vec![false; nn],
             mate: vec![NONE; nn],
@@ -67,8 +68,8 @@ impl Matching {
         };
         for (j, bond) in m.bonds.iter().enumerate() {
             let b = BondId::from(j);
-            let tf = tau(m, &g.adj, bond.from, b);
-            let tt = tau(m, &g.adj, bond.to, b);
+            let tf = tau(&g.adj, bond.from, b);
+            let tt = tau(&g.adj, bond.to, b);
             h.taus.push((tf, tt));
             let (f, t) = (bond.from.0, bond.to.0);
             if tf != tt {
@@ -378,18 +379,18 @@ impl Matching {
 /// tied to several modulated transformers) first, then declaration order.
 pub(crate) fn storage_priority(m: &FlatModel, g: &BondGraph) -> Vec<NodeId> {
     let mut v: Vec<(usize, NodeId)> = Vec::new();
-    for (i, node) in m.nodes.iter().enumerate() {
-        if !node.kind.is_storage() {
+    for (i, k) in g.adj.kinds().iter().enumerate() {
+        if !k.is_storage() {
             continue;
         }
         let id = NodeId::from(i);
         let Some(&b) = g.adj[i].first() else { continue };
         let o = BondGraph::other(m, b, id);
-        let ok = m.node(o).kind;
+        let ok = g.adj.kind(o.idx());
         let key = if ok.is_junction() {
             g.adj[o.idx()]
                 .iter()
-                .filter(|&&c| m.node(BondGraph::other(m, c, o)).kind.is_two_port())
+                .filter(|&&c| g.adj.kind(BondGraph::other(m, c, o).idx()).is_two_port())
                 .count()
         } else {
             usize::from(ok.is_two_port())

@@ -68,8 +68,8 @@ pub(crate) fn run(
     let mut diags = Vec::new();
 
     // (a) fixed causality: sources, then strokes forced by the user.
-    for (i, node) in m.nodes.iter().enumerate() {
-        if !node.kind.is_source() {
+    for i in 0..m.nodes.len() {
+        if !adj.kind(i).is_source() {
             continue;
         }
         let n = NodeId::from(i);
@@ -144,7 +144,7 @@ pub(crate) fn run(
 
     // (b) preferred integral causality for storage, in declaration order.
     for (i, node) in m.nodes.iter().enumerate() {
-        if !node.kind.is_storage() {
+        if !adj.kind(i).is_storage() {
             continue;
         }
         let Some(&b) = adj[i].first() else { continue };
@@ -164,7 +164,7 @@ pub(crate) fn run(
     }
     // (c) R elements, preferring the written law direction.
     for (i, node) in m.nodes.iter().enumerate() {
-        if !node.kind.is_resistor() {
+        if !adj.kind(i).is_resistor() {
             continue;
         }
         let Some(&b) = adj[i].first() else { continue };
