@@ -121,8 +121,10 @@ struct Deriver<'a> {
     errors: Vec<Diagnostic>,
     /// adjacency: bonds per node, built once
     adj: Adj,
-    /// per-node state index (integral storage)
-    node_state: HashMap<NodeId, u32>,
+    /// per-node state index (integral storage; `u32::MAX`: none), dense
+    node_state: Vec<u32>,
+    /// the (node, state) pairs of `node_state`, in state order
+    node_states: Vec<(NodeId, u32)>,
     /// per (node, var) sensor integrator state
     sensor_state: HashMap<(NodeId, PortVar), u32>,
     signal_state: HashMap<SignalId, u32>,
@@ -225,7 +227,8 @@ impl<'a> Deriver<'a> {
             a,
             errors: Vec::new(),
             adj,
-            node_state: HashMap::default(),
+            node_state: vec![u32::MAX; m.nodes.len()],
+            node_states: Vec::new(),
             sensor_state: HashMap::default(),
             signal_state: HashMap::default(),
             states: Vec::new(),
@@ -269,6 +272,14 @@ impl<'a> Deriver<'a> {
         i
     }
 
+    /// The state of integral storage node `n`.
+    fn state_of(&self, n: NodeId) -> Option<u32> {
+        self.node_state
+            .get(n.idx())
+            .copied()
+            .filter(|&s| s != u32::MAX)
+    }
+
     fn state_sym(&mut self, i: u32) -> ExprId {
         self.a.sym(Sym::State(i))
     }
@@ -295,7 +306,8 @@ impl<'a> Deriver<'a> {
                     zero,
                     node.span,
                 );
-                self.node_state.insert(id, st);
+                self.node_state[i] = st;
+                self.node_states.push((id, st));
             }
         }
         for (i, s) in self.m.signals.iter().enumerate() {
@@ -315,9 +327,7 @@ impl<'a> Deriver<'a> {
     /// Initial values need the laws (e.g. `init e = p0` of a C), so they are
     /// computed after the states exist.
     fn initial_values(&mut self) {
-        let mut entries: Vec<(NodeId, u32)> =
-            self.node_state.iter().map(|(&n, &s)| (n, s)).collect();
-        entries.sort_by_key(|e| e.1);
+        let entries = self.node_states.clone();
         for (n, s) in entries {
             let node = self.m.node(n);
             let init = match &node.init {
@@ -645,7 +655,7 @@ impl<'a> Deriver<'a> {
                 }
             }
             PortVar::Q | PortVar::P => {
-                if let Some(&st) = self.node_state.get(&n) {
+                if let Some(st) = self.state_of(n) {
                     let matches = (kind == NodeKind::C && v == PortVar::Q)
                         || (kind == NodeKind::I && v == PortVar::P);
                     if matches {
@@ -814,8 +824,8 @@ impl<'a> Deriver<'a> {
         match node.kind {
             NodeKind::Se | NodeKind::MSe => self.modulus(giver),
             NodeKind::C => {
-                let q = match self.node_state.get(&giver) {
-                    Some(&s) => self.state_sym(s),
+                let q = match self.state_of(giver) {
+                    Some(s) => self.state_sym(s),
                     None => {
                         return self.err(
                             "E0509",
@@ -1003,8 +1013,8 @@ impl<'a> Deriver<'a> {
         match node.kind {
             NodeKind::Sf | NodeKind::MSf => self.modulus(taker),
             NodeKind::I => {
-                let p = match self.node_state.get(&taker) {
-                    Some(&s) => self.state_sym(s),
+                let p = match self.state_of(taker) {
+                    Some(s) => self.state_sym(s),
                     None => {
                         return self.err(
                             "E0509",
@@ -1181,11 +1191,7 @@ impl<'a> Deriver<'a> {
     fn run(&mut self) {
         self.declare_states();
         // state derivatives of storage elements
-        let entries: Vec<(NodeId, u32)> = {
-            let mut v: Vec<_> = self.node_state.iter().map(|(&n, &s)| (n, s)).collect();
-            v.sort_by_key(|x| x.1);
-            v
-        };
+        let entries = self.node_states.clone();
         for (n, s) in entries {
             let Some(b) = self.one_bond(n) else { continue };
             let kind = self.m.node(n).kind;
@@ -1293,7 +1299,7 @@ impl Deriver<'_> {
             match node.kind {
                 NodeKind::C | NodeKind::I => {
                     if let Law::Param(coef) = &node.law {
-                        let v = if let Some(&s) = self.node_state.get(&n) {
+                        let v = if let Some(s) = self.state_of(n) {
                             self.state_sym(s)
                         } else {
                             // derivative causality: q = C e, p = I f
