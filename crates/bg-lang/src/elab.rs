@@ -1244,7 +1244,7 @@ impl<'a> Elab<'a> {
         sc.names
             .order()
             .iter()
-            .filter(|n| match sc.names.get(*n).map(|x| x.0) {
+            .filter(|n| match sc.names.get(n).map(|x| x.0) {
                 Some(Ent::Param(_)) => true,
                 Some(Ent::Signal(s)) => matches!(self.ssrc.get(s.idx()), Some(SSrc::Input { .. })),
                 _ => false,
@@ -1459,7 +1459,7 @@ impl<'a> Elab<'a> {
                 .iter()
                 .filter(|n| {
                     matches!(
-                        sc.names.get(*n).map(|x| x.0),
+                        sc.names.get(n).map(|x| x.0),
                         Some(Ent::Node(_) | Ent::Port(_) | Ent::Inst(_))
                     )
                 })
@@ -1953,7 +1953,7 @@ impl<'a> Elab<'a> {
             .order()
             .iter()
             .filter(|n| {
-                let e = sc.names.get(*n).map(|x| x.0);
+                let e = sc.names.get(n).map(|x| x.0);
                 if cx.in_fn.is_some() && !inside {
                     matches!(e, Some(Ent::Param(_)))
                 } else {
@@ -2142,7 +2142,7 @@ impl<'a> Elab<'a> {
                         s.names
                             .order()
                             .iter()
-                            .filter(|n| matches!(s.names.get(*n).map(|x| x.0), Some(Ent::Table(_))))
+                            .filter(|n| matches!(s.names.get(n).map(|x| x.0), Some(Ent::Table(_))))
                             .map(|n| n.to_string())
                             .collect()
                     })
@@ -3325,7 +3325,7 @@ impl<'a> Elab<'a> {
                         sc.names
                             .order()
                             .iter()
-                            .filter(|n| match sc.names.get(*n).map(|x| x.0) {
+                            .filter(|n| match sc.names.get(n).map(|x| x.0) {
                                 Some(Ent::Signal(id)) => {
                                     matches!(self.ssrc.get(id.idx()), Some(SSrc::State { .. }))
                                 }
