@@ -47,13 +47,106 @@ struct Scope<'a> {
     path: String,
     comp_name: String,
     /// Names borrow the AST's identifiers (no allocation per declaration).
-    names: HashMap<&'a str, (Ent, Span)>,
-    order: Vec<&'a str>,
+    names: Names<'a>,
     ports: Vec<PortDecl<'a>>,
     fns: HashMap<String, FnDef<'a>>,
     stmts: &'a [ast::Stmt],
     is_top: bool,
+    /// The ends of this scope's bond statements, in order, that were already
+    /// declared nodes of this scope when the bond statement was reached
+    /// (`NO_NODE` for the others): looked up while the scope's table entry is
+    /// still in cache, and not again by [`Elab::resolve_bonds`].
+    early: Vec<u32>,
 }
+
+/// A scope's names in declaration order, with their entities, found through
+/// an open-addressing table of `u64` slots (the name's 32-bit hash, then its
+/// index + 1; linear probing, at most half full). At 100,000 cells the top
+/// scope holds 500,000 names: the slots take 8 MB, probed at random, the
+/// names and entities are written in order and read mostly near the last
+/// declarations (a `HashMap` of the same put 49 MB of 48-byte buckets under
+/// random access).
+#[derive(Default)]
+struct Names<'a> {
+    keys: Vec<&'a str>,
+    vals: Vec<(Ent, Span)>,
+    slots: Vec<u64>,
+}
+
+impl<'a> Names<'a> {
+    fn hash(key: &str) -> u32 {
+        use std::hash::Hasher;
+        let mut h = crate::fxhash::FxHasher::default();
+        h.write(key.as_bytes());
+        h.finish() as u32
+    }
+    /// The slot holding `key`, or the empty one where it would go.
+    fn find(&self, key: &str, h: u32) -> usize {
+        let mask = self.slots.len() - 1;
+        let mut i = h as usize & mask;
+        loop {
+            let s = self.slots[i];
+            if s == 0 {
+                return i;
+            }
+            if (s >> 32) as u32 == h && self.keys[(s as u32 - 1) as usize] == key {
+                return i;
+            }
+            i = (i + 1) & mask;
+        }
+    }
+    fn get(&self, key: &str) -> Option<&(Ent, Span)> {
+        if self.slots.is_empty() {
+            return None;
+        }
+        let s = self.slots[self.find(key, Self::hash(key))];
+        match s {
+            0 => None,
+            _ => self.vals.get((s as u32 - 1) as usize),
+        }
+    }
+    /// Room for `n` more names.
+    fn reserve(&mut self, n: usize) {
+        self.keys.reserve(n);
+        self.vals.reserve(n);
+        self.grow_to(self.keys.len() + n);
+    }
+    fn grow_to(&mut self, len: usize) {
+        let want = (2 * len).next_power_of_two().max(16);
+        if want <= self.slots.len() {
+            return;
+        }
+        let old = std::mem::replace(&mut self.slots, vec![0; want]);
+        let mask = want - 1;
+        for s in old.into_iter().filter(|&s| s != 0) {
+            let mut i = (s >> 32) as usize & mask;
+            while self.slots[i] != 0 {
+                i = (i + 1) & mask;
+            }
+            self.slots[i] = s;
+        }
+    }
+    /// Declare `key`; if it is already declared, the span of that declaration.
+    fn insert_new(&mut self, key: &'a str, ent: Ent, span: Span) -> Option<Span> {
+        self.grow_to(self.keys.len() + 1);
+        let h = Self::hash(key);
+        let i = self.find(key, h);
+        if let Some(s) = self.slots.get(i).copied().filter(|&s| s != 0) {
+            return self.vals.get((s as u32 - 1) as usize).map(|v| v.1);
+        }
+        self.keys.push(key);
+        self.vals.push((ent, span));
+        self.slots[i] = (u64::from(h) << 32) | self.keys.len() as u64;
+        None
+    }
+    /// The names in declaration order.
+    fn order(&self) -> &[&'a str] {
+        &self.keys
+    }
+}
+
+/// An end of a bond left to [`Elab::resolve_bonds`] (see `Scope::early`).
+const NO_NODE: u32 = u32::MAX;
 
 #[derive(Clone, Copy)]
 enum PSrc<'a> {
@@ -565,14 +658,7 @@ impl<'a> Elab<'a> {
         };
         // one probe of the scope's table for the check and the insertion
         let key: &'a str = &name.name;
-        let prev = match sc.names.entry(key) {
-            std::collections::hash_map::Entry::Occupied(o) => Some(o.get().1),
-            std::collections::hash_map::Entry::Vacant(v) => {
-                v.insert((ent, name.span));
-                None
-            }
-        };
-        if let Some(prev) = prev {
+        if let Some(prev) = sc.names.insert_new(key, ent, name.span) {
             let d = Diagnostic::error(
                 "E0202",
                 format!("`{}` is declared twice", name.name),
@@ -582,16 +668,14 @@ impl<'a> Elab<'a> {
             .with_secondary(prev, "first declared here")
             .with_help("names in one component (or at the top level) must be unique");
             self.err(d);
-            return;
         }
-        sc.order.push(key);
     }
 
     fn new_param(
         &mut self,
         scope: usize,
         name: &'a ast::Ident,
-        doc: &Option<String>,
+        doc: Option<&str>,
         src: PSrc<'a>,
         unit: &str,
     ) -> ParamId {
@@ -607,7 +691,7 @@ impl<'a> Elab<'a> {
             dim: Dim::ONE,
             unit: unit.to_string(),
             expr: None,
-            doc: doc.clone(),
+            doc: doc.map(str::to_owned),
             span: name.span,
         });
         self.psrc.push(src);
@@ -621,7 +705,7 @@ impl<'a> Elab<'a> {
         &mut self,
         scope: usize,
         name: &'a ast::Ident,
-        doc: &Option<String>,
+        doc: Option<&str>,
         src: SSrc<'a>,
     ) -> SignalId {
         let id = SignalId::from(self.m.signals.len());
@@ -634,7 +718,7 @@ impl<'a> Elab<'a> {
             name: join(&path, &name.name),
             kind: SignalKind::Algebraic(Expr::Num(0.0)),
             dim: None,
-            doc: doc.clone(),
+            doc: doc.map(str::to_owned),
             span: name.span,
         });
         self.ssrc.push(src);
@@ -649,7 +733,7 @@ impl<'a> Elab<'a> {
         scope: usize,
         name: &'a ast::Ident,
         kind: NodeKind,
-        doc: &Option<String>,
+        doc: Option<&str>,
     ) -> NodeId {
         let id = NodeId::from(self.m.nodes.len());
         let path = self
@@ -663,7 +747,7 @@ impl<'a> Elab<'a> {
             law: Law::None,
             init: None,
             domain: None,
-            doc: doc.clone(),
+            doc: doc.map(str::to_owned),
             instance: path,
             span: name.span,
         });
@@ -679,12 +763,12 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path: String::new(),
             comp_name: String::new(),
-            names: HashMap::default(),
-            order: Vec::new(),
+            names: Names::default(),
             ports: Vec::new(),
             fns: HashMap::default(),
             stmts,
             is_top: true,
+            early: Vec::new(),
         });
         let mut stack = Vec::new();
         self.declare_body(0, stmts, &mut stack);
@@ -696,12 +780,12 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path: String::new(),
             comp_name: c.name.name.as_str().to_owned(),
-            names: HashMap::default(),
-            order: Vec::new(),
+            names: Names::default(),
             ports: Vec::new(),
             fns: HashMap::default(),
             stmts: &c.body,
             is_top: false,
+            early: Vec::new(),
         });
         let mut stack = vec![c.name.name.as_str().to_owned()];
         self.declare_body(0, &c.body, &mut stack);
@@ -712,7 +796,7 @@ impl<'a> Elab<'a> {
         let is_top = self.scopes.get(scope).is_some_and(|s| s.is_top);
         self.reserve_for(scope, stmts);
         for st in stmts {
-            let doc = &st.doc;
+            let doc = st.doc.as_deref();
             match &st.kind {
                 StmtKind::Param { name, value, unit } => {
                     let u = unit
@@ -726,7 +810,7 @@ impl<'a> Elab<'a> {
                         PSrc::Default {
                             scope,
                             expr: value,
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                         },
                         &u,
                     );
@@ -739,7 +823,7 @@ impl<'a> Elab<'a> {
                         SSrc::Alg {
                             scope,
                             expr: value,
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                         },
                     );
                 }
@@ -751,7 +835,7 @@ impl<'a> Elab<'a> {
                         SSrc::Alg {
                             scope,
                             expr: value,
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                         },
                     );
                 }
@@ -763,7 +847,7 @@ impl<'a> Elab<'a> {
                         SSrc::State {
                             scope,
                             init,
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                         },
                     );
                 }
@@ -784,7 +868,7 @@ impl<'a> Elab<'a> {
                         name,
                         doc,
                         SSrc::Input {
-                            unit: unit.as_ref(),
+                            unit: unit.as_deref(),
                             binding: None,
                         },
                     );
@@ -906,12 +990,31 @@ impl<'a> Elab<'a> {
                         kind: *kind,
                         name,
                         value: value.as_ref(),
-                        unit: unit.as_ref(),
+                        unit: unit.as_deref(),
                         law,
                     });
                 }
                 StmtKind::Instance { comp, name, args } => {
                     self.instantiate(scope, comp, name, args, doc, stack);
+                }
+                StmtKind::Bond { nodes, .. } => {
+                    // An end that names a node of this scope declared above
+                    // resolves now, as `node_path` would later (no
+                    // diagnostic is possible for it); the rest wait for
+                    // `resolve_bonds`, which reports in its own order.
+                    let Some(sc) = self.scopes.get_mut(scope) else {
+                        continue;
+                    };
+                    for p in nodes {
+                        let id = match &*p.parts {
+                            [part] => match sc.names.get(part.name.as_str()) {
+                                Some((Ent::Node(id), _)) => id.0,
+                                _ => NO_NODE,
+                            },
+                            _ => NO_NODE,
+                        };
+                        sc.early.push(id);
+                    }
                 }
                 StmtKind::Component(_) if !is_top => {}
                 _ => {}
@@ -922,7 +1025,7 @@ impl<'a> Elab<'a> {
     /// Room for the nodes, elements, bonds and names that `stmts` declare
     /// (large flat models: no regrowth of these tables while declaring).
     fn reserve_for(&mut self, scope: usize, stmts: &[ast::Stmt]) {
-        let (mut nodes, mut elems, mut bonds, mut names) = (0, 0, 0, 0);
+        let (mut nodes, mut elems, mut bonds, mut names, mut ends) = (0, 0, 0, 0, 0);
         for st in stmts {
             match &st.kind {
                 StmtKind::Junction { names: n, .. } => {
@@ -934,7 +1037,10 @@ impl<'a> Elab<'a> {
                     elems += 1;
                     names += 1;
                 }
-                StmtKind::Bond { arrows, .. } => bonds += arrows.len(),
+                StmtKind::Bond { arrows, nodes: n } => {
+                    bonds += arrows.len();
+                    ends += n.len();
+                }
                 StmtKind::Component(_) | StmtKind::Import { .. } | StmtKind::Sim { .. } => {}
                 _ => names += 1,
             }
@@ -945,7 +1051,7 @@ impl<'a> Elab<'a> {
         self.m.bonds.reserve(bonds);
         if let Some(sc) = self.scopes.get_mut(scope) {
             sc.names.reserve(names);
-            sc.order.reserve(names);
+            sc.early.reserve(ends);
         }
     }
 
@@ -955,7 +1061,7 @@ impl<'a> Elab<'a> {
         comp: &'a ast::Ident,
         name: &'a ast::Ident,
         args: &'a [ast::Arg],
-        _doc: &Option<String>,
+        _doc: Option<&str>,
         stack: &mut Vec<String>,
     ) {
         let Some(&(_, c)) = self.comps.get(comp.name.as_str()) else {
@@ -1014,12 +1120,12 @@ impl<'a> Elab<'a> {
         self.scopes.push(Scope {
             path,
             comp_name: comp.name.as_str().to_owned(),
-            names: HashMap::default(),
-            order: Vec::new(),
+            names: Names::default(),
             ports: Vec::new(),
             fns: HashMap::default(),
             stmts: &c.body,
             is_top: false,
+            early: Vec::new(),
         });
         self.inst_count += 1;
         self.declare(parent, name, Ent::Inst(child));
@@ -1056,7 +1162,7 @@ impl<'a> Elab<'a> {
                         *s = PSrc::Override {
                             scope: parent,
                             expr: &a.value,
-                            unit: a.unit.as_ref(),
+                            unit: a.unit.as_deref(),
                             declared,
                         };
                     }
@@ -1065,7 +1171,7 @@ impl<'a> Elab<'a> {
                     if matches!(self.ssrc.get(s.idx()), Some(SSrc::Input { .. })) =>
                 {
                     if let Some(SSrc::Input { binding, .. }) = self.ssrc.get_mut(s.idx()) {
-                        *binding = Some((parent, &a.value, a.unit.as_ref()));
+                        *binding = Some((parent, &a.value, a.unit.as_deref()));
                     }
                 }
                 _ => {
@@ -1100,13 +1206,13 @@ impl<'a> Elab<'a> {
         let order = self
             .scopes
             .get(child)
-            .map(|s| s.order.clone())
+            .map(|s| s.names.order().to_vec())
             .unwrap_or_default();
         for n in order {
             let Some((Ent::Signal(s), sp)) = self
                 .scopes
                 .get(child)
-                .and_then(|sc| sc.names.get(&n))
+                .and_then(|sc| sc.names.get(n))
                 .copied()
             else {
                 continue;
@@ -1135,9 +1241,10 @@ impl<'a> Elab<'a> {
         let Some(sc) = self.scopes.get(scope) else {
             return Vec::new();
         };
-        sc.order
+        sc.names
+            .order()
             .iter()
-            .filter(|n| match sc.names.get(*n).map(|x| x.0) {
+            .filter(|n| match sc.names.get(n).map(|x| x.0) {
                 Some(Ent::Param(_)) => true,
                 Some(Ent::Signal(s)) => matches!(self.ssrc.get(s.idx()), Some(SSrc::Input { .. })),
                 _ => false,
@@ -1347,11 +1454,12 @@ impl<'a> Elab<'a> {
             };
         } else {
             let cands: Vec<String> = sc
-                .order
+                .names
+                .order()
                 .iter()
                 .filter(|n| {
                     matches!(
-                        sc.names.get(*n).map(|x| x.0),
+                        sc.names.get(n).map(|x| x.0),
                         Some(Ent::Node(_) | Ent::Port(_) | Ent::Inst(_))
                     )
                 })
@@ -1408,14 +1516,21 @@ impl<'a> Elab<'a> {
         // one buffer for the endpoints of every bond statement
         let mut ids: Vec<Option<NodeId>> = Vec::new();
         for s in 0..self.scopes.len() {
-            let stmts = self.scopes.get(s).map(|x| x.stmts).unwrap_or(&[]);
+            let (stmts, early) = match self.scopes.get_mut(s) {
+                Some(x) => (x.stmts, std::mem::take(&mut x.early)),
+                None => (&[][..], Vec::new()),
+            };
+            let mut early = early.into_iter();
             for st in stmts {
                 let StmtKind::Bond { nodes, arrows } = &st.kind else {
                     continue;
                 };
                 ids.clear();
                 for p in nodes {
-                    let id = self.node_path(s, p, true, 0);
+                    let id = match early.next() {
+                        Some(e) if e != NO_NODE => Some(NodeId(e)),
+                        _ => self.node_path(s, p, true, 0),
+                    };
                     ids.push(id);
                 }
                 for (i, (stroke, _asp)) in arrows.iter().enumerate() {
@@ -1790,7 +1905,7 @@ impl<'a> Elab<'a> {
                             format!(
                                 "use one of its names, e.g. `{}.{}`",
                                 p.text(),
-                                self.scopes.get(c).and_then(|s| s.order.first().cloned()).unwrap_or("x")
+                                self.scopes.get(c).and_then(|s| s.names.order().first().copied()).unwrap_or("x")
                             ),
                         ),
                         Ent::Table(_) => ("a table", format!("read a table with `table({}, x)`", p.text())),
@@ -1834,10 +1949,11 @@ impl<'a> Elab<'a> {
             return;
         };
         let mut cands: Vec<String> = sc
-            .order
+            .names
+            .order()
             .iter()
             .filter(|n| {
-                let e = sc.names.get(*n).map(|x| x.0);
+                let e = sc.names.get(n).map(|x| x.0);
                 if cx.in_fn.is_some() && !inside {
                     matches!(e, Some(Ent::Param(_)))
                 } else {
@@ -2023,9 +2139,10 @@ impl<'a> Elab<'a> {
                     .scopes
                     .get(cx.scope)
                     .map(|s| {
-                        s.order
+                        s.names
+                            .order()
                             .iter()
-                            .filter(|n| matches!(s.names.get(*n).map(|x| x.0), Some(Ent::Table(_))))
+                            .filter(|n| matches!(s.names.get(n).map(|x| x.0), Some(Ent::Table(_))))
                             .map(|n| n.to_string())
                             .collect()
                     })
@@ -3131,14 +3248,14 @@ impl<'a> Elab<'a> {
                     StmtKind::Output { name, value, unit } if is_top => {
                         let mut cx = Ctx::new(s);
                         let (x, d) = self.resolve(value, &mut cx);
-                        let u = self.unit_of(unit.as_ref());
+                        let u = self.unit_of(unit.as_deref());
                         let (x, _) = self.apply_unit(
                             "output",
                             &name.name,
                             x,
                             d,
                             u,
-                            unit.as_ref().map(|u| u.span),
+                            unit.as_deref().map(|u| u.span),
                             value.span,
                         );
                         if let Some(prev) = self.m.outputs.iter().find(|o| o.name == name.name) {
@@ -3205,9 +3322,10 @@ impl<'a> Elab<'a> {
                     .scopes
                     .get(s)
                     .map(|sc| {
-                        sc.order
+                        sc.names
+                            .order()
                             .iter()
-                            .filter(|n| match sc.names.get(*n).map(|x| x.0) {
+                            .filter(|n| match sc.names.get(n).map(|x| x.0) {
                                 Some(Ent::Signal(id)) => {
                                     matches!(self.ssrc.get(id.idx()), Some(SSrc::State { .. }))
                                 }

@@ -55,6 +55,14 @@ fn too_deep(text: &str) -> Option<usize> {
     let mut chain: usize = 0;
     let mut i = 0;
     while i < b.len() {
+        // most bytes change nothing (nor the test at the end of the loop)
+        if !matches!(
+            b[i],
+            b'/' | b'"' | b'(' | b'[' | b')' | b']' | b'^' | b'i' | b'\n'
+        ) {
+            i += 1;
+            continue;
+        }
         match b[i] {
             b'/' if b.get(i + 1) == Some(&b'/') => {
                 while i < b.len() && b[i] != b'\n' {
@@ -143,6 +151,9 @@ fn separators(text: &str) -> String {
             b'}' => {
                 stack.pop();
             }
+            // with nothing open, or a component's `{` on top, nothing closes
+            // here: no need to read the next line's first word
+            b'\n' if matches!(stack.last(), None | Some(Open::Comp)) => out[i] = 0,
             b'\n' => {
                 let line = text[i + 1..].trim_start_matches([' ', '\t', '\r']);
                 let first: &str = line
@@ -472,7 +483,7 @@ impl Driver<'_> {
                     name,
                     value,
                     unit: None,
-                    law: Vec::new(),
+                    law: Box::default(),
                 }
             } else {
                 f.pos = ws;
@@ -633,7 +644,7 @@ impl<'t> Driver<'t> {
             if self.fast {
                 if let Some((mut st, end)) = self.fast_stmt(pos) {
                     if !docs.is_empty() {
-                        st.doc = Some(docs.join("\n"));
+                        st.doc = Some(docs.join("\n").into());
                     }
                     stmts.push(st);
                     pos = end.max(pos + 1).min(len);
@@ -679,7 +690,7 @@ impl<'t> Driver<'t> {
                                 docs.push(t);
                             }
                             if !docs.is_empty() {
-                                st.doc = Some(docs.join("\n"));
+                                st.doc = Some(docs.join("\n").into());
                             }
                             stmts.push(st);
                         }
@@ -763,7 +774,7 @@ impl<'t> Driver<'t> {
                         doc: if docs.is_empty() {
                             None
                         } else {
-                            Some(docs.join("\n"))
+                            Some(docs.join("\n").into())
                         },
                         kind: StmtKind::Component(Component {
                             name,
@@ -1094,12 +1105,12 @@ impl Builder<'_> {
             span,
         }
     }
-    fn unit(&self, p: Pair<Rule>) -> Option<Unit> {
+    fn unit(&self, p: Pair<Rule>) -> Option<Box<Unit>> {
         let t = p.into_inner().find(|i| i.as_rule() == Rule::unit_text)?;
-        Some(Unit {
+        Some(Box::new(Unit {
             text: t.as_str().to_string(),
             span: self.sp(&t),
-        })
+        }))
     }
     fn str_lit(&mut self, p: Pair<Rule>) -> (String, Span) {
         let span = self.sp(&p);
@@ -1296,7 +1307,7 @@ impl Builder<'_> {
                     name,
                     value,
                     unit,
-                    law,
+                    law: law.into_boxed_slice(),
                 }
             }
             Rule::bond_stmt => {
