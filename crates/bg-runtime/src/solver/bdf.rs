@@ -660,12 +660,10 @@ mod tests {
                 // round-off in the highest differences grows as ρ^q
                 let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
                 let tol = 1e-14 * rho.max(1.0).powi(q as i32) * scale;
-                for j in 0..=q {
+                for (j, (got, want)) in b.d.iter().zip(&want).enumerate() {
                     assert!(
-                        (b.d[j] - want[j]).abs() <= tol,
-                        "q {q}, rho {rho}, D_{j}: {} vs {}",
-                        b.d[j],
-                        want[j]
+                        (got - want).abs() <= tol,
+                        "q {q}, rho {rho}, D_{j}: {got} vs {want}"
                     );
                 }
             }
@@ -679,8 +677,8 @@ mod tests {
         let mut b = bdf_with(&differences(p, 2.0, 0.05, 2), 2);
         b.change_d::<1>(1, 0.3);
         let want = differences(p, 2.0, 0.015, 2);
-        for j in 0..=2 {
-            assert!((b.d[j] - want[j]).abs() <= 1e-12, "D_{j}");
+        for (j, (got, want)) in b.d.iter().zip(&want).enumerate() {
+            assert!((got - want).abs() <= 1e-12, "D_{j}: {got} vs {want}");
         }
     }
 
