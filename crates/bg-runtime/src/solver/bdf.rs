@@ -7,9 +7,9 @@
 //! of the interpolating polynomial at steps of size `h`; a change of `h`
 //! rescales them (`change_d`), a change of order uses `D_{q+1}`. Each step
 //! predicts `Σ D_j`, corrects by a simplified Newton iteration with the
-//! iteration matrix `I − cJ` (`c = h/α_q`), factorised only when `c`
-//! changes and from a Jacobian that is re-evaluated only when the
-//! iteration fails to converge (or grows old). The local error is
+//! iteration matrix `I − cJ` (`c = h/α_q`), factorised again only when `c`
+//! moves by more than 30 %, from a Jacobian that is re-evaluated only when
+//! the iteration fails to converge (or grows old). The local error is
 //! `err_q · (y − y_pred)`; the order is chosen after `q + 1` equal steps
 //! from the estimates at `q − 1`, `q`, `q + 1`. Dense output is the
 //! interpolating polynomial.
@@ -32,8 +32,8 @@ const MAX_FACTOR: f64 = 10.0;
 /// distance of the `c` it was factorised for (CVODE's 0.3).
 const LU_KEEP: f64 = 0.3;
 /// Newton's iteration has converged when its estimated remaining
-/// correction is below this, in the error test's norm: about a tenth of
-/// what the error test allows the correction (`1/err_q`, 2.2–3.7 at orders
+/// correction is below this, in the error test's norm: a tenth or less of
+/// what the error test allows the correction (`1/err_q`, 3.2–10 at orders
 /// 1–5), as CVODE's. Tighter values (SciPy's √rtol) cost up to twice the
 /// rhs on P1 and H1 and gave no smaller errors against the reference.
 const NEWTON_TOL: f64 = 0.33;
@@ -139,9 +139,9 @@ pub(super) struct Bdf {
     /// Newton's contraction rate, carried from step to step (CVODE's
     /// `crate`); 1 after a new factorisation.
     rate: f64,
-    /// `f0` handed over by the driver is `f(t, y)` exactly (segment start);
-    /// after a step it is Newton's last evaluation, good enough for nothing
-    /// but the finite-difference Jacobian's base point is then recomputed.
+    /// `f0` handed over by the driver is `f(t, y)` exactly (segment start).
+    /// After a step it is Newton's last evaluation, not quite `f` at the
+    /// new `y`, so a finite-difference Jacobian evaluates its base point.
     f_exact: bool,
     /// Of the last successful attempt: its correction `y − y_pred`, error
     /// norm, and Newton iterations.
