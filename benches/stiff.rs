@@ -9,6 +9,10 @@
 //! `cargo bench --bench stiff` (`-- --n 300,3000` for chosen sizes, `-- --tree`
 //! for a binary tree of cells, which takes the sparse LU,
 //! `-- --dense-max 1000` for the largest dense comparison).
+//!
+//! `-- --adaptive [--rtol R]`: whole adaptive runs instead of fixed steps, RODAS4
+//! against BDF on the same pattern (banded or sparse), their cost and their
+//! error against a tight RODAS4 run (sizes up to 1 000 cells).
 
 // Index loops over small fixed-size state vectors read best as they are.
 #![allow(clippy::needless_range_loop)]
@@ -237,6 +241,83 @@ fn solver_name(s: LinearSolver) -> String {
     }
 }
 
+/// Adaptive runs over `[0, 0.02 s]` at rtol 1e-6 (`--rtol`), RODAS4 and BDF: time
+/// (median of 3, in turn), work, and the largest error of the end state
+/// against RODAS4 at rtol 1e-10 relative to the largest state (N ≤ 1 000).
+fn adaptive(sizes: &[usize], tree: bool, bench: bool) {
+    let t_end = 0.02;
+    let rtol: f64 = common::arg("--rtol").map_or(1e-6, |s| s.parse().expect("--rtol R"));
+    let opts = |method: Method, rtol: f64| {
+        SolverOptions::new(method, 0.0, t_end)
+            .tol(rtol, rtol * 1e-3)
+            .output(OutputTimes::Times(vec![t_end]))
+    };
+    let mut rows = Vec::new();
+    for &cells in sizes {
+        let m = build(cells, tree);
+        let n = m.n_states();
+        let reference = (cells <= 1_000).then(|| simulate(&m, &opts(Method::Rodas, 1e-10)));
+        let reps = if bench { 3 } else { 1 };
+        let mut times = [Vec::new(), Vec::new()];
+        let mut results = Vec::new();
+        for _ in 0..reps {
+            results.clear();
+            for (k, method) in [Method::Rodas, Method::Bdf].into_iter().enumerate() {
+                let t0 = Instant::now();
+                let r = simulate(&m, &opts(method, rtol));
+                times[k].push(t0.elapsed().as_secs_f64());
+                assert!(r.error.is_none(), "{:?}", r.error);
+                results.push(r);
+            }
+        }
+        for (k, r) in results.iter().enumerate() {
+            let t = &mut times[k];
+            t.sort_by(f64::total_cmp);
+            let err = reference.as_ref().map_or("–".to_string(), |rf| {
+                let (a, b) = (r.traj.last_state().unwrap(), rf.traj.last_state().unwrap());
+                let big = b.iter().fold(f64::MIN_POSITIVE, |m, v| m.max(v.abs()));
+                let e = a
+                    .iter()
+                    .zip(b)
+                    .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                format!("{:.1e}", e / big)
+            });
+            let st = r.stats;
+            rows.push(vec![
+                format!("{cells}"),
+                format!("{n}"),
+                if k == 0 { "rodas4" } else { "bdf" }.into(),
+                solver_name(st.linear_solver),
+                fmt_time(t[t.len() / 2]),
+                format!("{}", st.steps),
+                format!("{}", st.rhs_evals),
+                format!("{}", st.jac_evals),
+                format!("{}", st.factorizations),
+                err,
+            ]);
+        }
+    }
+    println!(
+        "## Adaptive runs on a {} of N cells, 0–20 ms at rtol {rtol:e}\n",
+        if tree { "tree" } else { "chain" }
+    );
+    table(
+        &[
+            "N cells",
+            "states n",
+            "method",
+            "linear solver",
+            "time (median of 3)",
+            "steps",
+            "rhs",
+            "Jacobians",
+            "LU",
+            "end-state error (of the largest state)",
+        ],
+        &rows,
+    );
+}
+
 fn main() {
     let bench = common::bench_mode();
     let sizes: Vec<usize> = if let Some(n) = common::arg("--n") {
@@ -252,6 +333,15 @@ fn main() {
         .map(|s| s.parse().expect("--dense-max N"))
         .unwrap_or(if bench { 1_000 } else { 40 });
     let tree = common::flag("--tree");
+    if common::flag("--adaptive") {
+        let sizes: Vec<usize> = match common::arg("--n") {
+            Some(_) => sizes,
+            None if bench => vec![100, 1_000, 10_000],
+            None => sizes,
+        };
+        adaptive(&sizes, tree, bench);
+        return;
+    }
     let shape = if tree { "tree" } else { "chain" };
     let mut rows = Vec::new();
     let mut per_step = Vec::new(); // (cells, banded time/step, dense time/step)
