@@ -31,14 +31,14 @@
 //!   order ([`crate::linalg::SparseLu`]) is used if its update count stays
 //!   below the dense LU's `n³/12` and [`SPARSE_MAX_UPDATES`] (a tree of
 //!   cells has no fill: linear in `n`). Otherwise the dense LU
-//!   ([`crate::linalg::DenseLu`], the same arithmetic as nalgebra's, in
-//!   place) is used, up to [`RODAS_MAX_STATES`] states.
+//!   ([`crate::linalg::DenseLu`], nalgebra's factorisation, in place, with
+//!   the pivots' reciprocals kept for the solves) is used, up to [`RODAS_MAX_STATES`] states.
 //!   [`Stats::linear_solver`] says which.
 //! * [`Method::Bdf`]: variable-order (1–5), variable-step BDF in the NDF
 //!   form of Shampine and Reichelt (module `bdf`): a multistep method,
 //!   on most steps one or two rhs and no Jacobian; the iteration matrix
-//!   (the same linear solvers as RODAS's) is factorised only when the step
-//!   size or the order changes, the Jacobian re-evaluated only when
+//!   (the same linear solvers as RODAS's) is factorised again only when
+//!   `h/α_q` moves by more than 30 %, the Jacobian re-evaluated only when
 //!   Newton's iteration stalls or after 50 steps. Dense output by the
 //!   interpolating polynomial.
 //!
@@ -130,7 +130,8 @@ pub enum Method {
     /// Variable-order (1–5) BDF in the NDF form of Shampine and Reichelt
     /// (MATLAB's `ode15s`, SciPy's `BDF`), for stiff problems: one or two
     /// rhs and no Jacobian per step on most steps, the iteration matrix
-    /// factorised only when the step or order changes.
+    /// factorised again only when the step or order changes it by more
+    /// than 30 %.
     Bdf,
 }
 
