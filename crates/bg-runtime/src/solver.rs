@@ -2362,13 +2362,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                     SimErrorKind::RhsFatal(m.clone()),
                     format!("fatal model error in step from t = {t:e} with h = {h:e}: {m}")
                 ),
-                Err(RhsError::Recoverable(m)) => {
-                    last_reason = Some(Reject::Recoverable(m));
-                    wk.stats.rejected += 1;
-                    last_rejected = true;
-                    h *= 0.5;
-                    continue;
-                }
+                Err(RhsError::Recoverable(m)) => Err(Reject::Recoverable(m)),
                 Ok(Attempt::NonFinite(idx)) => {
                     // name the states whose derivative went bad, if known
                     let idx = if wk.bad_f.is_empty() {
@@ -2376,27 +2370,22 @@ fn drive<M: Model + ?Sized, S: Sink>(
                     } else {
                         std::mem::take(&mut wk.bad_f)
                     };
-                    last_reason = Some(Reject::NonFinite(idx));
+                    Err(Reject::NonFinite(idx))
+                }
+                Ok(Attempt::Singular) => Err(Reject::Singular),
+                Ok(Attempt::NotConverged) => Err(Reject::NotConverged),
+                Ok(Attempt::Done(e)) => Ok(e),
+            };
+            // an attempt that failed before its error test: half the step
+            let err = match err {
+                Ok(e) => e,
+                Err(reason) => {
+                    last_reason = Some(reason);
                     wk.stats.rejected += 1;
                     last_rejected = true;
                     h *= 0.5;
                     continue;
                 }
-                Ok(Attempt::Singular) => {
-                    last_reason = Some(Reject::Singular);
-                    wk.stats.rejected += 1;
-                    last_rejected = true;
-                    h *= 0.5;
-                    continue;
-                }
-                Ok(Attempt::NotConverged) => {
-                    last_reason = Some(Reject::NotConverged);
-                    wk.stats.rejected += 1;
-                    last_rejected = true;
-                    h *= 0.5;
-                    continue;
-                }
-                Ok(Attempt::Done(e)) => e,
             };
             let accept = fixed_h.is_some() || err <= 1.0;
             if !accept {

@@ -46,43 +46,34 @@ const JAC_MAX_AGE: usize = 50;
 /// NDF coefficients κ_q (Shampine–Reichelt; κ_5 = 0: BDF5).
 const KAPPA: [f64; MAX_ORDER + 1] = [0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0];
 
-/// γ_q = Σ_{j ≤ q} 1/j.
-const fn gamma() -> [f64; MAX_ORDER + 1] {
-    let mut g = [0.0; MAX_ORDER + 1];
-    let mut q = 1;
-    while q <= MAX_ORDER {
-        g[q] = g[q - 1] + 1.0 / q as f64;
-        q += 1;
-    }
-    g
-}
-const GAMMA: [f64; MAX_ORDER + 1] = gamma();
-
-/// α_q = (1 − κ_q) γ_q.
-const fn alpha() -> [f64; MAX_ORDER + 1] {
-    let mut a = [0.0; MAX_ORDER + 1];
+/// The method's coefficients by order: γ_q = Σ_{j ≤ q} 1/j,
+/// α_q = (1 − κ_q) γ_q, and the error constants κ_q γ_q + 1/(q + 1)
+/// (at q = 6, for order 5's estimate of order 6, 1/7).
+const fn coefficients() -> (
+    [f64; MAX_ORDER + 1],
+    [f64; MAX_ORDER + 1],
+    [f64; MAX_ORDER + 2],
+) {
+    let (mut g, mut a, mut e) = (
+        [0.0; MAX_ORDER + 1],
+        [0.0; MAX_ORDER + 1],
+        [0.0; MAX_ORDER + 2],
+    );
     let mut q = 0;
     while q <= MAX_ORDER {
-        a[q] = (1.0 - KAPPA[q]) * GAMMA[q];
-        q += 1;
-    }
-    a
-}
-const ALPHA: [f64; MAX_ORDER + 1] = alpha();
-
-/// Error constants κ_q γ_q + 1/(q + 1), and at q = 6 (for order 5's
-/// estimate of order 6) 1/7.
-const fn error_const() -> [f64; MAX_ORDER + 2] {
-    let mut e = [0.0; MAX_ORDER + 2];
-    let mut q = 0;
-    while q <= MAX_ORDER {
-        e[q] = KAPPA[q] * GAMMA[q] + 1.0 / (q as f64 + 1.0);
+        if q > 0 {
+            g[q] = g[q - 1] + 1.0 / q as f64;
+        }
+        a[q] = (1.0 - KAPPA[q]) * g[q];
+        e[q] = KAPPA[q] * g[q] + 1.0 / (q as f64 + 1.0);
         q += 1;
     }
     e[MAX_ORDER + 1] = 1.0 / (MAX_ORDER as f64 + 2.0);
-    e
+    (g, a, e)
 }
-const ERROR_CONST: [f64; MAX_ORDER + 2] = error_const();
+const GAMMA: [f64; MAX_ORDER + 1] = coefficients().0;
+const ALPHA: [f64; MAX_ORDER + 1] = coefficients().1;
+const ERROR_CONST: [f64; MAX_ORDER + 2] = coefficients().2;
 
 /// `$body` with the constant `$Q` equal to the order `$q` (1 to
 /// [`MAX_ORDER`]): the loops over the differences unroll.
