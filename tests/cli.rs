@@ -477,16 +477,18 @@ fn sweep_is_interrupted_by_sigint() {
             "models/scenarios/p1.bg",
             "-q",
             "--t-end",
-            "50",
+            "500",
             "--set",
-            "joint.k=1e5..2e5:400",
+            "joint.k=1e5..2e5:4000",
             "-o",
         ])
         .arg(&out)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // 400 runs of P1 over 50 s take minutes; interrupt once the handler is in
+    // 4,000 runs of P1 over 500 s take about 150 s on two cores (400 runs
+    // over 50 s took 1.4 s once the solvers got faster, and a sweep that ends
+    // before the signal exits 0); interrupt once the handler is in
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let st = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
@@ -502,7 +504,7 @@ fn sweep_is_interrupted_by_sigint() {
     );
     let text = std::fs::read_to_string(&out).unwrap();
     let rows: Vec<&str> = text.lines().skip(1).collect();
-    assert_eq!(rows.len(), 400);
+    assert_eq!(rows.len(), 4000);
     assert!(rows
         .iter()
         .any(|r| r.contains("interrupted") || r.contains("cancel")));
