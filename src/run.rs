@@ -57,6 +57,20 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
+/// The method a solver name stands for (one of [`bg_lang::ir::SOLVER_NAMES`],
+/// which elaboration checks `sim { solver = … }` against); `rk4_h` is RK4's
+/// fixed step.
+fn method_of(name: &str, rk4_h: f64) -> Option<Method> {
+    Some(match name {
+        "rk4" => Method::Rk4 { h: rk4_h },
+        "dopri5" => Method::Dopri5,
+        "tsit5" => Method::Tsit5,
+        "rodas" | "rodas4" => Method::Rodas,
+        "bdf" => Method::Bdf,
+        _ => return None,
+    })
+}
+
 /// Solver options from the command line and the model's defaults.
 pub fn solver_options(args: &RunArgs, sys: &EquationSystem) -> Result<SolverOptions, String> {
     let sim = &sys.sim;
@@ -80,19 +94,10 @@ pub fn solver_options(args: &RunArgs, sys: &EquationSystem) -> Result<SolverOpti
         .or_else(|| sim.solver.clone())
         .unwrap_or_else(|| "rodas".into());
     let max_step = args.max_step.or(sim.max_step);
-    let method = match solver.as_str() {
-        "rk4" => Method::Rk4 {
-            h: max_step.unwrap_or(dt_out / 10.0),
-        },
-        "dopri5" => Method::Dopri5,
-        "tsit5" => Method::Tsit5,
-        "rodas" | "rodas4" => Method::Rodas,
-        "bdf" => Method::Bdf,
-        other => {
-            return Err(format!(
-                "unknown solver `{other}`: choose rk4, dopri5, tsit5, rodas or bdf"
-            ))
-        }
+    let Some(method) = method_of(&solver, max_step.unwrap_or(dt_out / 10.0)) else {
+        return Err(format!(
+            "unknown solver `{solver}`: choose rk4, dopri5, tsit5, rodas or bdf"
+        ));
     };
     let rtol = args.rtol.or(sim.rtol).unwrap_or(1e-6);
     let atol = args.atol.or(sim.atol).unwrap_or(1e-9);
@@ -561,4 +566,22 @@ fn stiffness_note(method: &str, s: &bg_runtime::Stats) -> Option<String> {
         (100 * s.stiff_steps) / s.stiff_tests,
         bg_runtime::STIFF_H_RHO
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::method_of;
+    use bg_runtime::Method;
+
+    /// Every name a `sim` block may give is a method `bgc run` knows, and
+    /// they are the methods' own names (`rodas` short for `rodas4`).
+    #[test]
+    fn every_sim_solver_name_is_a_method() {
+        for name in bg_lang::ir::SOLVER_NAMES {
+            let m = method_of(name, 1e-3).unwrap_or_else(|| panic!("`{name}` has no method"));
+            let full = if name == "rodas" { "rodas4" } else { name };
+            assert_eq!(m.name(), full);
+        }
+        assert_eq!(method_of("rodas5", 1e-3), None::<Method>);
+    }
 }

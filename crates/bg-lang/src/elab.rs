@@ -3530,7 +3530,27 @@ impl<'a> Elab<'a> {
             seen.insert(k.name.as_str().to_owned(), k.span);
             if k.name == "solver" {
                 match &v.kind {
-                    ExprKind::Name(p) if p.parts.len() == 1 => self.m.sim.solver = Some(p.text()),
+                    ExprKind::Name(p) if p.parts.len() == 1 => {
+                        let name = p.text();
+                        if SOLVER_NAMES.contains(&name.as_str()) {
+                            self.m.sim.solver = Some(name);
+                        } else {
+                            let d = Diagnostic::error(
+                                "E0392",
+                                format!("unknown solver `{name}`"),
+                                v.span,
+                            )
+                            .with_label("unknown solver");
+                            let d = match did_you_mean(&name, SOLVER_NAMES) {
+                                Some(x) => d.with_help(format!("did you mean `{x}`?")),
+                                None => d.with_help(
+                                    "the solvers are rodas (stiff, the default), bdf (stiff), \
+                                     tsit5, dopri5 and rk4 (explicit)",
+                                ),
+                            };
+                            self.err(d);
+                        }
+                    }
                     _ => {
                         let d =
                             Diagnostic::error("E0392", "`solver` must be a solver name", v.span)
