@@ -368,6 +368,8 @@ fn bench_model<G: Model>(
         bgc("bgc", "bdf", "gen", Method::Bdf, false);
         bgc("bgc-states", "tsit5", "gen", Method::Tsit5, true);
         bgc("bgc-states", "bdf", "gen", Method::Bdf, true);
+        bgc("bgc", "auto", "gen", Method::Auto, false);
+        bgc("bgc-states", "auto", "gen", Method::Auto, true);
         bgc("bgc-eval", "rodas4", "eval", Method::Rodas, false);
         #[cfg(feature = "bench-diffsol")]
         {

@@ -21,7 +21,7 @@ pub struct RunArgs {
     /// Output interval [s] (default: the model's `dt_out`, else t_end / 500).
     #[arg(long)]
     pub dt_out: Option<f64>,
-    /// Integrator: rk4, dopri5, tsit5, rodas or bdf (default: the model's, else rodas).
+    /// Integrator: rodas, bdf, auto (tsit5 switching to bdf where stiff), tsit5, dopri5 or rk4 (default: the model's, else rodas).
     #[arg(long)]
     pub solver: Option<String>,
     /// Relative tolerance (default: the model's, else 1e-6).
@@ -67,6 +67,7 @@ fn method_of(name: &str, rk4_h: f64) -> Option<Method> {
         "tsit5" => Method::Tsit5,
         "rodas" | "rodas4" => Method::Rodas,
         "bdf" => Method::Bdf,
+        "auto" => Method::Auto,
         _ => return None,
     })
 }
@@ -96,7 +97,7 @@ pub fn solver_options(args: &RunArgs, sys: &EquationSystem) -> Result<SolverOpti
     let max_step = args.max_step.or(sim.max_step);
     let Some(method) = method_of(&solver, max_step.unwrap_or(dt_out / 10.0)) else {
         return Err(format!(
-            "unknown solver `{solver}`: choose rk4, dopri5, tsit5, rodas or bdf"
+            "unknown solver `{solver}`: choose rodas, bdf, auto, tsit5, dopri5 or rk4"
         ));
     };
     let rtol = args.rtol.or(sim.rtol).unwrap_or(1e-6);
@@ -315,8 +316,13 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
                 format!(" (sparse LU, {fill} entries in L and U)")
             }
         };
+        let switches = if opts.method == bg_runtime::Method::Auto {
+            format!(", {} switches between tsit5 and bdf", s.switches)
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{}: {} steps ({} rejected), {} rhs and {} Jacobian evaluations, {} factorisations{lu}, {:.3} s",
+            "{}: {} steps ({} rejected), {} rhs and {} Jacobian evaluations, {} factorisations{lu}{switches}, {:.3} s",
             opts.method.name(),
             s.steps,
             s.rejected,
@@ -556,7 +562,8 @@ impl ProgressBar {
 /// A note when most of an explicit method's tested steps sat at its
 /// stability limit: the step size was set by stiffness, not by the tolerance.
 fn stiffness_note(method: &str, s: &bg_runtime::Stats) -> Option<String> {
-    if s.stiff_tests < 12 || 2 * s.stiff_steps <= s.stiff_tests {
+    // auto hands its stiff stretches to BDF itself
+    if method == "auto" || s.stiff_tests < 12 || 2 * s.stiff_steps <= s.stiff_tests {
         return None;
     }
     Some(format!(

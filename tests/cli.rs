@@ -93,6 +93,7 @@ fn every_solver_matches_the_closed_form() {
         ("dopri5", 1e-7),
         ("rk4", 1e-7),
         ("bdf", 1e-7),
+        ("auto", 1e-7),
     ] {
         let out = tmp(&format!("osc_{solver}.csv"));
         let st = bgc()

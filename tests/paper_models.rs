@@ -107,6 +107,18 @@ fn h1_and_p1_with_bdf() {
     );
 }
 
+/// `auto` (Tsit5, BDF where Tsit5's steps sit at its stability limit) at
+/// the scenarios' tolerances, against the same hand-written reference.
+#[test]
+fn h1_and_p1_with_auto() {
+    check_with(Case::H1, "models/scenarios/h1.bg", Method::Auto);
+    check_with(
+        Case::Pendulum(Scenario::P1),
+        "models/scenarios/p1.bg",
+        Method::Auto,
+    );
+}
+
 #[test]
 fn p1_ideal_spring() {
     check(Case::Pendulum(Scenario::P1), "models/scenarios/p1.bg");

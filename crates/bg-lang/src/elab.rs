@@ -3545,6 +3545,7 @@ impl<'a> Elab<'a> {
                                 Some(x) => d.with_help(format!("did you mean `{x}`?")),
                                 None => d.with_help(
                                     "the solvers are rodas (stiff, the default), bdf (stiff), \
+                                     auto (tsit5 switching to bdf where stiff), \
                                      tsit5, dopri5 and rk4 (explicit)",
                                 ),
                             };

@@ -333,7 +333,7 @@ pub struct Output {
 
 /// The solver names `solver = NAME` in a `sim` block accepts (`rodas4` is
 /// `rodas` by its full name); `bgc run --solver` takes the same.
-pub const SOLVER_NAMES: [&str; 6] = ["rodas", "rodas4", "bdf", "tsit5", "dopri5", "rk4"];
+pub const SOLVER_NAMES: [&str; 7] = ["rodas", "rodas4", "bdf", "auto", "tsit5", "dopri5", "rk4"];
 
 /// Simulation defaults written in the file; the CLI may override each.
 #[derive(Clone, Debug, PartialEq, Default)]

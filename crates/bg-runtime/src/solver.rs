@@ -133,6 +133,12 @@ pub enum Method {
     /// factorised again only when the step or order changes it by more
     /// than 30 %.
     Bdf,
+    /// Tsit5 while the problem is not stiff, BDF where it is (LSODA's idea):
+    /// Tsit5's stiffness test (Hairer's, on every fourth step) hands over to
+    /// BDF, started from the last steps' values at order up to 4; BDF hands
+    /// back when the step Tsit5 could take stably (from the Jacobian's
+    /// spectral radius) is larger than BDF's own.
+    Auto,
 }
 
 impl Method {
@@ -144,6 +150,7 @@ impl Method {
             Method::Tsit5 => "tsit5",
             Method::Rodas => "rodas4",
             Method::Bdf => "bdf",
+            Method::Auto => "auto",
         }
     }
 }
@@ -316,6 +323,59 @@ pub struct Stats {
     /// the step size is set by stability rather than by the tolerance.
     #[serde(default)]
     pub stiff_steps: usize,
+    /// [`Method::Auto`]: switches between Tsit5 and BDF.
+    #[serde(default)]
+    pub switches: usize,
+}
+
+/// [`Method::Auto`]: positive stiffness tests in a row (one every
+/// [`STIFF_TEST_EVERY`] steps) before Tsit5 hands over to BDF.
+const AUTO_STIFF_TESTS: usize = 3;
+/// [`Method::Auto`]: Tsit5's points kept for BDF's start (order one less).
+const AUTO_HIST: usize = 5;
+/// [`Method::Auto`]: `h·ρ` of a stable Tsit5 step (its real stability
+/// limit is about 3.5), from which BDF's estimate of Tsit5's step comes.
+const AUTO_H_RHO: f64 = 3.0;
+/// [`Method::Auto`]: BDF hands back when its step is below this share of
+/// Tsit5's stable step (a Tsit5 step costs about 1.4 BDF steps on the
+/// paper's models), on [`AUTO_BACK_STEPS`] steps in a row.
+const AUTO_BACK: f64 = 0.7;
+const AUTO_BACK_STEPS: usize = 5;
+/// [`Method::Auto`]: steps with one method before the next switch.
+const AUTO_MIN_STEPS: usize = 10;
+
+/// The spectral radius of the dense `n × n` row-major `jac`, estimated by
+/// eight power iterations: the geometric mean of the last four growth
+/// factors, which also settles for a complex pair. Good to some tens of
+/// percent, which is all the switch needs.
+fn spectral_radius(jac: &[f64], n: usize) -> f64 {
+    let mut v: Vec<f64> = (0..n).map(|i| 1.0 + i as f64 / n as f64).collect();
+    let mut w = vec![0.0; n];
+    let mut growth = 1.0;
+    let mut r_prev = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+    for it in 0..8 {
+        for (row, wi) in jac.chunks_exact(n).zip(w.iter_mut()) {
+            let mut acc = 0.0;
+            for (a, b) in row.iter().zip(&v) {
+                acc += a * b;
+            }
+            *wi = acc;
+        }
+        let r = w.iter().map(|a| a * a).sum::<f64>().sqrt();
+        if !(r > 0.0 && r.is_finite()) {
+            return if r == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        if it >= 4 {
+            growth *= r / r_prev;
+        }
+        // v has norm 1 from here on
+        let inv = 1.0 / r;
+        for (a, b) in v.iter_mut().zip(&w) {
+            *a = b * inv;
+        }
+        r_prev = 1.0;
+    }
+    growth.sqrt().sqrt()
 }
 
 /// `h·ρ` from which an explicit step counts as stability-bound: about the
@@ -1756,6 +1816,7 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         let s1 = 1.0 - s;
         let c = &self.cont;
         match method {
+            Method::Auto => unreachable!("auto runs as tsit5 or bdf"),
             Method::Dopri5 => {
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * c[4][i])));
@@ -2040,14 +2101,20 @@ fn drive<M: Model + ?Sized, S: Sink>(
             m,
         );
     }
-    let method = opts.method.clone();
-    let nk = match method {
+    let auto = opts.method == Method::Auto;
+    // `Auto` runs as Tsit5 or BDF, switching between them
+    let mut method = if auto {
+        Method::Tsit5
+    } else {
+        opts.method.clone()
+    };
+    let nk = match opts.method {
         Method::Rk4 { .. } => 4,
-        Method::Dopri5 | Method::Tsit5 => 6,
+        Method::Dopri5 | Method::Tsit5 | Method::Auto => 6,
         Method::Rodas => 6,
         Method::Bdf => 0,
     };
-    let implicit = matches!(method, Method::Rodas | Method::Bdf);
+    let implicit = matches!(opts.method, Method::Rodas | Method::Bdf | Method::Auto);
     let (lin, sp, linear_solver) = if implicit {
         match setup_linear(model, n) {
             Ok(x) => x,
@@ -2100,7 +2167,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
         test_stiff: false,
         stiff: false,
     };
-    let mut bdf = if method == Method::Bdf {
+    let mut bdf = if matches!(opts.method, Method::Bdf | Method::Auto) {
         bdf::Bdf::new(n)
     } else {
         bdf::Bdf::default()
@@ -2191,8 +2258,15 @@ fn drive<M: Model + ?Sized, S: Sink>(
         Method::Rodas => 4.0,
         // order 1 with its error estimate of order 2, as SciPy's BDF
         Method::Bdf => 2.0,
+        Method::Auto => unreachable!("auto runs as tsit5 or bdf"),
     };
     let mut attempts = 0usize;
+    // `Auto`: Tsit5's last points, newest first (BDF's start), the run of
+    // stiff tests, BDF's estimate of Tsit5's stable step (0: none yet), the
+    // run of BDF steps below it, and the steps since the last switch
+    let mut hist: Vec<(f64, Vec<f64>)> = Vec::with_capacity(if auto { AUTO_HIST } else { 0 });
+    let (mut stiff_run, mut back_run, mut since_switch) = (0usize, 0usize, 0usize);
+    let mut h_explicit = 0.0f64;
 
     for &seg_end in &breaks {
         // ---- restart ----
@@ -2242,6 +2316,13 @@ fn drive<M: Model + ?Sized, S: Sink>(
         };
         wk.jac_current = false;
         bdf.restart();
+        if auto {
+            // every segment starts explicit
+            method = Method::Tsit5;
+            hist.clear();
+            hist.push((t, y.clone()));
+            (stiff_run, back_run, since_switch) = (0, 0, 0);
+        }
         // DOPRI5's PI memory, ln(facold): the controller's powers are
         // taken as exp(a·ln err − β·ln facold), one ln and one exp a step
         // instead of two powf, which cost twice as much
@@ -2354,7 +2435,15 @@ fn drive<M: Model + ?Sized, S: Sink>(
                 Method::Dopri5 => wk.dopri_attempt(t, h, &y, &f0, &mut ynew, &mut fnew),
                 Method::Tsit5 => wk.tsit5_attempt(t, h, &y, &f0, &mut ynew, &mut fnew),
                 Method::Rodas => wk.rodas_attempt(t, h, &y, &f0, &mut ynew, &mut fnew, seg_end),
-                Method::Bdf => wk.bdf_attempt(&mut bdf, t, h, &y, &f0, &mut ynew, &mut fnew),
+                Method::Bdf => {
+                    let jacs = wk.stats.jac_evals;
+                    let r = wk.bdf_attempt(&mut bdf, t, h, &y, &f0, &mut ynew, &mut fnew);
+                    if auto && wk.stats.jac_evals > jacs && wk.jac.len() == n * n && n > 0 {
+                        h_explicit = AUTO_H_RHO / spectral_radius(&wk.jac, n);
+                    }
+                    r
+                }
+                Method::Auto => unreachable!("auto runs as tsit5 or bdf"),
             };
             let err = match res {
                 Err(RhsError::Fatal(m)) => bail!(
@@ -2422,6 +2511,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                     Method::Tsit5 => {} // straight from the stages
                     Method::Rodas => wk.rodas_dense_prepare(&y, &ynew),
                     Method::Bdf => {} // the differences are the polynomial
+                    Method::Auto => unreachable!("auto runs as tsit5 or bdf"),
                 }
             }
             match &grid {
@@ -2461,9 +2551,68 @@ fn drive<M: Model + ?Sized, S: Sink>(
                 wk.stats.stiff_tests += 1;
                 wk.stats.stiff_steps += usize::from(wk.stiff);
             }
+            let mut switch = None;
+            if auto && !last && fixed_h.is_none() {
+                since_switch += 1;
+                if method == Method::Tsit5 {
+                    if hist.len() == AUTO_HIST {
+                        let mut p = hist.pop().expect("full");
+                        p.0 = t;
+                        p.1.copy_from_slice(&y);
+                        hist.insert(0, p);
+                    } else {
+                        hist.insert(0, (t, y.clone()));
+                    }
+                    if wk.test_stiff {
+                        stiff_run = if wk.stiff { stiff_run + 1 } else { 0 };
+                    }
+                    if stiff_run >= AUTO_STIFF_TESTS && since_switch >= AUTO_MIN_STEPS {
+                        switch = Some(Method::Bdf);
+                    }
+                } else {
+                    back_run = if h < AUTO_BACK * h_explicit {
+                        back_run + 1
+                    } else {
+                        0
+                    };
+                    if back_run >= AUTO_BACK_STEPS && since_switch >= AUTO_MIN_STEPS {
+                        switch = Some(Method::Tsit5);
+                    }
+                }
+            }
             wk.test_stiff = wk.stats.steps.is_multiple_of(STIFF_TEST_EVERY);
             wk.jac_current = false;
             last_reason = None;
+            if let Some(m) = switch {
+                wk.stats.switches += 1;
+                (stiff_run, back_run, since_switch) = (0, 0, 0);
+                if m == Method::Bdf {
+                    // f0 is f(t, y) (Tsit5's last stage): BDF starts from
+                    // Tsit5's points at its last step size
+                    let pts: Vec<(f64, &[f64])> =
+                        hist.iter().map(|(tp, v)| (*tp, v.as_slice())).collect();
+                    bdf.start_from(&pts, h);
+                } else {
+                    // after BDF, f0 is Newton's last evaluation: f(t, y) anew
+                    if let Err(e) = wk.eval(t, &y, &mut f0) {
+                        let m = match e {
+                            RhsError::Fatal(m) | RhsError::Recoverable(m) => m,
+                        };
+                        bail!(
+                            h,
+                            SimErrorKind::RhsFatal(m.clone()),
+                            format!("model error at t = {t:e} (switching to tsit5): {m}")
+                        );
+                    }
+                    ln_facold = LN_FACOLD_MIN;
+                    hist.clear();
+                    hist.push((t, y.clone()));
+                }
+                method = m;
+                h = h.min(hmax);
+                last_rejected = false;
+                continue;
+            }
             // new step size
             if fixed_h.is_none() {
                 let mut hnew = match method {

@@ -332,3 +332,27 @@ fn tsit5_is_accurate_at_every_model_size() {
         assert!(e < 2e-9, "tsit5 with {n} states: error {e}");
     }
 }
+
+/// `Method::Auto` on a problem that is not stiff is Tsit5, step for step:
+/// the stiffness test never fires, so the same trajectory, bit for bit,
+/// and no switch; both against the closed form.
+#[test]
+fn auto_on_a_non_stiff_problem_is_tsit5() {
+    let times: Vec<f64> = (0..=400).map(|k| k as f64 * 0.0123).collect();
+    let run = |m: Method| {
+        let o = SolverOptions::new(m, 0.0, 5.0)
+            .tol(1e-9, 1e-9)
+            .output(OutputTimes::Times(times.clone()));
+        let r = simulate(&Linear { analytic_jac: true }, &o);
+        assert!(r.is_ok(), "{:?}", r.error);
+        r
+    };
+    let (a, t) = (run(Method::Auto), run(Method::Tsit5));
+    assert_eq!(a.stats.switches, 0, "{:?}", a.stats);
+    assert_eq!(a.stats.steps, t.stats.steps);
+    assert_eq!(a.traj.states, t.traj.states);
+    for (tt, y) in a.traj.times.iter().zip(&a.traj.states) {
+        let ex = Linear::exact(*tt);
+        assert!((y[0] - ex[0]).abs() < 1e-7 && (y[1] - ex[1]).abs() < 1e-7);
+    }
+}

@@ -7,11 +7,12 @@ use bg_runtime::{
 };
 use common::FnModel;
 
-const ALL: [Method; 4] = [
+const ALL: [Method; 5] = [
     Method::Rk4 { h: 0.01 },
     Method::Dopri5,
     Method::Rodas,
     Method::Bdf,
+    Method::Auto,
 ];
 
 fn decay_nan_after_half() -> FnModel {
@@ -176,6 +177,7 @@ fn discontinuity_hit_exactly() {
         Method::Dopri5,
         Method::Rodas,
         Method::Bdf,
+        Method::Auto,
     ] {
         let o = SolverOptions::new(m.clone(), 0.0, 4.0)
             .tol(1e-10, 1e-12)
@@ -209,6 +211,7 @@ fn simulate_with_hands_over_the_samples_of_simulate() {
             Method::Tsit5,
             Method::Rodas,
             Method::Bdf,
+            Method::Auto,
         ] {
             let o = SolverOptions::new(m.clone(), 0.0, t_end)
                 .tol(1e-7, 1e-9)
@@ -249,6 +252,7 @@ fn a_model_without_states_runs_with_every_method() {
         Method::Tsit5,
         Method::Rodas,
         Method::Bdf,
+        Method::Auto,
     ] {
         let o = SolverOptions::new(method.clone(), 0.0, 1.0).output(OutputTimes::Every(0.25));
         let r = simulate(&m, &o);

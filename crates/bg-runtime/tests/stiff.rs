@@ -154,3 +154,65 @@ fn hires_bdf() {
 fn hires_fd_jacobian() {
     hires(Method::Rodas, false);
 }
+
+/// `Method::Auto` on the stiff problems: Tsit5's stiffness test hands them
+/// to BDF, which meets the published references as BDF alone does, and the
+/// run costs a fraction of what Tsit5 alone would (whose steps stay at its
+/// stability limit: h ≤ 3.5/ρ, ρ = 1e3…1e4 for these problems over spans of
+/// 300–2000, hundreds of thousands of steps).
+#[test]
+fn auto_switches_to_bdf_on_the_stiff_problems() {
+    let o = opts(Method::Auto, 2000.0, 1e-9, vec![1e-9]);
+    let r = simulate(
+        &VanDerPol {
+            mu: 1000.0,
+            analytic_jac: true,
+        },
+        &o,
+    );
+    assert!(r.is_ok(), "{:?}", r.error);
+    eprintln!("vdpol (Auto): {:?}", r.stats);
+    check_mixed(
+        "vdpol auto",
+        r.traj.last_state().unwrap(),
+        &VDPOL_REF,
+        1e-6,
+        &[1.0, 1e-3],
+    );
+    assert!(
+        r.stats.switches >= 1 && r.stats.rhs_evals < 50_000,
+        "{:?}",
+        r.stats
+    );
+
+    let o = opts(Method::Auto, 321.8122, 1e-9, vec![1e-13]);
+    let r = simulate(
+        &Hires {
+            analytic_jac: false,
+        },
+        &o,
+    );
+    assert!(r.is_ok(), "{:?}", r.error);
+    eprintln!("hires (Auto): {:?}", r.stats);
+    check_mixed(
+        "hires auto",
+        r.traj.last_state().unwrap(),
+        &HIRES_REF,
+        1e-6,
+        &[0.0; 8],
+    );
+    assert!(
+        r.stats.switches >= 1 && r.stats.rhs_evals < 50_000,
+        "{:?}",
+        r.stats
+    );
+}
+
+/// Robertson with `Auto` meets the reference too, but dearly: Tsit5's
+/// stiffness test turns positive three times in a row only after about
+/// 43,000 steps of the initial transient (about 250,000 rhs, against BDF's
+/// 3,114 alone). The guide says so: on a model stiff throughout pick `bdf`.
+#[test]
+fn robertson_to_1e11_auto() {
+    robertson(Method::Auto);
+}

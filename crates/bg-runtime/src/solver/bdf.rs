@@ -187,6 +187,55 @@ impl Bdf {
         self.jac_fresh = false;
     }
 
+    /// Start from past solution points instead of afresh (`Method::Auto`
+    /// switching from Tsit5): `pts[0]` is the newest `(t, y)`, the others
+    /// earlier. The differences of order `q = pts.len() − 1` at spacing `h`
+    /// come from the polynomial through the points, evaluated at
+    /// `t_0 − j·h` (Lagrange form; `q ≤ 4`, once per switch).
+    pub(super) fn start_from(&mut self, pts: &[(f64, &[f64])], h: f64) {
+        let n = self.n;
+        let q = (pts.len() - 1).clamp(1, MAX_ORDER);
+        let pts = &pts[..=q];
+        let mut v = vec![0.0; (q + 1) * n];
+        for j in 0..=q {
+            let s = pts[0].0 - j as f64 * h;
+            let vj = &mut v[j * n..(j + 1) * n];
+            for (i, &(ti, yi)) in pts.iter().enumerate() {
+                let mut l = 1.0;
+                for (m, &(tm, _)) in pts.iter().enumerate() {
+                    if m != i {
+                        l *= (s - tm) / (ti - tm);
+                    }
+                }
+                for (a, &b) in vj.iter_mut().zip(&yi[..n]) {
+                    *a += l * b;
+                }
+            }
+        }
+        // D_k = ∇^k v_0 = Σ_m (−1)^m C(k, m) v_m
+        self.d.fill(0.0);
+        for k in 0..=q {
+            let mut c = 1.0;
+            for m in 0..=k {
+                let (row, vm) = (&mut self.d[k * n..(k + 1) * n], &v[m * n..(m + 1) * n]);
+                for (a, &b) in row.iter_mut().zip(vm) {
+                    *a += c * b;
+                }
+                c *= -((k - m) as f64) / (m + 1) as f64;
+            }
+        }
+        self.order = q;
+        self.h = h;
+        self.n_equal = 0;
+        self.fresh = false;
+        self.have_jac = false;
+        self.jac_fresh = false;
+        self.lu_c = f64::NAN;
+        self.rate = 1.0;
+        self.scale_ok = false;
+        self.f_exact = true;
+    }
+
     /// Safety factor of the step-size choice, smaller when Newton needed
     /// many iterations.
     fn safety(&self) -> f64 {
@@ -635,6 +684,27 @@ mod tests {
         b.order = q;
         b.d[..d.len()].copy_from_slice(d);
         b
+    }
+
+    #[test]
+    fn a_start_from_points_has_the_differences_of_their_polynomial() {
+        // q + 1 points of a polynomial of degree q, unevenly spaced (as
+        // Tsit5's steps are): the differences at spacing h are those of the
+        // polynomial itself, to round-off
+        let p = |t: f64| 0.4 + 1.1 * t - 0.9 * t * t + 0.25 * t.powi(3) - 0.08 * t.powi(4);
+        let ts = [1.0, 0.93, 0.85, 0.8, 0.71];
+        let ys: Vec<[f64; 1]> = ts.iter().map(|&t| [p(t)]).collect();
+        let pts: Vec<(f64, &[f64])> = ts.iter().zip(&ys).map(|(&t, y)| (t, &y[..])).collect();
+        let h = 0.06;
+        let mut b = Bdf::new(1);
+        b.start_from(&pts, h);
+        assert_eq!(b.order, 4);
+        assert!(!b.fresh && !b.have_jac && b.h == h);
+        let want = differences(p, 1.0, h, 4);
+        for (j, w) in want.iter().enumerate() {
+            assert!((b.d[j] - w).abs() < 1e-13, "D_{j}: {} vs {w}", b.d[j]);
+        }
+        assert!(b.d[5..].iter().all(|&x| x == 0.0));
     }
 
     #[test]
