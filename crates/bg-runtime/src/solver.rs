@@ -341,8 +341,10 @@ const AUTO_H_RHO: f64 = 3.0;
 /// paper's models), on [`AUTO_BACK_STEPS`] steps in a row.
 const AUTO_BACK: f64 = 0.7;
 const AUTO_BACK_STEPS: usize = 5;
-/// [`Method::Auto`]: steps with one method before the next switch.
-const AUTO_MIN_STEPS: usize = 10;
+/// [`Method::Auto`]: steps with one method before the next switch (on H1,
+/// which switches most, 10 took 5 % more instructions at equal error, 30
+/// and 40 more still).
+const AUTO_MIN_STEPS: usize = 20;
 
 /// The spectral radius of the dense `n × n` row-major `jac`, estimated by
 /// eight power iterations: the geometric mean of the last four growth
