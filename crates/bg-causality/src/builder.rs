@@ -59,23 +59,18 @@ impl Builder {
 
     /// Add a node; returns its id. With an instance set, the full name is `instance.name`.
     pub fn node(&mut self, name: &str, kind: NodeKind, law: Law) -> NodeId {
-        let full = if self.instance.is_empty() {
-            name.to_string()
-        } else {
-            format!("{}.{name}", self.instance)
-        };
         let id = NodeId::from(self.model.nodes.len());
+        let name_ref = self.model.push_node_name(&self.instance, name);
         self.model.nodes.push(Node {
-            name: full.clone(),
+            name: name_ref,
             kind,
+            domain: None,
             law,
             init: None,
-            domain: None,
             doc: None,
-            instance: self.instance.clone(),
             span: Self::node_span(id.idx()),
         });
-        self.names.insert(full, id);
+        self.names.insert(self.model.name(name_ref).to_string(), id);
         id
     }
 

@@ -59,7 +59,7 @@ fn local_name<'a>(name: &'a str, instance: &str) -> &'a str {
 
 fn node_line(model: &FlatModel, i: usize, indent: &str, out: &mut String) {
     let node = &model.nodes[i];
-    let local = local_name(&node.name, &node.instance);
+    let local = local_name(model.name(node.name), model.instance(node.name));
     let label = match node.kind {
         NodeKind::Zero | NodeKind::One => format!(
             "<<B>{}</B><BR/><FONT POINT-SIZE=\"8\">{}</FONT>>",
@@ -71,7 +71,7 @@ fn node_line(model: &FlatModel, i: usize, indent: &str, out: &mut String) {
     let _ = writeln!(
         out,
         "{indent}n{i} [label={label}, tooltip={}];",
-        quote(&node.name)
+        quote(model.name(node.name))
     );
 }
 
@@ -86,7 +86,7 @@ pub fn to_dot(model: &FlatModel, causal: Option<&CausalModel>) -> String {
     // Instance tree: every prefix of every instance path is a cluster.
     let mut members: BTreeMap<String, Vec<usize>> = BTreeMap::new();
     for (i, node) in model.nodes.iter().enumerate() {
-        let inst = node.instance.as_str();
+        let inst = model.instance(node.name);
         members.entry(inst.to_string()).or_default().push(i);
         let mut p = inst;
         while let Some((parent, _)) = p.rsplit_once('.') {

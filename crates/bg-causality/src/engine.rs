@@ -231,7 +231,7 @@ impl<'a> Engine<'a> {
     }
 
     fn name(&self, n: NodeId) -> &str {
-        &self.m.node(n).name
+        self.m.node_name(n)
     }
 
     /// Turn a conflict into a diagnostic, while the engine still holds the

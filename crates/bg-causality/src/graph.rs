@@ -129,7 +129,7 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
             continue;
         }
         if b.from == b.to {
-            let name = &model.nodes[b.from.idx()].name;
+            let name = model.node_name(b.from);
             errors.push(
                 Diagnostic::error("E0604", format!("bond from `{name}` to itself"), b.span)
                     .with_label("both ends are the same node")
@@ -150,7 +150,11 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
             errors.push(
                 Diagnostic::error(
                     "E0602",
-                    format!("{} `{}` has no bond", kind_desc(kind), node.name),
+                    format!(
+                        "{} `{}` has no bond",
+                        kind_desc(kind),
+                        model.name(node.name)
+                    ),
                     node.span,
                 )
                 .with_label("dangling: not connected to anything")
@@ -166,7 +170,7 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
                     format!(
                         "{} `{}` has {deg} bonds, but {what} element needs exactly {k}",
                         kind_desc(kind),
-                        node.name
+                        model.name(node.name)
                     ),
                     node.span,
                 )
@@ -190,7 +194,11 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
                 warnings.push(
                     Diagnostic::warning(
                         "W0601",
-                        format!("{} `{}` has a single bond", kind_desc(kind), node.name),
+                        format!(
+                            "{} `{}` has a single bond",
+                            kind_desc(kind),
+                            model.name(node.name)
+                        ),
                         node.span,
                     )
                     .with_label("only one bond")
@@ -212,7 +220,11 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
                 };
                 let mut d = Diagnostic::error(
                     "E0603",
-                    format!("both bonds {dir} {} `{}`", kind_desc(kind), node.name),
+                    format!(
+                        "both bonds {dir} {} `{}`",
+                        kind_desc(kind),
+                        model.name(node.name)
+                    ),
                     node.span,
                 )
                 .with_label("power must pass through a two-port");
@@ -221,7 +233,7 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
                 }
                 errors.push(d.with_help(format!(
                     "reverse one bond so that power enters `{}` on one side and leaves on the other",
-                    node.name
+                    model.name(node.name)
                 )));
             }
         }
@@ -285,7 +297,7 @@ fn component_warnings(model: &FlatModel, adj: &Adjacency, warnings: &mut Vec<Dia
             let names: Vec<String> = members
                 .iter()
                 .take(6)
-                .map(|&m| format!("`{}`", model.nodes[m].name))
+                .map(|&m| format!("`{}`", model.name(model.nodes[m].name)))
                 .collect();
             let more = if members.len() > 6 { ", ..." } else { "" };
             warnings.push(

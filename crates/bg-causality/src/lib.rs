@@ -190,7 +190,7 @@ fn optimal_strokes(
                     .map_or_else(Default::default, |b: BondId| model.bond(b).span)
             };
             let what = if v < model.nodes.len() {
-                format!("`{}`", model.nodes[v].name)
+                format!("`{}`", model.name(model.nodes[v].name))
             } else {
                 "this bond".to_string()
             };

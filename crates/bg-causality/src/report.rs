@@ -9,15 +9,15 @@ use serde_json::{json, Value};
 use crate::types::{CausalModel, LawDirection, Rule, StorageCausality};
 
 fn name(m: &FlatModel, n: NodeId) -> &str {
-    m.nodes.get(n.idx()).map_or("?", |x| x.name.as_str())
+    m.nodes.get(n.idx()).map_or("?", |x| m.name(x.name))
 }
 
 fn desc(m: &FlatModel, n: NodeId) -> String {
     match m.nodes.get(n.idx()) {
         Some(x) => match x.kind {
-            NodeKind::Zero => format!("0-junction `{}`", x.name),
-            NodeKind::One => format!("1-junction `{}`", x.name),
-            k => format!("{} `{}`", k.keyword(), x.name),
+            NodeKind::Zero => format!("0-junction `{}`", m.name(x.name)),
+            NodeKind::One => format!("1-junction `{}`", m.name(x.name)),
+            k => format!("{} `{}`", k.keyword(), m.name(x.name)),
         },
         None => "?".into(),
     }

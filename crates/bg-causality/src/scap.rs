@@ -159,7 +159,7 @@ pub(crate) fn run(
             pref,
             (Rule::PreferredIntegral, Rule::ForcedDerivative),
             n,
-            &|| format!("`{}`", node.name),
+            &|| format!("`{}`", m.name(node.name)),
         )?;
     }
     // (c) R elements, preferring the written law direction.
@@ -179,7 +179,7 @@ pub(crate) fn run(
             pref,
             (Rule::Resistor, Rule::Resistor),
             n,
-            &|| format!("`{}`", node.name),
+            &|| format!("`{}`", m.name(node.name)),
         )?;
     }
     // (d) whatever is left: arbitrary choices inside zero-order loops.

@@ -147,13 +147,11 @@ fn cylinder(b: &mut Builder, with_sources: bool) {
         s.to_string()
     };
     let _ = p;
-    let inst = if b.model().nodes[b.model().nodes.len() - 1]
-        .instance
-        .is_empty()
-    {
+    let last = bg_lang::ir::NodeId::from(b.model().nodes.len() - 1);
+    let inst = if b.model().node_instance(last).is_empty() {
         String::new()
     } else {
-        format!("{}.", b.model().nodes[b.model().nodes.len() - 1].instance)
+        format!("{}.", b.model().node_instance(last))
     };
     let q = |s: &str| format!("{inst}{s}");
     b.bond(&q("n1"), &q("c1"));
@@ -440,7 +438,7 @@ fn forced_stroke_puts_storage_in_derivative() {
     let j = m
         .bonds
         .iter()
-        .position(|b| m.nodes[b.to.idx()].name == "spring")
+        .position(|b| m.node_name(b.to) == "spring")
         .unwrap();
     m.bonds[j].forced = Some(Stroke::AtTo);
     let c = assign(&m).unwrap();

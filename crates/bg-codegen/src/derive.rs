@@ -153,7 +153,7 @@ struct Deriver<'a> {
 /// (one per bond variable: it showed in profiles of large models).
 fn write_bond_var_name(s: &mut String, m: &FlatModel, what: &str, b: BondId) {
     let bond = m.bond(b);
-    let (from, to) = (&m.node(bond.from).name, &m.node(bond.to).name);
+    let (from, to) = (m.node_name(bond.from), m.node_name(bond.to));
     s.push_str(what);
     s.push('[');
     s.push_str(from);
@@ -164,7 +164,7 @@ fn write_bond_var_name(s: &mut String, m: &FlatModel, what: &str, b: BondId) {
 
 fn bond_name(m: &FlatModel, b: BondId) -> String {
     let bond = m.bond(b);
-    format!("{} -> {}", m.node(bond.from).name, m.node(bond.to).name)
+    format!("{} -> {}", m.node_name(bond.from), m.node_name(bond.to))
 }
 
 /// Bonds per node in one flat array (compressed rows), in bond order: one
@@ -301,7 +301,7 @@ impl<'a> Deriver<'a> {
                 };
                 let zero = self.a.num(0.0);
                 let st = self.add_state(
-                    [node.name.as_str(), ".", letter].concat(),
+                    [self.m.name(node.name), ".", letter].concat(),
                     kind,
                     zero,
                     node.span,
@@ -332,7 +332,8 @@ impl<'a> Deriver<'a> {
             let node = self.m.node(n);
             let init = match &node.init {
                 None => self.a.num(0.0),
-                Some((var, e)) => {
+                Some(b) => {
+                    let (var, e) = &**b;
                     let v = self.lower_param_expr(e, node.span);
                     match (node.kind, var) {
                         (NodeKind::C, PortVar::Q) | (NodeKind::I, PortVar::P) => v,
@@ -352,7 +353,7 @@ impl<'a> Deriver<'a> {
                                     format!(
                                         "cannot compute the initial {} of `{}` from its {}: its law gives {} from the state",
                                         if node.kind == NodeKind::C { "displacement" } else { "momentum" },
-                                        node.name,
+                                        self.m.name(node.name),
                                         var.letter(),
                                         var.letter()
                                     ),
@@ -362,7 +363,11 @@ impl<'a> Deriver<'a> {
                         }
                         _ => self.err(
                             "E0502",
-                            format!("`init {}` does not apply to `{}`", var.letter(), node.name),
+                            format!(
+                                "`init {}` does not apply to `{}`",
+                                var.letter(),
+                                self.m.name(node.name)
+                            ),
                             node.span,
                         ),
                     }
@@ -454,7 +459,7 @@ impl<'a> Deriver<'a> {
                         if let Some((_, x)) = vars.iter().find(|(pv, _)| pv == v) {
                             return *x;
                         }
-                        let name = self.m.node(*n).name.clone();
+                        let name = self.m.node_name(*n).to_string();
                         return self.err(
                             "E0504",
                             format!(
@@ -619,7 +624,7 @@ impl<'a> Deriver<'a> {
                             format!(
                                 "`{}({})` is ambiguous: a {}-junction has no single {}",
                                 v.letter(),
-                                node.name,
+                                self.m.name(node.name),
                                 kind.keyword(),
                                 if v == PortVar::E { "effort" } else { "flow" }
                             ),
@@ -632,7 +637,7 @@ impl<'a> Deriver<'a> {
                         format!(
                             "`{}({})`: a two-port has two efforts and two flows",
                             v.letter(),
-                            node.name
+                            self.m.name(node.name)
                         ),
                         span,
                     )
@@ -675,7 +680,7 @@ impl<'a> Deriver<'a> {
                 }
                 let zero = self.a.num(0.0);
                 let st = self.add_state(
-                    format!("{}({})", v.letter(), node.name),
+                    format!("{}({})", v.letter(), self.m.name(node.name)),
                     StateKind::SensorIntegral(n, v),
                     zero,
                     span,
@@ -780,7 +785,7 @@ impl<'a> Deriver<'a> {
             Law::Explicit { expr, .. } => self.lower(expr, None, node.span),
             Law::None => self.err(
                 "E0508",
-                format!("`{}` has no modulus", node.name),
+                format!("`{}` has no modulus", self.m.name(node.name)),
                 node.span,
             ),
         }
@@ -810,7 +815,7 @@ impl<'a> Deriver<'a> {
         self.residuals.push(Residual {
             unknown: k,
             residual: r,
-            name: format!("{what} of `{}` (law inverted)", node.name),
+            name: format!("{what} of `{}` (law inverted)", self.m.name(node.name)),
             span: node.span,
         });
         y
@@ -829,7 +834,7 @@ impl<'a> Deriver<'a> {
                     None => {
                         return self.err(
                             "E0509",
-                            format!("`{}` gives effort but has no state", node.name),
+                            format!("`{}` gives effort but has no state", self.m.name(node.name)),
                             node.span,
                         )
                     }
@@ -855,7 +860,7 @@ impl<'a> Deriver<'a> {
                     }
                     _ => self.err(
                         "E0510",
-                        format!("unsupported law of `{}`", node.name),
+                        format!("unsupported law of `{}`", self.m.name(node.name)),
                         node.span,
                     ),
                 }
@@ -890,7 +895,10 @@ impl<'a> Deriver<'a> {
                         self.residuals.push(Residual {
                             unknown: k,
                             residual: r,
-                            name: format!("momentum of `{}` (derivative causality)", node.name),
+                            name: format!(
+                                "momentum of `{}` (derivative causality)",
+                                self.m.name(node.name)
+                            ),
                             span: node.span,
                         });
                         y
@@ -898,7 +906,7 @@ impl<'a> Deriver<'a> {
                     _ => {
                         return self.err(
                             "E0510",
-                            format!("unsupported law of `{}`", node.name),
+                            format!("unsupported law of `{}`", self.m.name(node.name)),
                             node.span,
                         )
                     }
@@ -937,7 +945,7 @@ impl<'a> Deriver<'a> {
                     _ => {
                         return self.err(
                             "E0510",
-                            format!("unsupported law of `{}`", node.name),
+                            format!("unsupported law of `{}`", self.m.name(node.name)),
                             node.span,
                         )
                     }
@@ -950,7 +958,10 @@ impl<'a> Deriver<'a> {
                 Some(sb) if sb != b => self.effort(sb),
                 _ => self.err(
                     "E0511",
-                    format!("0-junction `{}` has no bond bringing its effort", node.name),
+                    format!(
+                        "0-junction `{}` has no bond bringing its effort",
+                        self.m.name(node.name)
+                    ),
                     node.span,
                 ),
             },
@@ -992,7 +1003,10 @@ impl<'a> Deriver<'a> {
             }
             NodeKind::Sf | NodeKind::MSf => self.err(
                 "E0512",
-                format!("flow source `{}` cannot impose effort", node.name),
+                format!(
+                    "flow source `{}` cannot impose effort",
+                    self.m.name(node.name)
+                ),
                 node.span,
             ),
         }
@@ -1018,7 +1032,7 @@ impl<'a> Deriver<'a> {
                     None => {
                         return self.err(
                             "E0509",
-                            format!("`{}` gives flow but has no state", node.name),
+                            format!("`{}` gives flow but has no state", self.m.name(node.name)),
                             node.span,
                         )
                     }
@@ -1045,7 +1059,7 @@ impl<'a> Deriver<'a> {
                     _ => {
                         return self.err(
                             "E0510",
-                            format!("unsupported law of `{}`", node.name),
+                            format!("unsupported law of `{}`", self.m.name(node.name)),
                             node.span,
                         )
                     }
@@ -1080,7 +1094,10 @@ impl<'a> Deriver<'a> {
                         self.residuals.push(Residual {
                             unknown: k,
                             residual: r,
-                            name: format!("displacement of `{}` (derivative causality)", node.name),
+                            name: format!(
+                                "displacement of `{}` (derivative causality)",
+                                self.m.name(node.name)
+                            ),
                             span: node.span,
                         });
                         y
@@ -1088,7 +1105,7 @@ impl<'a> Deriver<'a> {
                     _ => {
                         return self.err(
                             "E0510",
-                            format!("unsupported law of `{}`", node.name),
+                            format!("unsupported law of `{}`", self.m.name(node.name)),
                             node.span,
                         )
                     }
@@ -1126,7 +1143,7 @@ impl<'a> Deriver<'a> {
                     _ => {
                         return self.err(
                             "E0510",
-                            format!("unsupported law of `{}`", node.name),
+                            format!("unsupported law of `{}`", self.m.name(node.name)),
                             node.span,
                         )
                     }
@@ -1157,7 +1174,10 @@ impl<'a> Deriver<'a> {
                 Some(sb) if sb != b => self.flow(sb),
                 _ => self.err(
                     "E0511",
-                    format!("1-junction `{}` has no bond bringing its flow", node.name),
+                    format!(
+                        "1-junction `{}` has no bond bringing its flow",
+                        self.m.name(node.name)
+                    ),
                     node.span,
                 ),
             },
@@ -1180,7 +1200,10 @@ impl<'a> Deriver<'a> {
             }
             NodeKind::Se | NodeKind::MSe => self.err(
                 "E0512",
-                format!("effort source `{}` cannot impose flow", node.name),
+                format!(
+                    "effort source `{}` cannot impose flow",
+                    self.m.name(node.name)
+                ),
                 node.span,
             ),
         }
@@ -1513,7 +1536,7 @@ impl Deriver<'_> {
                             "E0523",
                             format!(
                                 "`{}` is in derivative causality, but its input depends on an algebraic loop or another derivative element",
-                                node.name
+                                self.m.name(node.name)
                             ),
                             node.span,
                         )
@@ -1674,7 +1697,7 @@ impl Deriver<'_> {
                         element_names: self
                             .lambdas
                             .iter()
-                            .map(|l| self.m.node(l.node).name.clone())
+                            .map(|l| self.m.node_name(l.node).to_string())
                             .collect(),
                         coupled_states: u.iter().map(|&j| self.states[j].name.clone()).collect(),
                         matrix: amat,

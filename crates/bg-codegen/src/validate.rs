@@ -148,10 +148,11 @@ impl Validator<'_> {
     fn run(&mut self) {
         let m = self.m;
         for node in &m.nodes {
-            let what = What::Quoted(&node.name);
+            let nname = m.name(node.name);
+            let what = What::Quoted(nname);
             match (&node.law, node.kind) {
                 (Law::Param(e), NodeKind::C | NodeKind::I) => {
-                    self.storage(node.kind, &node.name, e, node.span)
+                    self.storage(node.kind, nname, e, node.span)
                 }
                 (Law::Param(e), NodeKind::TF | NodeKind::GY | NodeKind::MTF | NodeKind::MGY) => {
                     if let Some(v) = self.eval(e) {
@@ -161,7 +162,7 @@ impl Validator<'_> {
                                 format!(
                                     "the ratio of the {} `{}` is zero: {} = 0",
                                     node.kind,
-                                    node.name,
+                                    nname,
                                     self.show(e, 0)
                                 ),
                                 node.span,
@@ -182,8 +183,8 @@ impl Validator<'_> {
                 }
                 (Law::None, _) => {}
             }
-            if let Some((_, e)) = &node.init {
-                self.expr(e, What::Init(&node.name), node.span);
+            if let Some(b) = &node.init {
+                self.expr(&b.1, What::Init(nname), node.span);
             }
         }
         for s in &m.signals {
@@ -235,7 +236,7 @@ impl Validator<'_> {
                     "E0707",
                     format!(
                         "the law of `{}` cannot be evaluated in the causality required: the {given} is imposed on it, so it must give its {wanted} `{}`, but its law `{} = ...` does not depend on `{}`",
-                        node.name,
+                        self.m.name(node.name),
                         out.letter(),
                         var.letter(),
                         out.letter()
@@ -246,13 +247,13 @@ impl Validator<'_> {
                 .with_note(format!(
                     "the rest of the graph fixes `{}` of `{}`; its law would fix it too (over-determined)",
                     input.letter(),
-                    node.name
+                    self.m.name(node.name)
                 ))
                 .with_help(format!(
                     "write a law that relates `{}` and `{}` (e.g. a leakage term), or connect `{}` where it receives {wanted} instead of {given} (e.g. on a 0-junction)",
                     out.letter(),
                     input.letter(),
-                    node.name
+                    self.m.name(node.name)
                 )),
             );
         }

@@ -4,17 +4,25 @@ use bg_causality::{CausalModel, LawDirection, StorageCausality};
 use bg_codegen::expr::Sym;
 use bg_lang::ir::*;
 
-fn node(name: &str, kind: NodeKind, law: Law) -> Node {
-    Node {
-        name: name.into(),
-        kind,
-        law,
-        init: None,
-        domain: None,
-        doc: None,
-        instance: String::new(),
-        span: Span::default(),
+fn node(name: &str, kind: NodeKind, law: Law) -> (&str, NodeKind, Law) {
+    (name, kind, law)
+}
+
+/// The model with these top-level nodes (names in `node_names`).
+fn with_nodes(mut m: FlatModel, nodes: Vec<(&str, NodeKind, Law)>) -> FlatModel {
+    for (name, kind, law) in nodes {
+        let name = m.push_node_name("", name);
+        m.nodes.push(Node {
+            name,
+            kind,
+            domain: None,
+            law,
+            init: None,
+            doc: None,
+            span: Span::default(),
+        });
     }
+    m
 }
 
 fn bond(from: usize, to: usize) -> Bond {
@@ -70,15 +78,19 @@ fn causal(
 #[test]
 fn mass_spring_damper() {
     let p = |i: u32| Expr::Param(ParamId(i));
-    let model = FlatModel {
-        name: "msd".into(),
-        params: vec![
-            param("F", 3.0),
-            param("m", 2.0),
-            param("k", 50.0),
-            param("b", 0.7),
-        ],
-        nodes: vec![
+    let model = with_nodes(
+        FlatModel {
+            name: "msd".into(),
+            params: vec![
+                param("F", 3.0),
+                param("m", 2.0),
+                param("k", 50.0),
+                param("b", 0.7),
+            ],
+            bonds: vec![bond(0, 1), bond(1, 2), bond(1, 3), bond(1, 4)],
+            ..Default::default()
+        },
+        vec![
             node("force", NodeKind::Se, Law::Param(p(0))),
             node("v", NodeKind::One, Law::None),
             node("mass", NodeKind::I, Law::Param(p(1))),
@@ -89,9 +101,7 @@ fn mass_spring_damper() {
             ),
             node("damper", NodeKind::R, Law::Param(p(3))),
         ],
-        bonds: vec![bond(0, 1), bond(1, 2), bond(1, 3), bond(1, 4)],
-        ..Default::default()
-    };
+    );
     let c = causal(
         &model,
         vec![Stroke::AtTo, Stroke::AtTo, Stroke::AtFrom, Stroke::AtFrom],
@@ -145,10 +155,14 @@ fn mass_spring_damper() {
 #[test]
 fn rigid_coupling_merges_masses() {
     let p = |i: u32| Expr::Param(ParamId(i));
-    let model = FlatModel {
-        name: "two".into(),
-        params: vec![param("F", 6.0), param("m1", 2.0), param("m2", 1.0)],
-        nodes: vec![
+    let model = with_nodes(
+        FlatModel {
+            name: "two".into(),
+            params: vec![param("F", 6.0), param("m1", 2.0), param("m2", 1.0)],
+            bonds: vec![bond(0, 1), bond(1, 2), bond(1, 3), bond(3, 4), bond(4, 5)],
+            ..Default::default()
+        },
+        vec![
             node("force", NodeKind::Se, Law::Param(p(0))),
             node("v1", NodeKind::One, Law::None),
             node("m1", NodeKind::I, Law::Param(p(1))),
@@ -156,9 +170,7 @@ fn rigid_coupling_merges_masses() {
             node("v2", NodeKind::One, Law::None),
             node("m2", NodeKind::I, Law::Param(p(2))),
         ],
-        bonds: vec![bond(0, 1), bond(1, 2), bond(1, 3), bond(3, 4), bond(4, 5)],
-        ..Default::default()
-    };
+    );
     // force->v1 stroke at v1; v1->m1 at m1 (integral); v1->tf: v1 gives effort? No:
     // v1's flow comes from m1, so v1 imposes flow on tf: tf receives flow, gives effort:
     // stroke at v1 end (AtFrom). tf->v2: tf gives flow to v2: v2 gives effort to tf:
@@ -206,15 +218,24 @@ fn linear_loop_is_solved_symbolically() {
     // e_n: 0-junction n strong bond from j? Choose j gives effort to n:
     // e_n = E - R1 f_j, f_j = e_n/R2 + e_n/R3  => loop on f_j.
     let p = |i: u32| Expr::Param(ParamId(i));
-    let model = FlatModel {
-        name: "div".into(),
-        params: vec![
-            param("E", 10.0),
-            param("R1", 1.0),
-            param("R2", 4.0),
-            param("R3", 4.0),
-        ],
-        nodes: vec![
+    let model = with_nodes(
+        FlatModel {
+            name: "div".into(),
+            params: vec![
+                param("E", 10.0),
+                param("R1", 1.0),
+                param("R2", 4.0),
+                param("R3", 4.0),
+            ],
+            bonds: vec![bond(0, 1), bond(1, 2), bond(1, 3), bond(3, 4), bond(3, 5)],
+            outputs: vec![Output {
+                name: "e_n".into(),
+                expr: Expr::NodeVar(NodeId(3), PortVar::E),
+                span: Span::default(),
+            }],
+            ..Default::default()
+        },
+        vec![
             node("src", NodeKind::Se, Law::Param(p(0))),
             node("j", NodeKind::One, Law::None),
             node("R1", NodeKind::R, Law::Param(p(1))),
@@ -222,14 +243,7 @@ fn linear_loop_is_solved_symbolically() {
             node("R2", NodeKind::R, Law::Param(p(2))),
             node("R3", NodeKind::R, Law::Param(p(3))),
         ],
-        bonds: vec![bond(0, 1), bond(1, 2), bond(1, 3), bond(3, 4), bond(3, 5)],
-        outputs: vec![Output {
-            name: "e_n".into(),
-            expr: Expr::NodeVar(NodeId(3), PortVar::E),
-            span: Span::default(),
-        }],
-        ..Default::default()
-    };
+    );
     // src->j: j receives effort (AtTo). j->R1: R1 receives flow (stroke at j: AtFrom).
     // j->n: j gives effort?? j's strong bond must give flow to j: the only candidates are
     // R1 and n; choose n: n gives flow to j -> j gives effort to n: stroke at n (AtTo).

@@ -736,19 +736,15 @@ impl<'a> Elab<'a> {
         doc: Option<&str>,
     ) -> NodeId {
         let id = NodeId::from(self.m.nodes.len());
-        let path = self
-            .scopes
-            .get(scope)
-            .map(|s| s.path.clone())
-            .unwrap_or_default();
+        let path = self.scopes.get(scope).map_or("", |s| s.path.as_str());
+        let name_ref = self.m.push_node_name(path, &name.name);
         self.m.nodes.push(Node {
-            name: join(&path, &name.name),
+            name: name_ref,
             kind,
+            domain: None,
             law: Law::None,
             init: None,
-            domain: None,
-            doc: doc.map(str::to_owned),
-            instance: path,
+            doc: doc.map(Box::from),
             span: name.span,
         });
         self.ndom.push(None);
@@ -2942,7 +2938,7 @@ impl<'a> Elab<'a> {
         };
         if let Some(n) = self.m.nodes.get_mut(el.node.idx()) {
             n.law = law;
-            n.init = init;
+            n.init = init.map(Box::new);
         }
     }
 
@@ -3014,6 +3010,7 @@ impl<'a> Elab<'a> {
         let mut bonds: Vec<&Bond> = Vec::new();
         for (i, node) in self.m.nodes.iter().enumerate() {
             let id = NodeId::from(i);
+            let nname = self.m.name(node.name);
             bonds.clear();
             bonds.extend(
                 flat[start[i] as usize..start[i + 1] as usize]
@@ -3026,20 +3023,17 @@ impl<'a> Elab<'a> {
                 let outs: Vec<&&Bond> = bonds.iter().filter(|b| b.from == id).collect();
                 if (ins.len() != 1 || outs.len() != 1) && !self.excused.contains(&id) {
                     let msg = if bonds.len() == 2 && ins.len() == 2 {
-                        format!(
-                            "{} `{}` has both bonds pointing into it",
-                            node.kind, node.name
-                        )
+                        format!("{} `{}` has both bonds pointing into it", node.kind, nname)
                     } else if bonds.len() == 2 && outs.len() == 2 {
                         format!(
                             "{} `{}` has both bonds pointing out of it",
-                            node.kind, node.name
+                            node.kind, nname
                         )
                     } else {
                         format!(
                             "{} `{}` needs exactly two bonds, one in and one out; it has {}",
                             node.kind,
-                            node.name,
+                            nname,
                             bonds.len()
                         )
                     };
@@ -3078,10 +3072,7 @@ impl<'a> Elab<'a> {
                                                 format!(
                                                     "the ratio of {} `{}` looks inverted",
                                                     node.kind,
-                                                    node.name
-                                                        .rsplit('.')
-                                                        .next()
-                                                        .unwrap_or(&node.name)
+                                                    nname.rsplit('.').next().unwrap_or(nname)
                                                 ),
                                                 node.span,
                                             ),
@@ -3093,7 +3084,7 @@ impl<'a> Elab<'a> {
                                                 "E0405",
                                                 format!(
                                                     "unit mismatch in the ratio of {} `{}`",
-                                                    node.kind, node.name
+                                                    node.kind, nname
                                                 ),
                                                 node.span,
                                             ),
@@ -3131,12 +3122,12 @@ impl<'a> Elab<'a> {
                     && !(lib && self.port_nodes.contains(&id) && bonds.is_empty())
                 {
                     let msg = if bonds.is_empty() {
-                        format!("element `{}` is not connected", node.name)
+                        format!("element `{}` is not connected", nname)
                     } else {
                         format!(
                             "{} `{}` has {} bonds, a one-port element has exactly one",
                             node.kind,
-                            node.name,
+                            nname,
                             bonds.len()
                         )
                     };
@@ -3150,7 +3141,7 @@ impl<'a> Elab<'a> {
                     } else {
                         d = d.with_help(format!(
                             "bond it to a junction: `j -> {}`",
-                            node.name.rsplit('.').next().unwrap_or("")
+                            nname.rsplit('.').next().unwrap_or("")
                         ));
                     }
                     ds.push(d);
@@ -3162,7 +3153,7 @@ impl<'a> Elab<'a> {
                 ds.push(
                     Diagnostic::warning(
                         "W0002",
-                        format!("junction `{}` has no bonds", node.name),
+                        format!("junction `{}` has no bonds", nname),
                         node.span,
                     )
                     .with_label("unused junction"),

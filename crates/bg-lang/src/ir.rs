@@ -242,22 +242,35 @@ impl Dim {
     pub const DENOM: i32 = 12;
 }
 
+/// Where a node's name lies in [`FlatModel::node_names`]: the full dotted
+/// name is `node_names[start..end]`, its instance path the first `inst`
+/// bytes of it (the names of all nodes share one buffer: no allocation per
+/// node).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct NameRef {
+    pub start: u32,
+    pub end: u32,
+    /// Length of the instance path (0 at the top level).
+    pub inst: u32,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Node {
-    /// Full dotted name, e.g. `valve_T.PA`.
-    pub name: String,
+    /// Full dotted name, e.g. `valve_T.PA`, and the instance path of the
+    /// component it came from (`""` for the top level), e.g. `valve_T` or
+    /// `sim.valve_T`: read them with [`FlatModel::node_name`] and
+    /// [`FlatModel::node_instance`].
+    pub name: NameRef,
     pub kind: NodeKind,
+    pub domain: Option<Domain>,
     pub law: Law,
     /// Initial value of a storage element, given either for its energy
     /// variable (`init q = ..` / `init p = ..`) or its co-energy variable
     /// (`init e = ..` for a C, `init f = ..` for an I); `None` means q = 0 / p = 0.
-    pub init: Option<(PortVar, Expr)>,
-    pub domain: Option<Domain>,
+    /// Boxed: rare, and the node array is read by every pass.
+    pub init: Option<Box<(PortVar, Expr)>>,
     /// Doc comment (`///`) on the declaration.
-    pub doc: Option<String>,
-    /// Instance path of the component it came from (`""` for the top level),
-    /// e.g. `valve_T` or `sim.valve_T`.
-    pub instance: String,
+    pub doc: Option<Box<str>>,
     pub span: Span,
 }
 
@@ -579,6 +592,8 @@ pub struct FlatModel {
     pub name: String,
     pub params: Vec<Param>,
     pub nodes: Vec<Node>,
+    /// The names of all nodes, one after the other (see [`NameRef`]).
+    pub node_names: String,
     pub bonds: Vec<Bond>,
     pub signals: Vec<Signal>,
     pub tables: Vec<Table>,
@@ -600,10 +615,45 @@ impl FlatModel {
     pub fn signal(&self, id: SignalId) -> &Signal {
         &self.signals[id.idx()]
     }
+    /// Full dotted name of a node.
+    #[inline]
+    pub fn node_name(&self, id: NodeId) -> &str {
+        self.name(self.nodes[id.idx()].name)
+    }
+    /// Instance path of a node (`""` at the top level).
+    #[inline]
+    pub fn node_instance(&self, id: NodeId) -> &str {
+        self.instance(self.nodes[id.idx()].name)
+    }
+    /// The full name a [`NameRef`] points at.
+    #[inline]
+    pub fn name(&self, r: NameRef) -> &str {
+        &self.node_names[r.start as usize..r.end as usize]
+    }
+    /// The instance path of a [`NameRef`].
+    #[inline]
+    pub fn instance(&self, r: NameRef) -> &str {
+        &self.node_names[r.start as usize..(r.start + r.inst) as usize]
+    }
+    /// Store a node name, `instance.local` (or `local` when the instance is
+    /// empty), in [`FlatModel::node_names`].
+    pub fn push_node_name(&mut self, instance: &str, local: &str) -> NameRef {
+        let start = self.node_names.len() as u32;
+        if !instance.is_empty() {
+            self.node_names.push_str(instance);
+            self.node_names.push('.');
+        }
+        self.node_names.push_str(local);
+        NameRef {
+            start,
+            end: self.node_names.len() as u32,
+            inst: instance.len() as u32,
+        }
+    }
     pub fn find_node(&self, name: &str) -> Option<NodeId> {
         self.nodes
             .iter()
-            .position(|n| n.name == name)
+            .position(|n| self.name(n.name) == name)
             .map(NodeId::from)
     }
     pub fn find_param(&self, name: &str) -> Option<ParamId> {

@@ -86,7 +86,7 @@ fn h1_flattening() {
     assert_eq!(m.sim.t_end, Some(0.3));
     assert_eq!(m.sim.solver.as_deref(), Some("rodas"));
     let pa = m.find_node("rig.valve_T.PA").unwrap();
-    assert_eq!(m.node(pa).instance, "rig.valve_T");
+    assert_eq!(m.node_instance(pa), "rig.valve_T");
     assert_eq!(m.node(pa).domain, Some(ir::Domain::Hydraulic));
     assert_eq!(m.node(pa).doc.as_deref(), Some("throttle P -> A"));
     let a = m.find_param("rig.load.A").unwrap();
@@ -102,7 +102,10 @@ fn h1_flattening() {
     assert_eq!(m.param(ps).doc.as_deref(), Some("supply pressure"));
     // chambers start at p_s / 2 via init e
     let c1 = m.find_node("rig.act.c1").unwrap();
-    assert!(matches!(m.node(c1).init, Some((ir::PortVar::E, _))));
+    assert!(matches!(
+        m.node(c1).init.as_deref(),
+        Some((ir::PortVar::E, _))
+    ));
     let rod = m.find_node("rig.act.v").unwrap();
     assert_eq!(m.node(rod).domain, Some(ir::Domain::Translational));
     // every TF has one bond in and one out

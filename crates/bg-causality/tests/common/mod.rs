@@ -74,12 +74,12 @@ pub fn check(m: &FlatModel, c: &CausalModel) -> usize {
             let integral = recv(m, &c.strokes, b, n) == (k == NodeKind::I);
             match &c.storage[i] {
                 Some(StorageCausality::Integral) => {
-                    assert!(integral, "{} marked integral", node.name)
+                    assert!(integral, "{} marked integral", m.name(node.name))
                 }
                 Some(StorageCausality::Derivative { .. }) => {
-                    assert!(!integral, "{} marked derivative", node.name)
+                    assert!(!integral, "{} marked derivative", m.name(node.name))
                 }
-                None => panic!("no storage causality for {}", node.name),
+                None => panic!("no storage causality for {}", m.name(node.name)),
             }
         } else {
             assert!(c.storage[i].is_none());
@@ -93,7 +93,12 @@ pub fn check(m: &FlatModel, c: &CausalModel) -> usize {
             } else {
                 LawDirection::EffortOut
             };
-            assert_eq!(c.direction[i], Some(want), "direction of {}", node.name);
+            assert_eq!(
+                c.direction[i],
+                Some(want),
+                "direction of {}",
+                m.name(node.name)
+            );
         }
     }
     assert_eq!(der, c.derivative_storage().count());
@@ -139,7 +144,7 @@ pub fn stroke_at(m: &FlatModel, c: &CausalModel, from: &str, to: &str) -> String
 
 pub fn names(m: &FlatModel, ids: impl IntoIterator<Item = NodeId>) -> Vec<String> {
     ids.into_iter()
-        .map(|n| m.nodes[n.idx()].name.clone())
+        .map(|n| m.node_name(n).to_string())
         .collect()
 }
 
