@@ -245,9 +245,11 @@ pub struct Arena {
     /// of times on large models (each time in both interning tables).
     consts: HashMap<u64, ExprId>,
     pub tables: Vec<TableData>,
-    /// ∂n/∂s per symbol s: one small map per symbol keeps the lookups of
-    /// one differentiation in cache (a single map keyed by (n, s) grew to
-    /// millions of entries on large models and missed on every probe).
+    /// ∂n/∂s per symbol s, for the nodes of [`Arena::memoised`]: one small
+    /// map per symbol keeps the lookups of one differentiation in cache (a
+    /// single map keyed by (n, s) grew to millions of entries on large
+    /// models and missed on every probe). A symbol gets its map with its
+    /// first entry.
     diff_memo: Vec<HashMap<ExprId, ExprId>>,
     /// Index in `diff_memo` per symbol.
     diff_slot: HashMap<Sym, u32>,
@@ -255,13 +257,23 @@ pub struct Arena {
     cur: HashMap<ExprId, ExprId>,
     /// Dense mirror of `cur` for one [`Arena::diff`] call, indexed by node:
     /// `local[n]` is valid when `stamp[n] == generation` ([`PENDING`] when
-    /// `cur` was probed and has no entry yet), so that each node costs one
-    /// probe of `cur` per call instead of one per visit.
+    /// its derivative is not known yet), so that each node costs at most
+    /// one probe of `cur` per call instead of one per visit.
     stamp: Vec<u32>,
     local: Vec<ExprId>,
+    /// Per node: is it in the memo of some symbol? Only nodes whose
+    /// derivative took [`MEMO_WORK`] nodes or more to build in one call are
+    /// kept in the memos (the others are cheaper to redo than to store and
+    /// probe), so most nodes are never looked up.
+    memoised: Vec<bool>,
     generation: u32,
-    /// The walk's stack, kept between calls (no allocation per call).
+    /// [`Arena::diff_focus`]'s stack, kept between calls (no allocation
+    /// per call).
     diff_stack: Vec<(ExprId, bool)>,
+    /// [`Arena::diff`]'s stack, kept between calls: a node, and
+    /// [`NOT_EXPANDED`] or the number of nodes differentiated in the call
+    /// when its children were pushed.
+    diff_walk: Vec<(ExprId, u32)>,
     /// The sub-DAG set by [`Arena::diff_focus`]: for each of its nodes
     /// (`focus_stamp[n] == focus_gen`), which of `focus_syms` it depends on,
     /// one bit each.
@@ -271,6 +283,12 @@ pub struct Arena {
     focus_gen: u32,
     focus_on: bool,
 }
+
+/// Fewest nodes differentiated under a node, in one [`Arena::diff`] call,
+/// for its derivative to be kept in the symbol's memo.
+const MEMO_WORK: u32 = 16;
+/// A node of [`Arena::diff_walk`] whose children are not pushed yet.
+const NOT_EXPANDED: u32 = u32::MAX;
 
 /// A node whose derivative is being computed in the current `diff` call.
 const PENDING: ExprId = ExprId(u32::MAX);
@@ -963,51 +981,62 @@ impl Arena {
                 return self.num(0.0);
             }
         }
-        let slot = match self.diff_slot.get(&s) {
-            Some(&k) => k as usize,
-            None => {
-                let k = self.diff_memo.len();
-                self.diff_memo.push(HashMap::default());
-                self.diff_slot.insert(s, k as u32);
-                k
+        let slot = self.diff_slot.get(&s).map(|&k| k as usize);
+        if self.memoised.get(e.idx()) == Some(&true) {
+            if let Some(&d) = slot.and_then(|k| self.diff_memo[k].get(&e)) {
+                return d;
             }
-        };
-        if let Some(&d) = self.diff_memo[slot].get(&e) {
-            return d;
         }
-        self.cur = std::mem::take(&mut self.diff_memo[slot]);
+        if let Some(k) = slot {
+            self.cur = std::mem::take(&mut self.diff_memo[k]);
+        }
         if next_generation(&mut self.generation, &mut self.stamp, self.nodes.len()) {
             self.local.resize(self.nodes.len(), PENDING);
+            self.memoised.resize(self.nodes.len(), false);
         }
         // iterative post-order to avoid deep recursion on long chains
-        let mut stack = std::mem::take(&mut self.diff_stack);
+        let mut stack = std::mem::take(&mut self.diff_walk);
         stack.clear();
-        stack.push((e, false));
+        stack.push((e, NOT_EXPANDED));
         // interned here rather than per node: nothing else is interned
         // before the first `diff_node`, so the ids are the same
         let zero = self.num(0.0);
         let bit = bit.unwrap_or(0);
-        while let Some((n, expanded)) = stack.pop() {
+        // nodes differentiated so far in this call
+        let mut done = 0u32;
+        while let Some((n, at)) = stack.pop() {
             if self.known(n, zero, bit) {
                 continue;
             }
-            if !expanded {
-                stack.push((n, true));
+            if at == NOT_EXPANDED {
+                stack.push((n, done));
                 let (k, m) = self.kids(n);
                 for &c in &k[..m] {
                     if !self.known(c, zero, bit) {
-                        stack.push((c, false));
+                        stack.push((c, NOT_EXPANDED));
                     }
                 }
                 continue;
             }
             let d = self.diff_node(n, s, zero);
-            self.local[n.idx()] = d;
-            self.cur.insert(n, d);
+            let i = n.idx();
+            self.local[i] = d;
+            if done - at >= MEMO_WORK {
+                self.cur.insert(n, d);
+                self.memoised[i] = true;
+            }
+            done += 1;
         }
         let r = self.local[e.idx()];
-        self.diff_stack = stack;
-        self.diff_memo[slot] = std::mem::take(&mut self.cur);
+        self.diff_walk = stack;
+        match slot {
+            Some(k) => self.diff_memo[k] = std::mem::take(&mut self.cur),
+            None if !self.cur.is_empty() => {
+                self.diff_slot.insert(s, self.diff_memo.len() as u32);
+                self.diff_memo.push(std::mem::take(&mut self.cur));
+            }
+            None => {}
+        }
         r
     }
 
@@ -1031,16 +1060,20 @@ impl Arena {
             self.local[i] = zero;
             return true;
         }
-        match self.cur.get(&n) {
-            Some(&d) => {
-                self.local[i] = d;
-                true
-            }
-            None => {
-                self.local[i] = PENDING;
-                false
-            }
+        if self.memoised[i] {
+            return self.recall(n);
         }
+        self.local[i] = PENDING;
+        false
+    }
+
+    /// [`Arena::known`] for a node in some symbol's memo: is it in this one?
+    #[cold]
+    #[inline(never)]
+    fn recall(&mut self, n: ExprId) -> bool {
+        let d = self.cur.get(&n).copied().unwrap_or(PENDING);
+        self.local[n.idx()] = d;
+        d != PENDING
     }
 
     /// ∂n/∂s of a child, computed earlier in the same [`Arena::diff`].
