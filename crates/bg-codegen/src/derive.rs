@@ -242,7 +242,14 @@ impl<'a> Deriver<'a> {
             next_unknown: 0,
             residuals: Vec::new(),
             lambdas: Vec::new(),
-            named: NamedList::new(),
+            named: {
+                // two named variables per bond, `e[from -> to]` and
+                // `f[from -> to]`: room for them from the mean name length
+                // (no doubling of the buffers on large models)
+                let vars = 2 * m.bonds.len();
+                let mean = m.node_names.len() / m.nodes.len().max(1);
+                NamedList::with_capacity(vars + 16, vars * (2 * mean + 7))
+            },
             energy_complete: true,
             outputs_tmp: Vec::new(),
             energy_tmp: None,

@@ -149,6 +149,14 @@ impl NamedList {
     pub fn new() -> NamedList {
         NamedList::default()
     }
+    /// An empty list with room for `items` entries whose names take
+    /// `text` bytes in all.
+    pub fn with_capacity(items: usize, text: usize) -> NamedList {
+        NamedList {
+            text: String::with_capacity(text),
+            items: Vec::with_capacity(items),
+        }
+    }
     pub fn len(&self) -> usize {
         self.items.len()
     }
