@@ -212,8 +212,10 @@ impl<'a> Deriver<'a> {
         let adj = Adj::new(m);
         // about 3.5 expression nodes per bond on chains of mass-spring-damper
         // cells: reserving 3 per bond saves the interning table's rehashes
-        // but the last without doubling its final size
+        // but the last without doubling its final size; the node vectors
+        // get room for 4 (reserved, not touched: no copy when they grow)
         let mut a = Arena::with_capacity(3 * m.bonds.len() + 16);
+        a.reserve_nodes(4 * m.bonds.len() + 16);
         for t in &m.tables {
             a.tables.push(TableData {
                 name: t.name.clone(),

@@ -412,6 +412,23 @@ impl Arena {
         a
     }
 
+    /// Room for `n` nodes in the per-node vectors (the nodes, and the
+    /// tables of [`Arena::diff`] and [`Arena::diff_focus`]), without
+    /// growing the interning table: reserved, not touched, so the vectors
+    /// are not copied while they grow to that size.
+    pub fn reserve_nodes(&mut self, n: usize) {
+        let more = n.saturating_sub(self.nodes.len());
+        self.nodes.reserve(more);
+        self.stat.reserve(more);
+        for v in [&mut self.stamp, &mut self.focus_stamp] {
+            v.reserve(n.saturating_sub(v.len()));
+        }
+        self.local.reserve(n.saturating_sub(self.local.len()));
+        self.memoised.reserve(n.saturating_sub(self.memoised.len()));
+        self.focus_mask
+            .reserve(n.saturating_sub(self.focus_mask.len()));
+    }
+
     pub fn len(&self) -> usize {
         self.nodes.len()
     }
