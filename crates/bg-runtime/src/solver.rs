@@ -134,10 +134,13 @@ pub enum Method {
     /// than 30 %.
     Bdf,
     /// Tsit5 while the problem is not stiff, BDF where it is (LSODA's idea):
-    /// Tsit5's stiffness test (Hairer's, on every fourth step) hands over to
-    /// BDF, started from the last steps' values at order up to 4; BDF hands
-    /// back when the step Tsit5 could take stably (from the Jacobian's
-    /// spectral radius) is larger than BDF's own.
+    /// Tsit5's stiffness test (Hairer's, on every fourth step), positive
+    /// three times in a row, hands over to BDF, started from Tsit5's last
+    /// five points at order 4; BDF hands back when its step stays below
+    /// 0.7 × the step Tsit5 could take stably (3/ρ, ρ the dense Jacobian's
+    /// spectral radius; with a banded or sparse Jacobian BDF keeps the
+    /// segment). Each segment starts with Tsit5; on a model that is never
+    /// stiff this is Tsit5, step for step.
     Auto,
 }
 
@@ -2568,7 +2571,10 @@ fn drive<M: Model + ?Sized, S: Sink>(
                     if wk.test_stiff {
                         stiff_run = if wk.stiff { stiff_run + 1 } else { 0 };
                     }
-                    if stiff_run >= AUTO_STIFF_TESTS && since_switch >= AUTO_MIN_STEPS {
+                    if stiff_run >= AUTO_STIFF_TESTS
+                        && since_switch >= AUTO_MIN_STEPS
+                        && hist.len() >= 2
+                    {
                         switch = Some(Method::Bdf);
                     }
                 } else {

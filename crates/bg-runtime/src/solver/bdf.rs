@@ -193,6 +193,7 @@ impl Bdf {
     /// come from the polynomial through the points, evaluated at
     /// `t_0 − j·h` (Lagrange form; `q ≤ 4`, once per switch).
     pub(super) fn start_from(&mut self, pts: &[(f64, &[f64])], h: f64) {
+        assert!(pts.len() >= 2, "BDF's start needs two points at least");
         let n = self.n;
         let q = (pts.len() - 1).clamp(1, MAX_ORDER);
         let pts = &pts[..=q];
