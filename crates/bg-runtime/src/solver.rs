@@ -349,40 +349,6 @@ const AUTO_BACK_STEPS: usize = 5;
 /// and 40 more still).
 const AUTO_MIN_STEPS: usize = 20;
 
-/// The spectral radius of the dense `n × n` row-major `jac`, estimated by
-/// eight power iterations: the geometric mean of the last four growth
-/// factors, which also settles for a complex pair. Good to some tens of
-/// percent, which is all the switch needs.
-fn spectral_radius(jac: &[f64], n: usize) -> f64 {
-    let mut v: Vec<f64> = (0..n).map(|i| 1.0 + i as f64 / n as f64).collect();
-    let mut w = vec![0.0; n];
-    let mut growth = 1.0;
-    let mut r_prev = v.iter().map(|a| a * a).sum::<f64>().sqrt();
-    for it in 0..8 {
-        for (row, wi) in jac.chunks_exact(n).zip(w.iter_mut()) {
-            let mut acc = 0.0;
-            for (a, b) in row.iter().zip(&v) {
-                acc += a * b;
-            }
-            *wi = acc;
-        }
-        let r = w.iter().map(|a| a * a).sum::<f64>().sqrt();
-        if !(r > 0.0 && r.is_finite()) {
-            return if r == 0.0 { 0.0 } else { f64::INFINITY };
-        }
-        if it >= 4 {
-            growth *= r / r_prev;
-        }
-        // v has norm 1 from here on
-        let inv = 1.0 / r;
-        for (a, b) in v.iter_mut().zip(&w) {
-            *a = b * inv;
-        }
-        r_prev = 1.0;
-    }
-    growth.sqrt().sqrt()
-}
-
 /// `h·ρ` from which an explicit step counts as stability-bound: about the
 /// real stability limit of DOPRI5 (3.3) and Tsit5 (3.5), Hairer's 3.25.
 pub const STIFF_H_RHO: f64 = 3.25;
@@ -821,13 +787,44 @@ enum Reject {
 struct SparseJac {
     pattern: Vec<(usize, usize)>,
     vals: Vec<f64>,
-    /// Columns of each finite-difference group (no two share a row).
+    /// Columns of each finite-difference group (no two share a row);
+    /// computed at the first finite-difference Jacobian (a model with
+    /// `jacobian_values` never needs them).
     groups: Vec<Vec<usize>>,
+    /// The order the groups are coloured in: the band's (RCM) when the
+    /// solver is banded, else the columns' (empty).
+    group_order: Vec<usize>,
     /// Pattern entries of column `j`: `col_ent[col_ptr[j]..col_ptr[j + 1]]`.
     col_ptr: Vec<usize>,
     col_ent: Vec<usize>,
     /// Finite-difference increment per column (scratch).
     dj: Vec<f64>,
+}
+
+impl SparseJac {
+    /// The finite-difference groups, once: a greedy colouring of the
+    /// columns in [`SparseJac::group_order`].
+    fn colour(&mut self, n: usize) {
+        if !self.groups.is_empty() || n == 0 {
+            return;
+        }
+        let valid: Vec<(usize, usize)> = self
+            .pattern
+            .iter()
+            .copied()
+            .filter(|&(i, j)| i < n && j < n)
+            .collect();
+        let order: Vec<usize> = if self.group_order.is_empty() {
+            (0..n).collect()
+        } else {
+            self.group_order.clone()
+        };
+        let (color, ncolors) = color_columns(n, &valid, &order);
+        self.groups = vec![Vec::new(); ncolors];
+        for &j in &order {
+            self.groups[color[j]].push(j);
+        }
+    }
 }
 
 /// The iteration matrix and its factors.
@@ -921,12 +918,21 @@ fn setup_linear<M: Model + ?Sized>(
         .copied()
         .filter(|&(i, j)| i < n && j < n)
         .collect();
-    let perm = rcm(n, &valid);
-    let inv = invert(&perm);
-    let (kl, ku) = bandwidth(&valid, Some(&inv));
+    // below BANDED_MIN_STATES the matrix is dense whatever its band: no
+    // ordering to compute (it was a third of a small model's set-up)
+    let small = n < BANDED_MIN_STATES;
+    let (perm, inv, kl, ku) = if small {
+        (Vec::new(), Vec::new(), 0, 0)
+    } else {
+        let perm = rcm(n, &valid);
+        let inv = invert(&perm);
+        let (kl, ku) = bandwidth(&valid, Some(&inv));
+        (perm, inv, kl, ku)
+    };
     let width = 2 * kl + ku + 1;
-    let banded = (n >= BANDED_MIN_STATES && 4 * width <= n)
-        || (n > RODAS_MAX_STATES && width * n <= 2 * RODAS_MAX_STATES * RODAS_MAX_STATES);
+    let banded = !small
+        && (4 * width <= n
+            || (n > RODAS_MAX_STATES && width * n <= 2 * RODAS_MAX_STATES * RODAS_MAX_STATES));
     // beyond a band: a sparse LU when its fill keeps it cheaper than dense
     let sparse = if !banded && n >= BANDED_MIN_STATES {
         let dense_cost = (n as f64).powi(3) / 12.0;
@@ -938,16 +944,7 @@ fn setup_linear<M: Model + ?Sized>(
     if !banded && sparse.is_none() && n > RODAS_MAX_STATES {
         return Err(too_big(n));
     }
-    let order: Vec<usize> = if banded {
-        perm.clone()
-    } else {
-        (0..n).collect()
-    };
-    let (color, ncolors) = color_columns(n, &valid, &order);
-    let mut groups = vec![Vec::new(); ncolors];
-    for &j in &order {
-        groups[color[j]].push(j);
-    }
+    let group_order = if banded { perm.clone() } else { Vec::new() };
     let mut col_ptr = vec![0usize; n + 1];
     for &(i, j) in &pattern {
         if i < n && j < n {
@@ -968,7 +965,8 @@ fn setup_linear<M: Model + ?Sized>(
     let sp = SparseJac {
         vals: vec![0.0; pattern.len()],
         pattern,
-        groups,
+        groups: Vec::new(),
+        group_order,
         col_ptr,
         col_ent,
         dj: vec![0.0; n],
@@ -1044,6 +1042,59 @@ macro_rules! with_size {
             }
         }
     };
+}
+
+/// The spectral radius of the dense `n × n` row-major `jac`, estimated by
+/// eight power iterations: the geometric mean of the last four growth
+/// factors, which also settles for a complex pair. Good to some tens of
+/// percent, which is all the switch needs. Up to 16 states the vectors
+/// are arrays and the loops unroll (H1: 3.8 k instructions a call with
+/// two vectors allocated, which made it half the cost of a Jacobian
+/// evaluation in `auto`).
+fn spectral_radius(jac: &[f64], n: usize) -> f64 {
+    with_size!(n, N => if N == 0 {
+        let mut v = vec![0.0; 2 * n];
+        let (v, w) = v.split_at_mut(n);
+        power_iteration(jac, v, w)
+    } else {
+        let (mut v, mut w) = ([0.0; N], [0.0; N]);
+        power_iteration(&jac[..N * N], &mut v, &mut w)
+    })
+}
+
+/// [`spectral_radius`] on the vectors `v` and `w` of length `n`.
+#[inline(always)]
+fn power_iteration(jac: &[f64], v: &mut [f64], w: &mut [f64]) -> f64 {
+    let n = v.len();
+    let w = &mut w[..n];
+    for (i, a) in v.iter_mut().enumerate() {
+        *a = 1.0 + i as f64 / n as f64;
+    }
+    let mut growth = 1.0;
+    let mut r_prev = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+    for it in 0..8 {
+        for (row, wi) in jac.chunks_exact(n).zip(w.iter_mut()) {
+            let mut acc = 0.0;
+            for (a, b) in row.iter().zip(v.iter()) {
+                acc += a * b;
+            }
+            *wi = acc;
+        }
+        let r = w.iter().map(|a| a * a).sum::<f64>().sqrt();
+        if !(r > 0.0 && r.is_finite()) {
+            return if r == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        if it >= 4 {
+            growth *= r / r_prev;
+        }
+        // v has norm 1 from here on
+        let inv = 1.0 / r;
+        for (a, b) in v.iter_mut().zip(w.iter()) {
+            *a = b * inv;
+        }
+        r_prev = 1.0;
+    }
+    growth.sqrt().sqrt()
 }
 
 mod bdf;
@@ -1496,10 +1547,12 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             let has = self.model.jacobian_values(t, y, &mut sp.vals)?;
             self.analytic_jac = Some(has);
             if !has {
+                sp.colour(n);
                 self.stats.fd_groups = sp.groups.len();
             }
         }
         if self.analytic_jac != Some(true) {
+            sp.colour(n);
             let sq = f64::EPSILON.sqrt();
             let mut yt = std::mem::take(&mut self.ytmp);
             let mut ft = std::mem::take(&mut self.ftmp);
