@@ -1044,6 +1044,51 @@ macro_rules! with_size {
     };
 }
 
+/// [`Method::Auto`]: Tsit5's last [`AUTO_HIST`] points `(t, y)`, a ring
+/// whose vectors are allocated once and reused.
+struct History {
+    t: [f64; AUTO_HIST],
+    y: Vec<f64>,
+    n: usize,
+    /// Slot of the newest point.
+    head: usize,
+    len: usize,
+}
+
+impl History {
+    fn new(n: usize) -> Self {
+        History {
+            t: [0.0; AUTO_HIST],
+            y: vec![0.0; AUTO_HIST * n],
+            n,
+            head: 0,
+            len: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    /// A newest point; the oldest goes when the ring is full.
+    fn push_front(&mut self, t: f64, y: &[f64]) {
+        self.head = (self.head + AUTO_HIST - 1) % AUTO_HIST;
+        self.len = (self.len + 1).min(AUTO_HIST);
+        self.t[self.head] = t;
+        self.y[self.head * self.n..(self.head + 1) * self.n].copy_from_slice(&y[..self.n]);
+    }
+
+    /// The `k`-th newest point (0: the newest).
+    fn get(&self, k: usize) -> (f64, &[f64]) {
+        let s = (self.head + k) % AUTO_HIST;
+        (self.t[s], &self.y[s * self.n..(s + 1) * self.n])
+    }
+}
+
 /// The spectral radius of the dense `n × n` row-major `jac`, estimated by
 /// eight power iterations: the geometric mean of the last four growth
 /// factors, which also settles for a complex pair. Good to some tens of
@@ -2322,7 +2367,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
     // `Auto`: Tsit5's last points, newest first (BDF's start), the run of
     // stiff tests, BDF's estimate of Tsit5's stable step (0: none yet), the
     // run of BDF steps below it, and the steps since the last switch
-    let mut hist: Vec<(f64, Vec<f64>)> = Vec::with_capacity(if auto { AUTO_HIST } else { 0 });
+    let mut hist = History::new(if auto { n } else { 0 });
     let (mut stiff_run, mut back_run, mut since_switch) = (0usize, 0usize, 0usize);
     let mut h_explicit = 0.0f64;
 
@@ -2378,7 +2423,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
             // every segment starts explicit
             method = Method::Tsit5;
             hist.clear();
-            hist.push((t, y.clone()));
+            hist.push_front(t, &y);
             (stiff_run, back_run, since_switch) = (0, 0, 0);
         }
         // DOPRI5's PI memory, ln(facold): the controller's powers are
@@ -2613,14 +2658,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
             if auto && !last && fixed_h.is_none() {
                 since_switch += 1;
                 if method == Method::Tsit5 {
-                    if hist.len() == AUTO_HIST {
-                        let mut p = hist.pop().expect("full");
-                        p.0 = t;
-                        p.1.copy_from_slice(&y);
-                        hist.insert(0, p);
-                    } else {
-                        hist.insert(0, (t, y.clone()));
-                    }
+                    hist.push_front(t, &y);
                     if wk.test_stiff {
                         stiff_run = if wk.stiff { stiff_run + 1 } else { 0 };
                     }
@@ -2650,9 +2688,11 @@ fn drive<M: Model + ?Sized, S: Sink>(
                 if m == Method::Bdf {
                     // f0 is f(t, y) (Tsit5's last stage): BDF starts from
                     // Tsit5's points at its last step size
-                    let pts: Vec<(f64, &[f64])> =
-                        hist.iter().map(|(tp, v)| (*tp, v.as_slice())).collect();
-                    bdf.start_from(&pts, h);
+                    let mut pts = [(0.0, &[][..]); AUTO_HIST];
+                    for (k, p) in pts.iter_mut().enumerate().take(hist.len()) {
+                        *p = hist.get(k);
+                    }
+                    bdf.start_from(&pts[..hist.len()], h);
                 } else {
                     // after BDF, f0 is Newton's last evaluation: f(t, y) anew
                     if let Err(e) = wk.eval(t, &y, &mut f0) {
@@ -2667,7 +2707,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                     }
                     ln_facold = LN_FACOLD_MIN;
                     hist.clear();
-                    hist.push((t, y.clone()));
+                    hist.push_front(t, &y);
                 }
                 method = m;
                 h = h.min(hmax);
