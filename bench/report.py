@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Merge the RESULT lines of benches/sim.rs, bench/scipy and bench/cvode
-(target/bench-results/{rust,scipy,cvode}.txt) into work-precision tables:
+(target/bench-results/{rust,rust+avx2,rust+avx512,scipy,cvode}.txt) into
+work-precision tables:
 times at rtol 1e-6, and times at equal accuracy (each contender's time,
 interpolated log-log along its tolerance sweep, at the error bgc's RODAS4
 reaches at rtol 1e-6), as ratios to bgc RODAS4. Standard library only.
@@ -16,10 +17,11 @@ root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 d = sys.argv[1] if len(sys.argv) > 1 else os.path.join(root, "target", "bench-results")
 
 runs = defaultdict(list)  # (model, tool method) -> [(rtol, secs, err, steps, rhs)]
-for f in ("rust.txt", "scipy.txt", "cvode.txt"):
+for f in ("rust.txt", "rust+avx2.txt", "rust+avx512.txt", "scipy.txt", "cvode.txt"):
     p = os.path.join(d, f)
     if not os.path.exists(p):
-        print(f"(no {p})")
+        if "+" not in f:
+            print(f"(no {p})")
         continue
     for line in open(p):
         if not line.startswith("RESULT "):
@@ -79,7 +81,9 @@ for model in sorted({m for m, _ in runs}):
             te = time_at(pts, berr)
             if te is not None:
                 at_eq[name] = te
-    for group in ("bgc", "bgc-states"):
+    # bgc's own builds: the default target and, if run, the CPU's (+avx…)
+    groups = sorted({k.split()[0] for k in at_eq if k.startswith("bgc") and not k.startswith("bgc-eval")})
+    for group in groups:
         mine = {k: v for k, v in at_eq.items() if k.split()[0] == group}
         if not mine:
             continue

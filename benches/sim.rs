@@ -14,7 +14,9 @@
 //! ```
 //! The RESULT lines (`RESULT model tool method rtol seconds error steps
 //! rhs_evals`) are also written to `target/bench-results/rust.txt`, which
-//! `bench/report.py` merges with SciPy's and CVODE's.
+//! `bench/report.py` merges with SciPy's and CVODE's. Built for the CPU
+//! (`RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR=target/native`),
+//! the tools are `bgc+avx2` or `bgc+avx512` and the file `rust+avx….txt`.
 
 // Index loops over small fixed-size state vectors read best as they are.
 #![allow(clippy::needless_range_loop)]
@@ -324,6 +326,18 @@ fn write_ref(name: &str, case: Case, r: &Ref) {
     eprintln!("wrote {}", p.display());
 }
 
+/// The vector extensions this bench was compiled for, as a suffix of the
+/// RESULT lines' tool names and of their file (`rust{CPU}.txt`): empty
+/// for the default x86-64 target (SSE2), `+avx2` or `+avx512` with
+/// `RUSTFLAGS="-C target-cpu=…"` (what `bgc run --native` compiles with).
+const CPU: &str = if cfg!(target_feature = "avx512f") {
+    "+avx512"
+} else if cfg!(target_feature = "avx2") {
+    "+avx2"
+} else {
+    ""
+};
+
 /// All contenders on one model; returns table rows and RESULT lines.
 fn bench_model<G: Model>(
     name: &str,
@@ -404,7 +418,7 @@ fn bench_model<G: Model>(
                 format!("{}", run.rhs),
             ]);
             lines.push(format!(
-                "RESULT {name} {tool} {method} {rtol:e} {:e} {:e} {} {}",
+                "RESULT {name} {tool}{CPU} {method} {rtol:e} {:e} {:e} {} {}",
                 run.secs, run.err, run.steps, run.rhs
             ));
         }
@@ -485,7 +499,7 @@ fn main() {
     if bench {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-results");
         let _ = std::fs::create_dir_all(&dir);
-        let _ = std::fs::write(dir.join("rust.txt"), lines.join("\n") + "\n");
+        let _ = std::fs::write(dir.join(format!("rust{CPU}.txt")), lines.join("\n") + "\n");
     }
 }
 

@@ -121,10 +121,22 @@ pub fn run(
         eprintln!("compiling the generated Rust in {}", proj.display());
     }
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let out = Command::new(&cargo)
+    let mut build = Command::new(&cargo);
+    build
         .args(["build", "--release", "--quiet", "--manifest-path"])
         .arg(proj.join("Cargo.toml"))
-        .env("CARGO_TARGET_DIR", &target)
+        .env("CARGO_TARGET_DIR", &target);
+    // The binary runs where it is built: compile for this CPU (AVX2 and
+    // wider on current x86), unless the user chose flags of their own.
+    // The results are the same bit for bit (Rust never contracts a·b + c
+    // into an FMA); with AVX2 (x86-64-v3) P1's and H1's runs take 13-15 %
+    // fewer instructions (docs/performance.md).
+    if std::env::var_os("RUSTFLAGS").is_none()
+        && std::env::var_os("CARGO_ENCODED_RUSTFLAGS").is_none()
+    {
+        build.env("RUSTFLAGS", "-C target-cpu=native");
+    }
+    let out = build
         .output()
         .map_err(|e| format!("cannot run cargo ({}): {e}", cargo.to_string_lossy()))?;
     if !out.status.success() {

@@ -48,8 +48,9 @@ pub struct RunArgs {
     /// Print the energy balance over the run.
     #[arg(long)]
     pub energy: bool,
-    /// Compile the generated Rust through cargo (cached per model) and run
-    /// that instead of evaluating the equations directly.
+    /// Compile the generated Rust through cargo (cached per model, built for
+    /// this machine's CPU unless RUSTFLAGS is set) and run that instead of
+    /// evaluating the equations directly.
     #[arg(long)]
     pub native: bool,
     /// No progress or summary on stderr.
