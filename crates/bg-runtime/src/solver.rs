@@ -135,8 +135,10 @@ pub enum Method {
     Bdf,
     /// Tsit5 while the problem is not stiff, BDF where it is (LSODA's idea):
     /// Tsit5's stiffness test (Hairer's, on every fourth step), positive
-    /// three times in a row, hands over to BDF, started from Tsit5's last
-    /// five points at order 4; BDF hands back when its step stays below
+    /// three times in a row, hands over to BDF (with a dense Jacobian only
+    /// if `h·ρ ≥ 1` there, and BDF's first step uses that Jacobian),
+    /// started from Tsit5's last five points at order 4; BDF hands back
+    /// when its step stays below
     /// 0.7 × the step Tsit5 could take stably (3/ρ, ρ the dense Jacobian's
     /// spectral radius; with a banded or sparse Jacobian BDF keeps the
     /// segment). Each segment starts with Tsit5; on a model that is never
@@ -322,7 +324,8 @@ pub struct Stats {
     pub stiff_tests: usize,
     /// Of those, the steps whose size was at the method's stability limit,
     /// `h·ρ ≥` [`STIFF_H_RHO`] with `ρ` estimated from the two stages at
-    /// `t + h` (Hairer's test). Most of them so: the model is stiff there,
+    /// `t + h` (Hairer's test, in the plain or the error test's weighted
+    /// norm). Most of them so: the model is stiff there,
     /// the step size is set by stability rather than by the tolerance.
     #[serde(default)]
     pub stiff_steps: usize,
@@ -348,6 +351,11 @@ const AUTO_BACK_STEPS: usize = 5;
 /// which switches most, 10 took 5 % more instructions at equal error, 30
 /// and 40 more still).
 const AUTO_MIN_STEPS: usize = 20;
+/// [`Method::Auto`]: with a dense Jacobian, Tsit5 hands over to BDF only
+/// when `h·ρ(J)` at the switch is at least this (ρ by power iteration):
+/// the stiffness test's estimate is a quotient of two stages, which a
+/// badly scaled or non-normal model can make too high.
+const AUTO_CONFIRM_H_RHO: f64 = 1.0;
 
 /// `h·ρ` from which an explicit step counts as stability-bound: about the
 /// real stability limit of DOPRI5 (3.3) and Tsit5 (3.5), Hairer's 3.25.
@@ -357,17 +365,37 @@ pub const STIFF_H_RHO: f64 = 3.25;
 pub const STIFF_TEST_EVERY: usize = 4;
 
 /// Hairer's stiffness test from two stages at the same time `t + h`:
-/// whether `h·‖f(y₁) − f(y₂)‖ / ‖y₁ − y₂‖ ≥` [`STIFF_H_RHO`] (compared
-/// squared: no root or division in the explicit methods' hot path).
+/// whether `h·‖f(y₁) − f(y₂)‖ / ‖y₁ − y₂‖ ≥` [`STIFF_H_RHO`], in the
+/// plain norm (Hairer's) or in the error test's weighted norm
+/// (`1/(atol_i + rtol·|y₁ᵢ|)`; a diagonal scaling keeps the eigenvalues).
+/// The weighted quotient sees a stiff component that is small in size:
+/// Robertson's y₂ ~ 1e-5, whose plain quotient stayed below the limit for
+/// 43,000 Tsit5 steps in `auto` (250,000 rhs; 27,000 with both). On P1
+/// and H1 it changes no result. Compared squared: no root in the hot path.
 #[inline]
-fn stability_bound(h: f64, f1: &[f64], f2: &[f64], y1: &[f64], y2: &[f64]) -> bool {
+fn stability_bound(
+    h: f64,
+    f1: &[f64],
+    f2: &[f64],
+    y1: &[f64],
+    y2: &[f64],
+    atol: &[f64],
+    rtol: f64,
+) -> bool {
     let n = f1.len();
-    let (f2, y1, y2) = (&f2[..n], &y1[..n], &y2[..n]);
+    let (f2, y1, y2, atol) = (&f2[..n], &y1[..n], &y2[..n], &atol[..n]);
     let (mut num, mut den) = (0.0, 0.0);
+    let (mut wnum, mut wden) = (0.0, 0.0);
     for i in 0..n {
+        let w = 1.0 / (atol[i] + rtol * y1[i].abs());
         let (df, dy) = (f1[i] - f2[i], y1[i] - y2[i]);
         num += df * df;
         den += dy * dy;
+        wnum += df * df * w * w;
+        wden += dy * dy * w * w;
+    }
+    if wden > 0.0 && h * h * wnum >= STIFF_H_RHO * STIFF_H_RHO * wden {
+        return true;
     }
     den > 0.0 && h * h * num >= STIFF_H_RHO * STIFF_H_RHO * den
 }
@@ -1373,7 +1401,15 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             self.eval(t + h, ynew, fnew)?;
             // stages 6 and 7 are both at t + h
             if self.test_stiff {
-                self.stiff = stability_bound(h, &fnew[..n], &k[5][..n], &ynew[..n], &yt[..n]);
+                self.stiff = stability_bound(
+                    h,
+                    &fnew[..n],
+                    &k[5][..n],
+                    &ynew[..n],
+                    &yt[..n],
+                    &self.atol,
+                    self.rtol,
+                );
             }
             // error estimate into yt
             for i in 0..n {
@@ -1462,7 +1498,15 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             self.eval(t + h, &ynew[..n], &mut fnew[..n])?;
             // stages 6 and 7 are both at t + h
             if self.test_stiff {
-                self.stiff = stability_bound(h, &fnew[..n], &k5[..n], &ynew[..n], &yt[..n]);
+                self.stiff = stability_bound(
+                    h,
+                    &fnew[..n],
+                    &k5[..n],
+                    &ynew[..n],
+                    &yt[..n],
+                    &self.atol,
+                    self.rtol,
+                );
             }
             let e = &TS_E;
             let re = [e[0], e[6], e[1], e[2], e[3], e[4], e[5]];
@@ -2370,6 +2414,8 @@ fn drive<M: Model + ?Sized, S: Sink>(
     let mut hist = History::new(if auto { n } else { 0 });
     let (mut stiff_run, mut back_run, mut since_switch) = (0usize, 0usize, 0usize);
     let mut h_explicit = 0.0f64;
+    // `Auto`: the Jacobian was evaluated at the switch to BDF (dense)
+    let mut jac_ready = false;
 
     for &seg_end in &breaks {
         // ---- restart ----
@@ -2667,6 +2713,22 @@ fn drive<M: Model + ?Sized, S: Sink>(
                         && hist.len() >= 2
                     {
                         switch = Some(Method::Bdf);
+                        jac_ready = false;
+                        // with a dense Jacobian: confirm on its spectral
+                        // radius (the test's estimate can be high), and
+                        // BDF's first step uses this Jacobian
+                        if wk.sp.is_none() || matches!(wk.lin, Lin::Dense(_)) {
+                            if let Ok(Attempt::Done(_)) = wk.jacobian(t, &y, &f0) {
+                                let rho = spectral_radius(&wk.jac, n);
+                                if h * rho >= AUTO_CONFIRM_H_RHO {
+                                    jac_ready = true;
+                                    h_explicit = AUTO_H_RHO / rho;
+                                } else {
+                                    switch = None;
+                                    stiff_run = 0;
+                                }
+                            }
+                        }
                     }
                 } else {
                     back_run = if h < AUTO_BACK * h_explicit {
@@ -2693,6 +2755,9 @@ fn drive<M: Model + ?Sized, S: Sink>(
                         *p = hist.get(k);
                     }
                     bdf.start_from(&pts[..hist.len()], h);
+                    if jac_ready {
+                        bdf.jacobian_given();
+                    }
                 } else {
                     // after BDF, f0 is Newton's last evaluation: f(t, y) anew
                     if let Err(e) = wk.eval(t, &y, &mut f0) {

@@ -210,8 +210,9 @@ fn auto_switches_to_bdf_on_the_stiff_problems() {
 
 /// Robertson with `Auto` meets the reference too, but dearly: Tsit5's
 /// stiffness test turns positive three times in a row only after about
-/// 43,000 steps of the initial transient (about 250,000 rhs, against BDF's
-/// 3,114 alone). The guide says so: on a model stiff throughout pick `bdf`.
+/// 4,100 steps of the initial transient (about 27,000 rhs, against BDF's
+/// 2,900 alone; 43,000 steps and 250,000 rhs before the test also used the
+/// weighted norm). The guide says so: on a model stiff throughout pick `bdf`.
 #[test]
 fn robertson_to_1e11_auto() {
     robertson(Method::Auto);

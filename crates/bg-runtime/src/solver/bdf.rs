@@ -237,6 +237,15 @@ impl Bdf {
         self.f_exact = true;
     }
 
+    /// The driver has just evaluated the Jacobian at the step's start
+    /// (`Method::Auto`, confirming the switch): the first attempt uses it.
+    pub(super) fn jacobian_given(&mut self) {
+        self.have_jac = true;
+        self.jac_fresh = true;
+        self.jac_age = 0;
+        self.lu_c = f64::NAN;
+    }
+
     /// Safety factor of the step-size choice, smaller when Newton needed
     /// many iterations.
     fn safety(&self) -> f64 {
