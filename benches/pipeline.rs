@@ -81,6 +81,8 @@ const STAGES: [&str; 5] = [
 /// sizes (states, bytes of Rust).
 fn run_once(text: &str) -> ([f64; 5], usize, usize) {
     let mut t = [0.0; 5];
+    let mut f = [0u64; 6];
+    f[0] = minflt();
     let t0 = Instant::now();
     let model = if let Some(n) = text.strip_prefix("synthetic ") {
         // `--synthetic`: the same chain built directly as a FlatModel by
@@ -96,14 +98,17 @@ fn run_once(text: &str) -> ([f64; 5], usize, usize) {
         t[0] = t0.elapsed().as_secs_f64();
         model
     };
+    f[1] = minflt();
     let t0 = Instant::now();
     let causal = bg_causality::assign(&model)
         .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
     t[1] = t0.elapsed().as_secs_f64();
+    f[2] = minflt();
     let t0 = Instant::now();
     let sys = bg_codegen::derive(&model, &causal)
         .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
     t[2] = t0.elapsed().as_secs_f64();
+    f[3] = minflt();
     let t0 = Instant::now();
     let code = if common::flag("--skip-emit") {
         t[3] = f64::NAN;
@@ -113,15 +118,38 @@ fn run_once(text: &str) -> ([f64; 5], usize, usize) {
         t[3] = t0.elapsed().as_secs_f64();
         c
     };
+    f[4] = minflt();
     let t0 = Instant::now();
     let ev = bg_codegen::eval::compile(&sys);
     t[4] = t0.elapsed().as_secs_f64();
+    f[5] = minflt();
+    if common::flag("--faults") {
+        eprintln!(
+            "faults per stage: {}",
+            (0..5)
+                .map(|k| (f[k + 1] - f[k]).to_string())
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
     black_box(&ev);
     let n_states = sys.states.len();
     let bytes = code.len();
     // Drops are not part of any stage.
     drop((ev, code, sys, causal, model));
     (t, n_states, bytes)
+}
+
+/// Minor page faults of this process so far (field 10 of /proc/self/stat;
+/// 0 where it cannot be read).
+fn minflt() -> u64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            let rest = &s[s.rfind(')')? + 2..];
+            rest.split_whitespace().nth(7)?.parse().ok()
+        })
+        .unwrap_or(0)
 }
 
 /// Median over `reps` runs, per stage.
