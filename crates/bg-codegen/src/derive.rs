@@ -214,8 +214,7 @@ impl<'a> Deriver<'a> {
         // cells: reserving 3 per bond saves the interning table's rehashes
         // but the last without doubling its final size; the node vectors
         // get room for 4 (reserved, not touched: no copy when they grow)
-        let mut a = Arena::with_capacity(3 * m.bonds.len() + 16);
-        a.reserve_nodes(4 * m.bonds.len() + 16);
+        let mut a = Arena::with_capacities(3 * m.bonds.len() + 16, 4 * m.bonds.len() + 16);
         for t in &m.tables {
             a.tables.push(TableData {
                 name: t.name.clone(),

@@ -412,6 +412,18 @@ impl Arena {
         a
     }
 
+    /// An arena whose interning table has room for about `table` nodes and
+    /// whose per-node vectors (see [`Arena::reserve_nodes`]) have room for
+    /// `nodes`, each allocated once at its final size (reserving the node
+    /// vector for `table` first and then growing it to `nodes` would copy
+    /// the first, untouched allocation into one twice its size).
+    pub fn with_capacities(table: usize, nodes: usize) -> Self {
+        let mut a = Self::default();
+        a.map.reserve(table, &[]);
+        a.reserve_nodes(nodes.max(table));
+        a
+    }
+
     /// Room for `n` nodes in the per-node vectors (the nodes, and the
     /// tables of [`Arena::diff`] and [`Arena::diff_focus`]), without
     /// growing the interning table: reserved, not touched, so the vectors
