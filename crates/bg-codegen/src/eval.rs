@@ -577,7 +577,15 @@ struct Builder<'a> {
     /// Scratch marks (collection and fusion).
     mark: Vec<bool>,
     skip: Vec<bool>,
+    /// Scratch of [`Builder::collect`]: the nodes of the list being
+    /// ordered, all false between calls.
+    picked: Vec<bool>,
 }
+
+/// [`Builder::collect`] orders a list by scanning the id range it spans
+/// when that range is at most this many times the list's length (a
+/// sequential pass over bytes), by sorting otherwise.
+const SCAN_SPAN: usize = 16;
 
 fn children(n: Node, mut f: impl FnMut(ExprId)) {
     match n {
@@ -606,6 +614,7 @@ impl<'a> Builder<'a> {
             uses: vec![0; len],
             mark: vec![false; len],
             skip: vec![false; len],
+            picked: vec![false; len],
         }
     }
 
@@ -904,15 +913,36 @@ impl<'a> Builder<'a> {
     fn collect(&mut self, roots: &[ExprId], done: &mut [bool]) -> Vec<usize> {
         let mut stack: Vec<usize> = roots.iter().map(|r| r.idx()).collect();
         let mut list = Vec::new();
+        let (mut lo, mut hi) = (usize::MAX, 0);
         while let Some(i) = stack.pop() {
             if done[i] || self.is_static(i) || !self.is_op(i) {
                 continue;
             }
             done[i] = true;
             list.push(i);
+            lo = lo.min(i);
+            hi = hi.max(i);
             children(self.nodes[i], |c| stack.push(c.idx()));
         }
-        list.sort_unstable();
+        // Ascending ids (each is in the list once). A large list spans a
+        // range not much longer than itself: marking its ids and scanning
+        // the range is linear, where the sort was k log k (a fifth of this
+        // stage's instructions at 10,000 cells).
+        if !list.is_empty() && hi - lo < SCAN_SPAN * list.len() {
+            for &i in &list {
+                self.picked[i] = true;
+            }
+            let mut k = 0;
+            for (off, p) in self.picked[lo..=hi].iter_mut().enumerate() {
+                if *p {
+                    *p = false;
+                    list[k] = lo + off;
+                    k += 1;
+                }
+            }
+        } else {
+            list.sort_unstable();
+        }
         list
     }
 
