@@ -472,6 +472,64 @@ struct Emitter<'a> {
 struct Used {
     helpers: BTreeSet<&'static str>,
     tables: BTreeSet<u32>,
+    /// The dense scratch of [`Emitter::body`] on this thread, kept from one
+    /// function to the next (not merged).
+    scratch: Scratch,
+}
+
+/// Dense per-node scratch of [`Emitter::body`], all zero (false) between
+/// calls: allocated once per thread instead of once per function (seven
+/// functions, four arrays over the whole arena each: at 100,000 cells
+/// 126 MB of fresh memory, a page fault per page touched).
+#[derive(Default)]
+struct Scratch {
+    uses: Vec<u32>,
+    seen: Vec<bool>,
+    height: Vec<u32>,
+    is_external: Vec<bool>,
+}
+
+impl Scratch {
+    /// Room for an arena of `n` nodes. New zeroed vectors (not `resize`):
+    /// the allocator hands over zero pages, and only the pages of the
+    /// entries used are ever touched.
+    fn fit(&mut self, n: usize) {
+        if self.uses.len() < n {
+            *self = Scratch {
+                uses: vec![0; n],
+                seen: vec![false; n],
+                height: vec![0; n],
+                is_external: vec![false; n],
+            };
+        }
+    }
+}
+
+/// [`order_marked`] scans the id range when it is at most this many times
+/// the list's length, and sorts otherwise.
+const SCAN_SPAN: usize = 16;
+
+/// Sort `list` (distinct ids, `marked[i]` true exactly for the ids in it)
+/// ascending. A large list spans a range not much longer than itself, and a
+/// scan of the marks over that range is linear where a sort is k log k.
+fn order_marked(list: &mut [ExprId], marked: &[bool]) {
+    let (Some(lo), Some(hi)) = (
+        list.iter().map(|n| n.idx()).min(),
+        list.iter().map(|n| n.idx()).max(),
+    ) else {
+        return;
+    };
+    if hi - lo < SCAN_SPAN * list.len() {
+        let mut k = 0;
+        for (off, &m) in marked[lo..=hi].iter().enumerate() {
+            if m {
+                list[k] = ExprId((lo + off) as u32);
+                k += 1;
+            }
+        }
+    } else {
+        list.sort_unstable();
+    }
 }
 
 impl Used {
@@ -1494,13 +1552,17 @@ impl<'a> Emitter<'a> {
         // Residual closures: local nodes (depending on the block's unknown)
         // and references out of the closure (those must be bound outside).
         let na = sys.arena.nodes().len();
-        // Dense scratch over the arena, reset after each use (only the
-        // entries touched), so each function is O(arena + its nodes).
-        let mut uses = vec![0u32; na];
-        let mut seen = vec![false; na];
-        let mut height = vec![0u32; na];
+        // Dense scratch over the arena, this thread's, reset after each use
+        // (only the entries touched), so each function is O(its nodes).
+        let mut sc = std::mem::take(&mut used.scratch);
+        sc.fit(na);
+        let Scratch {
+            mut uses,
+            mut seen,
+            mut height,
+            mut is_external,
+        } = sc;
         let mut external: FxHashSet<ExprId> = FxHashSet::default();
-        let mut is_external = vec![false; na];
         let mut loop_bound: Vec<(Vec<ExprId>, FxHashSet<ExprId>)> =
             vec![(Vec::new(), FxHashSet::default()); nb];
         let no_force = vec![false; 0];
@@ -1544,7 +1606,7 @@ impl<'a> Emitter<'a> {
                     }
                 }
             }
-            local.sort();
+            order_marked(&mut local, &seen);
             let bound = self.bind_set(&local, &uses, &no_force, &mut height);
             for &n in &local {
                 uses[n.idx()] = 0;
@@ -1585,11 +1647,19 @@ impl<'a> Emitter<'a> {
                 }
             }
         }
-        main_nodes.sort();
+        order_marked(&mut main_nodes, &seen);
         let bound = self.bind_set(&main_nodes, &uses, &is_external, &mut height);
         let coupled_read = self.coupled_read(&needed, &main_roots);
+        // back to zero but for `seen`, which becomes the main flow's bound
+        // marks (reset when the function is printed)
+        for &n in &main_nodes {
+            uses[n.idx()] = 0;
+            seen[n.idx()] = false;
+        }
+        for &n in &external {
+            is_external[n.idx()] = false;
+        }
         let mut main_bound = seen;
-        main_bound.iter_mut().for_each(|b| *b = false);
         for &n in &bound {
             main_bound[n.idx()] = true;
         }
@@ -1627,7 +1697,17 @@ impl<'a> Emitter<'a> {
             }
         }
         let roots: Vec<String> = roots.iter().map(|&r| f.expr(r, Scope::Main)).collect();
-        used.merge(f.used);
+        let mut seen = std::mem::take(&mut f.main_bound);
+        for &n in &order {
+            seen[n.idx()] = false;
+        }
+        used.merge(std::mem::take(&mut f.used));
+        used.scratch = Scratch {
+            uses,
+            seen,
+            height,
+            is_external,
+        };
         Body {
             stmts,
             roots,
