@@ -577,8 +577,8 @@ struct Builder<'a> {
     /// Scratch marks (collection and fusion).
     mark: Vec<bool>,
     skip: Vec<bool>,
-    /// Scratch of [`Builder::collect`]: the nodes of the list being
-    /// ordered, all false between calls.
+    /// Scratch of [`Builder::collect_apart`]: the nodes of the list being
+    /// gathered, all false between calls.
     picked: Vec<bool>,
 }
 
@@ -911,27 +911,35 @@ impl<'a> Builder<'a> {
     /// Dynamic operation nodes needed by `roots` and not yet `done`, in
     /// topological order; marks them done.
     fn collect(&mut self, roots: &[ExprId], done: &mut [bool]) -> Vec<usize> {
+        let list = self.collect_apart(roots, done);
+        for &i in &list {
+            done[i] = true;
+        }
+        list
+    }
+
+    /// [`Builder::collect`] without marking: the nodes visited are marked in
+    /// `picked` (cleared again before returning), so a segment needs no copy
+    /// of `done`.
+    fn collect_apart(&mut self, roots: &[ExprId], done: &[bool]) -> Vec<usize> {
         let mut stack: Vec<usize> = roots.iter().map(|r| r.idx()).collect();
         let mut list = Vec::new();
         let (mut lo, mut hi) = (usize::MAX, 0);
         while let Some(i) = stack.pop() {
-            if done[i] || self.is_static(i) || !self.is_op(i) {
+            if done[i] || self.picked[i] || self.is_static(i) || !self.is_op(i) {
                 continue;
             }
-            done[i] = true;
+            self.picked[i] = true;
             list.push(i);
             lo = lo.min(i);
             hi = hi.max(i);
             children(self.nodes[i], |c| stack.push(c.idx()));
         }
         // Ascending ids (each is in the list once). A large list spans a
-        // range not much longer than itself: marking its ids and scanning
-        // the range is linear, where the sort was k log k (a fifth of this
+        // range not much longer than itself: scanning the marks over that
+        // range is linear, where the sort was k log k (a fifth of this
         // stage's instructions at 10,000 cells).
         if !list.is_empty() && hi - lo < SCAN_SPAN * list.len() {
-            for &i in &list {
-                self.picked[i] = true;
-            }
             let mut k = 0;
             for (off, p) in self.picked[lo..=hi].iter_mut().enumerate() {
                 if *p {
@@ -942,13 +950,15 @@ impl<'a> Builder<'a> {
             }
         } else {
             list.sort_unstable();
+            for &i in &list {
+                self.picked[i] = false;
+            }
         }
         list
     }
 
     fn segment(&mut self, roots: &[ExprId], done: &[bool]) -> Segment {
-        let mut done = done.to_vec();
-        let list = self.collect(roots, &mut done);
+        let list = self.collect_apart(roots, done);
         Segment {
             prog: self.emit(&list),
             out: roots.iter().map(|r| self.reg[r.idx()]).collect(),
