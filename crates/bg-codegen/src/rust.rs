@@ -129,24 +129,40 @@ const PARALLEL_NODES: usize = 50_000;
 /// Generated code larger than this (bytes) is not run through prettyplease.
 const FORMAT_LIMIT: usize = 4 << 20;
 
+/// Bytes of the module reserved per arena node (31 on chains of cells; the
+/// room is reserved, not touched).
+const MODULE_BYTES_PER_NODE: usize = 36;
+
 /// Emit the Rust module for `sys` (formatted with prettyplease up to
 /// [`FORMAT_LIMIT`] bytes of code).
 pub fn emit(sys: &EquationSystem, opts: &EmitOptions) -> String {
+    let head = emit_head(sys, opts);
     let mut e = Emitter::new(sys, opts);
-    let text = e.module();
+    // the module is written after the head, in the same buffer (no copy of
+    // the module to put the head in front)
+    let head_len = head.len();
+    let text = e.module(head);
+    let (head, module) = text.split_at(head_len);
     // Formatting re-parses the whole module with syn; beyond a few megabytes
     // of code (tens of thousands of elements) that costs more than the
     // emission itself, and nobody reads such a file, so it stays unformatted.
-    let body = if text.len() > FORMAT_LIMIT {
-        text
-    } else {
-        match syn::parse_file(&text) {
-            Ok(file) => prettyplease::unparse(&file),
-            // Should not happen; hand back the unformatted text so the Rust
-            // compiler reports the problem instead of us panicking.
-            Err(_) => text,
-        }
+    if module.len() > FORMAT_LIMIT {
+        return text;
+    }
+    let body = match syn::parse_file(module) {
+        Ok(file) => prettyplease::unparse(&file),
+        // Should not happen; hand back the unformatted text so the Rust
+        // compiler reports the problem instead of us panicking.
+        Err(_) => module.to_string(),
     };
+    let mut out = String::with_capacity(head.len() + body.len());
+    out.push_str(head);
+    out.push_str(&body);
+    out
+}
+
+/// The `// @generated` lines at the top of the emitted file.
+fn emit_head(sys: &EquationSystem, opts: &EmitOptions) -> String {
     let from = opts
         .source
         .clone()
@@ -169,11 +185,7 @@ pub fn emit(sys: &EquationSystem, opts: &EmitOptions) -> String {
             "Newton blocks"
         )
     );
-    // in place (the module's string has room to spare, as a rule): no copy
-    // of the module into a new buffer
-    let mut out = body;
-    out.insert_str(0, &head);
-    out
+    head
 }
 
 /// `1 state`, `2 states`.
@@ -816,11 +828,15 @@ impl<'a> Emitter<'a> {
 
     // ------------------------------------------------------------ module
 
-    fn module(&mut self) -> String {
+    /// `head` followed by the module's text.
+    fn module(&mut self, head: String) -> String {
         let sys = self.sys;
         let rt = self.rt.clone();
         let n = sys.states.len();
-        let mut o = String::new();
+        let mut o = head;
+        // about 31 bytes of code per arena node on chains of cells: room
+        // for the whole module, so that it is not copied while it grows
+        o.reserve(MODULE_BYTES_PER_NODE * sys.arena.len() + 4096);
 
         // ---- Params
         let _ = writeln!(
@@ -1099,7 +1115,7 @@ impl<'a> Emitter<'a> {
     /// `let`s of the parameters `body` reads, from `src` (a `&Params`), and
     /// of the cache slots it reads.
     fn param_reads(&self, body: &Body, src: &str) -> String {
-        let mut s = String::new();
+        let mut s = String::with_capacity(24 * (body.cached.len() + body.params.len()));
         for &k in &body.cached {
             s.push_str("let ");
             push_tagged(&mut s, 'c', k as u64);
@@ -1126,7 +1142,7 @@ impl<'a> Emitter<'a> {
     }
 
     fn state_reads(body: &Body) -> String {
-        let mut s = String::new();
+        let mut s = String::with_capacity(24 * body.states.len());
         for &i in &body.states {
             s.push_str("let ");
             push_tagged(&mut s, 's', u64::from(i));
@@ -1186,8 +1202,20 @@ impl<'a> Emitter<'a> {
         } else {
             out.to_string()
         };
-        let mut s = format!(
-            "fn {head}(&self, {tn}: f64, {yn}: &[f64], {on}: &mut [f64]) -> Result<{ok}, {rt}::RhsError> {{\n"
+        let (state_reads, param_reads) = (
+            Self::state_reads(&body),
+            self.param_reads(&body, "self.params"),
+        );
+        // the whole function's room at once (no copies while it grows)
+        let mut s = String::with_capacity(
+            512 + state_reads.len()
+                + param_reads.len()
+                + body.stmts.len()
+                + body.roots.iter().map(|r| r.len() + 24).sum::<usize>(),
+        );
+        let _ = writeln!(
+            s,
+            "fn {head}(&self, {tn}: f64, {yn}: &[f64], {on}: &mut [f64]) -> Result<{ok}, {rt}::RhsError> {{"
         );
         if !body.states.is_empty() {
             let _ = writeln!(
@@ -1201,8 +1229,8 @@ impl<'a> Emitter<'a> {
                 "let Ok({out}) = <&mut [f64; {out_len}]>::try_from({out}) else {{ return Err({rt}::RhsError::Fatal(String::from(\"{head}: `{out}` must have {entries_out}\"))); }};"
             );
         }
-        s.push_str(&Self::state_reads(&body));
-        s.push_str(&self.param_reads(&body, "self.params"));
+        s.push_str(&state_reads);
+        s.push_str(&param_reads);
         s.push_str(&body.stmts);
         if let Some(at) = at {
             if at.len() < out_len {
@@ -1678,7 +1706,8 @@ impl<'a> Emitter<'a> {
             cached: IndexSet::with_len(self.cache_nodes.len()),
             time: false,
         };
-        let mut stmts = String::new();
+        // about 29 bytes per `let` on chains of cells
+        let mut stmts = String::with_capacity(32 * bound.len());
         let mut order: Vec<ExprId> = bound;
         order.sort_by_key(|&n| (f.em.level[n.idx()], n));
         let mut k = 0;
