@@ -284,7 +284,7 @@ pub(crate) fn finalize(
             LawDirection::EffortOut
         });
         if k.is_storage() {
-            is_int[i] = strokes[b.idx()] == integral_stroke(m, b, id);
+            is_int[i] = strokes[b.idx()] == integral_stroke(m, adj, b, id);
         }
     }
     let mut storage = vec![None; n];

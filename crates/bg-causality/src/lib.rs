@@ -157,7 +157,7 @@ fn derivative_count(model: &FlatModel, g: &BondGraph, strokes: &[Stroke]) -> usi
         .filter(|(i, k)| {
             k.is_storage()
                 && g.adj[*i].first().is_some_and(|&b| {
-                    strokes[b.idx()] != scap::integral_stroke(model, b, NodeId::from(*i))
+                    strokes[b.idx()] != scap::integral_stroke(model, &g.adj, b, NodeId::from(*i))
                 })
         })
         .count()

@@ -6,7 +6,7 @@ use bg_lang::diag::Diagnostic;
 use bg_lang::ir::{BondId, FlatModel, Law, NodeId, NodeKind, PortVar, Stroke};
 
 use crate::engine::{flip, stroke_for, Engine};
-use crate::graph::BondGraph;
+use crate::graph::{Adjacency, BondGraph};
 use crate::types::{Rule, TraceStep};
 
 #[derive(Clone, Copy)]
@@ -26,9 +26,12 @@ pub(crate) enum StagedErr {
 }
 
 /// The stroke that puts storage element `n` (bond `b`) in integral causality.
-pub(crate) fn integral_stroke(m: &FlatModel, b: BondId, n: NodeId) -> Stroke {
+/// Its kind is read from the dense kinds of `adj`: reading it from the model's
+/// 96-byte node missed the cache for every storage element at 100,000 cells
+/// (four fifths of SCAP's time there, perf).
+pub(crate) fn integral_stroke(m: &FlatModel, adj: &Adjacency, b: BondId, n: NodeId) -> Stroke {
     // C integral receives flow; I integral receives effort.
-    stroke_for(m, b, n, m.node(n).kind == NodeKind::I)
+    stroke_for(m, b, n, adj.kind(n.idx()) == NodeKind::I)
 }
 
 /// The stroke an R prefers: its written law direction; linear (`Param`)
@@ -45,8 +48,8 @@ pub(crate) fn preferred_r_stroke(m: &FlatModel, b: BondId, n: NodeId) -> Stroke 
 }
 
 /// The stroke a source requires.
-pub(crate) fn source_stroke(m: &FlatModel, b: BondId, n: NodeId) -> Stroke {
-    stroke_for(m, b, n, m.node(n).kind.is_flow_source())
+pub(crate) fn source_stroke(m: &FlatModel, adj: &Adjacency, b: BondId, n: NodeId) -> Stroke {
+    stroke_for(m, b, n, adj.kind(n.idx()).is_flow_source())
 }
 
 /// The node at the stroked end of a forced bond.
@@ -74,7 +77,7 @@ pub(crate) fn run(
         }
         let n = NodeId::from(i);
         let Some(&b) = adj[i].first() else { continue };
-        let s = source_stroke(m, b, n);
+        let s = source_stroke(m, adj, b, n);
         let mark = e.mark();
         if let Err(c) = e.decide(b, s, Rule::Source, n) {
             diags.push(e.diagnose(&c, "E0610", ""));
@@ -152,7 +155,7 @@ pub(crate) fn run(
             continue;
         }
         let n = NodeId::from(i);
-        let pref = integral_stroke(m, b, n);
+        let pref = integral_stroke(m, adj, b, n);
         choose(
             &mut e,
             b,
