@@ -13,10 +13,19 @@ pub struct Adjacency {
     start: Vec<u32>,
     bonds: Vec<BondId>,
     kinds: Vec<NodeKind>,
+    /// Per node: [`crate::optimal::law_preference`], held densely like the
+    /// kinds (read once per R by SCAP and by the optimal assignment; from
+    /// the model's 96-byte nodes each read missed the cache at 100,000
+    /// cells).
+    r_pref: Vec<Option<bool>>,
 }
 
 impl Adjacency {
-    fn from_lists(kinds: Vec<NodeKind>, pairs: &[(usize, usize, BondId)]) -> Self {
+    fn from_lists(
+        kinds: Vec<NodeKind>,
+        r_pref: Vec<Option<bool>>,
+        pairs: &[(usize, usize, BondId)],
+    ) -> Self {
         let n = kinds.len();
         let mut start = vec![0u32; n + 1];
         for &(a, b, _) in pairs {
@@ -38,7 +47,13 @@ impl Adjacency {
             start,
             bonds,
             kinds,
+            r_pref,
         }
+    }
+    /// The written law preference of node i if it is an R
+    /// ([`crate::optimal::law_preference`]).
+    pub fn r_pref(&self, i: usize) -> Option<bool> {
+        self.r_pref[i]
     }
     /// The kind of node i.
     pub fn kind(&self, i: usize) -> NodeKind {
@@ -139,7 +154,13 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
         }
         pairs.push((b.from.idx(), b.to.idx(), BondId::from(j)));
     }
-    let adj = Adjacency::from_lists(model.nodes.iter().map(|x| x.kind).collect(), &pairs);
+    // one pass over the nodes for their kinds and R preferences
+    let (kinds, r_pref) = model
+        .nodes
+        .iter()
+        .map(|x| (x.kind, crate::optimal::law_preference(x)))
+        .unzip();
+    let adj = Adjacency::from_lists(kinds, r_pref, &pairs);
     drop(pairs);
     for i in 0..n {
         let deg = adj[i].len();

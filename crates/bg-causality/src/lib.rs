@@ -215,7 +215,7 @@ fn optimal_strokes(
         if !k.is_resistor() {
             continue;
         }
-        match optimal::r_preference(model, NodeId::from(i)) {
+        match g.adj.r_pref(i) {
             Some(true) if h.is_matched(i) || h.search(i as u32) => {
                 h.accepted[i] = true;
             }

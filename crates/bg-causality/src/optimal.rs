@@ -403,8 +403,7 @@ pub(crate) fn storage_priority(m: &FlatModel, g: &BondGraph) -> Vec<NodeId> {
 
 /// Does the written law of an R prefer to receive effort (`Some(true)`,
 /// `{ f = ... }`), flow (`Some(false)`, `{ e = ... }`), or not care?
-pub(crate) fn r_preference(m: &FlatModel, n: NodeId) -> Option<bool> {
-    let node = m.node(n);
+pub(crate) fn law_preference(node: &bg_lang::ir::Node) -> Option<bool> {
     if !matches!(node.kind, NodeKind::R | NodeKind::MR) {
         return None;
     }

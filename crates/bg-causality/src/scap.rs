@@ -3,7 +3,7 @@
 //! optimal assignment (choices read from it) so that its trace reads the same.
 
 use bg_lang::diag::Diagnostic;
-use bg_lang::ir::{BondId, FlatModel, Law, NodeId, NodeKind, PortVar, Stroke};
+use bg_lang::ir::{BondId, FlatModel, NodeId, NodeKind, Stroke};
 
 use crate::engine::{flip, stroke_for, Engine};
 use crate::graph::{Adjacency, BondGraph};
@@ -35,15 +35,11 @@ pub(crate) fn integral_stroke(m: &FlatModel, adj: &Adjacency, b: BondId, n: Node
 }
 
 /// The stroke an R prefers: its written law direction; linear (`Param`)
-/// laws are evaluated as e = R f (the element receives flow).
-pub(crate) fn preferred_r_stroke(m: &FlatModel, b: BondId, n: NodeId) -> Stroke {
-    let recv_effort = matches!(
-        m.node(n).law,
-        Law::Explicit {
-            var: PortVar::F,
-            ..
-        }
-    );
+/// laws are evaluated as e = R f (the element receives flow). Read from the
+/// adjacency's dense copy of the preference ([`Adjacency::r_pref`]).
+pub(crate) fn preferred_r_stroke(m: &FlatModel, adj: &Adjacency, b: BondId, n: NodeId) -> Stroke {
+    // `{ f = ... }`: the element receives effort
+    let recv_effort = adj.r_pref(n.idx()) == Some(true);
     stroke_for(m, b, n, recv_effort)
 }
 
@@ -175,7 +171,7 @@ pub(crate) fn run(
             continue;
         }
         let n = NodeId::from(i);
-        let pref = preferred_r_stroke(m, b, n);
+        let pref = preferred_r_stroke(m, adj, b, n);
         choose(
             &mut e,
             b,
