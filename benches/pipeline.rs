@@ -14,6 +14,7 @@
 //! cargo bench --bench pipeline -- --write-chain 1000 /tmp/chain1000.bg
 //! cargo bench --bench pipeline -- --n 100,1000      # chosen sizes
 //! cargo bench --bench pipeline -- --synthetic --skip-emit   # back end only
+//! cargo bench --bench pipeline -- --n 100000 --faults # page faults per stage and run
 //! ```
 
 // Index loops over small fixed-size state vectors read best as they are.
