@@ -157,7 +157,7 @@ fn derivative_count(model: &FlatModel, g: &BondGraph, strokes: &[Stroke]) -> usi
         .filter(|(i, k)| {
             k.is_storage()
                 && g.adj[*i].first().is_some_and(|&b| {
-                    strokes[b.idx()] != scap::integral_stroke(model, b, NodeId::from(*i))
+                    strokes[b.idx()] != scap::integral_stroke(model, &g.adj, b, NodeId::from(*i))
                 })
         })
         .count()
@@ -215,7 +215,7 @@ fn optimal_strokes(
         if !k.is_resistor() {
             continue;
         }
-        match optimal::r_preference(model, NodeId::from(i)) {
+        match g.adj.r_pref(i) {
             Some(true) if h.is_matched(i) || h.search(i as u32) => {
                 h.accepted[i] = true;
             }

@@ -129,24 +129,40 @@ const PARALLEL_NODES: usize = 50_000;
 /// Generated code larger than this (bytes) is not run through prettyplease.
 const FORMAT_LIMIT: usize = 4 << 20;
 
+/// Bytes of the module reserved per arena node (31 on chains of cells; the
+/// room is reserved, not touched).
+const MODULE_BYTES_PER_NODE: usize = 36;
+
 /// Emit the Rust module for `sys` (formatted with prettyplease up to
 /// [`FORMAT_LIMIT`] bytes of code).
 pub fn emit(sys: &EquationSystem, opts: &EmitOptions) -> String {
+    let head = emit_head(sys, opts);
     let mut e = Emitter::new(sys, opts);
-    let text = e.module();
+    // the module is written after the head, in the same buffer (no copy of
+    // the module to put the head in front)
+    let head_len = head.len();
+    let text = e.module(head);
+    let (head, module) = text.split_at(head_len);
     // Formatting re-parses the whole module with syn; beyond a few megabytes
     // of code (tens of thousands of elements) that costs more than the
     // emission itself, and nobody reads such a file, so it stays unformatted.
-    let body = if text.len() > FORMAT_LIMIT {
-        text
-    } else {
-        match syn::parse_file(&text) {
-            Ok(file) => prettyplease::unparse(&file),
-            // Should not happen; hand back the unformatted text so the Rust
-            // compiler reports the problem instead of us panicking.
-            Err(_) => text,
-        }
+    if module.len() > FORMAT_LIMIT {
+        return text;
+    }
+    let body = match syn::parse_file(module) {
+        Ok(file) => prettyplease::unparse(&file),
+        // Should not happen; hand back the unformatted text so the Rust
+        // compiler reports the problem instead of us panicking.
+        Err(_) => module.to_string(),
     };
+    let mut out = String::with_capacity(head.len() + body.len());
+    out.push_str(head);
+    out.push_str(&body);
+    out
+}
+
+/// The `// @generated` lines at the top of the emitted file.
+fn emit_head(sys: &EquationSystem, opts: &EmitOptions) -> String {
     let from = opts
         .source
         .clone()
@@ -169,11 +185,7 @@ pub fn emit(sys: &EquationSystem, opts: &EmitOptions) -> String {
             "Newton blocks"
         )
     );
-    // in place (the module's string has room to spare, as a rule): no copy
-    // of the module into a new buffer
-    let mut out = body;
-    out.insert_str(0, &head);
-    out
+    head
 }
 
 /// `1 state`, `2 states`.
@@ -472,6 +484,64 @@ struct Emitter<'a> {
 struct Used {
     helpers: BTreeSet<&'static str>,
     tables: BTreeSet<u32>,
+    /// The dense scratch of [`Emitter::body`] on this thread, kept from one
+    /// function to the next (not merged).
+    scratch: Scratch,
+}
+
+/// Dense per-node scratch of [`Emitter::body`], all zero (false) between
+/// calls: allocated once per thread instead of once per function (seven
+/// functions, four arrays over the whole arena each: at 100,000 cells
+/// 126 MB of fresh memory, a page fault per page touched).
+#[derive(Default)]
+struct Scratch {
+    uses: Vec<u32>,
+    seen: Vec<bool>,
+    height: Vec<u32>,
+    is_external: Vec<bool>,
+}
+
+impl Scratch {
+    /// Room for an arena of `n` nodes. New zeroed vectors (not `resize`):
+    /// the allocator hands over zero pages, and only the pages of the
+    /// entries used are ever touched.
+    fn fit(&mut self, n: usize) {
+        if self.uses.len() < n {
+            *self = Scratch {
+                uses: vec![0; n],
+                seen: vec![false; n],
+                height: vec![0; n],
+                is_external: vec![false; n],
+            };
+        }
+    }
+}
+
+/// [`order_marked`] scans the id range when it is at most this many times
+/// the list's length, and sorts otherwise.
+const SCAN_SPAN: usize = 16;
+
+/// Sort `list` (distinct ids, `marked[i]` true exactly for the ids in it)
+/// ascending. A large list spans a range not much longer than itself, and a
+/// scan of the marks over that range is linear where a sort is k log k.
+fn order_marked(list: &mut [ExprId], marked: &[bool]) {
+    let (Some(lo), Some(hi)) = (
+        list.iter().map(|n| n.idx()).min(),
+        list.iter().map(|n| n.idx()).max(),
+    ) else {
+        return;
+    };
+    if hi - lo < SCAN_SPAN * list.len() {
+        let mut k = 0;
+        for (off, &m) in marked[lo..=hi].iter().enumerate() {
+            if m {
+                list[k] = ExprId((lo + off) as u32);
+                k += 1;
+            }
+        }
+    } else {
+        list.sort_unstable();
+    }
 }
 
 impl Used {
@@ -758,11 +828,15 @@ impl<'a> Emitter<'a> {
 
     // ------------------------------------------------------------ module
 
-    fn module(&mut self) -> String {
+    /// `head` followed by the module's text.
+    fn module(&mut self, head: String) -> String {
         let sys = self.sys;
         let rt = self.rt.clone();
         let n = sys.states.len();
-        let mut o = String::new();
+        let mut o = head;
+        // about 31 bytes of code per arena node on chains of cells: room
+        // for the whole module, so that it is not copied while it grows
+        o.reserve(MODULE_BYTES_PER_NODE * sys.arena.len() + 4096);
 
         // ---- Params
         let _ = writeln!(
@@ -1041,7 +1115,7 @@ impl<'a> Emitter<'a> {
     /// `let`s of the parameters `body` reads, from `src` (a `&Params`), and
     /// of the cache slots it reads.
     fn param_reads(&self, body: &Body, src: &str) -> String {
-        let mut s = String::new();
+        let mut s = String::with_capacity(24 * (body.cached.len() + body.params.len()));
         for &k in &body.cached {
             s.push_str("let ");
             push_tagged(&mut s, 'c', k as u64);
@@ -1068,7 +1142,7 @@ impl<'a> Emitter<'a> {
     }
 
     fn state_reads(body: &Body) -> String {
-        let mut s = String::new();
+        let mut s = String::with_capacity(24 * body.states.len());
         for &i in &body.states {
             s.push_str("let ");
             push_tagged(&mut s, 's', u64::from(i));
@@ -1128,8 +1202,20 @@ impl<'a> Emitter<'a> {
         } else {
             out.to_string()
         };
-        let mut s = format!(
-            "fn {head}(&self, {tn}: f64, {yn}: &[f64], {on}: &mut [f64]) -> Result<{ok}, {rt}::RhsError> {{\n"
+        let (state_reads, param_reads) = (
+            Self::state_reads(&body),
+            self.param_reads(&body, "self.params"),
+        );
+        // the whole function's room at once (no copies while it grows)
+        let mut s = String::with_capacity(
+            512 + state_reads.len()
+                + param_reads.len()
+                + body.stmts.len()
+                + body.roots.iter().map(|r| r.len() + 24).sum::<usize>(),
+        );
+        let _ = writeln!(
+            s,
+            "fn {head}(&self, {tn}: f64, {yn}: &[f64], {on}: &mut [f64]) -> Result<{ok}, {rt}::RhsError> {{"
         );
         if !body.states.is_empty() {
             let _ = writeln!(
@@ -1143,8 +1229,8 @@ impl<'a> Emitter<'a> {
                 "let Ok({out}) = <&mut [f64; {out_len}]>::try_from({out}) else {{ return Err({rt}::RhsError::Fatal(String::from(\"{head}: `{out}` must have {entries_out}\"))); }};"
             );
         }
-        s.push_str(&Self::state_reads(&body));
-        s.push_str(&self.param_reads(&body, "self.params"));
+        s.push_str(&state_reads);
+        s.push_str(&param_reads);
         s.push_str(&body.stmts);
         if let Some(at) = at {
             if at.len() < out_len {
@@ -1494,13 +1580,17 @@ impl<'a> Emitter<'a> {
         // Residual closures: local nodes (depending on the block's unknown)
         // and references out of the closure (those must be bound outside).
         let na = sys.arena.nodes().len();
-        // Dense scratch over the arena, reset after each use (only the
-        // entries touched), so each function is O(arena + its nodes).
-        let mut uses = vec![0u32; na];
-        let mut seen = vec![false; na];
-        let mut height = vec![0u32; na];
+        // Dense scratch over the arena, this thread's, reset after each use
+        // (only the entries touched), so each function is O(its nodes).
+        let mut sc = std::mem::take(&mut used.scratch);
+        sc.fit(na);
+        let Scratch {
+            mut uses,
+            mut seen,
+            mut height,
+            mut is_external,
+        } = sc;
         let mut external: FxHashSet<ExprId> = FxHashSet::default();
-        let mut is_external = vec![false; na];
         let mut loop_bound: Vec<(Vec<ExprId>, FxHashSet<ExprId>)> =
             vec![(Vec::new(), FxHashSet::default()); nb];
         let no_force = vec![false; 0];
@@ -1544,7 +1634,7 @@ impl<'a> Emitter<'a> {
                     }
                 }
             }
-            local.sort();
+            order_marked(&mut local, &seen);
             let bound = self.bind_set(&local, &uses, &no_force, &mut height);
             for &n in &local {
                 uses[n.idx()] = 0;
@@ -1585,11 +1675,19 @@ impl<'a> Emitter<'a> {
                 }
             }
         }
-        main_nodes.sort();
+        order_marked(&mut main_nodes, &seen);
         let bound = self.bind_set(&main_nodes, &uses, &is_external, &mut height);
         let coupled_read = self.coupled_read(&needed, &main_roots);
+        // back to zero but for `seen`, which becomes the main flow's bound
+        // marks (reset when the function is printed)
+        for &n in &main_nodes {
+            uses[n.idx()] = 0;
+            seen[n.idx()] = false;
+        }
+        for &n in &external {
+            is_external[n.idx()] = false;
+        }
         let mut main_bound = seen;
-        main_bound.iter_mut().for_each(|b| *b = false);
         for &n in &bound {
             main_bound[n.idx()] = true;
         }
@@ -1608,7 +1706,8 @@ impl<'a> Emitter<'a> {
             cached: IndexSet::with_len(self.cache_nodes.len()),
             time: false,
         };
-        let mut stmts = String::new();
+        // about 29 bytes per `let` on chains of cells
+        let mut stmts = String::with_capacity(32 * bound.len());
         let mut order: Vec<ExprId> = bound;
         order.sort_by_key(|&n| (f.em.level[n.idx()], n));
         let mut k = 0;
@@ -1627,7 +1726,17 @@ impl<'a> Emitter<'a> {
             }
         }
         let roots: Vec<String> = roots.iter().map(|&r| f.expr(r, Scope::Main)).collect();
-        used.merge(f.used);
+        let mut seen = std::mem::take(&mut f.main_bound);
+        for &n in &order {
+            seen[n.idx()] = false;
+        }
+        used.merge(std::mem::take(&mut f.used));
+        used.scratch = Scratch {
+            uses,
+            seen,
+            height,
+            is_external,
+        };
         Body {
             stmts,
             roots,
