@@ -14,6 +14,7 @@
 //! cargo bench --bench pipeline -- --write-chain 1000 /tmp/chain1000.bg
 //! cargo bench --bench pipeline -- --n 100,1000      # chosen sizes
 //! cargo bench --bench pipeline -- --synthetic --skip-emit   # back end only
+//! cargo bench --bench pipeline -- --fresh 9         # each run a process of its own
 //! cargo bench --bench pipeline -- --n 100000 --faults # page faults per stage and run
 //! ```
 
@@ -215,6 +216,97 @@ fn peak_in_child(n: usize, shape: Shape) -> Option<(u64, u64)> {
     Some((f[2].parse().ok()?, f[3].parse().ok()?))
 }
 
+/// `--fresh REPS`: every run in a process of its own, as `bgc` runs
+/// (`--one N`, the sizes of `--n`, default 10 000 and 100 000, taken in
+/// turn so a change of load hits all alike); medians per stage and the
+/// ratios of consecutive sizes. In one process the runs after the first
+/// reuse the heap glibc keeps below its 32 MB mmap threshold, which at
+/// 10 000 cells holds everything and at 100 000 does not.
+fn fresh(reps: usize, shape: Shape) {
+    let sizes: Vec<usize> = common::arg("--n")
+        .map(|n| {
+            n.split(',')
+                .map(|x| x.parse().expect("--n N[,N...]"))
+                .collect()
+        })
+        .unwrap_or_else(|| vec![10_000, 100_000]);
+    let exe = std::env::current_exe().expect("own path");
+    let mut all: Vec<Vec<[f64; 5]>> = vec![Vec::new(); sizes.len()];
+    for _ in 0..reps.max(1) {
+        for (k, &n) in sizes.iter().enumerate() {
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.args(["--one", &n.to_string()]);
+            for f in ["--synthetic", "--skip-emit"] {
+                if common::flag(f) {
+                    cmd.arg(f);
+                }
+            }
+            if shape == Shape::Tree {
+                cmd.arg("--tree");
+            }
+            let out = cmd.output().expect("child run");
+            let s = String::from_utf8_lossy(&out.stdout);
+            let line = s
+                .lines()
+                .find(|l| l.starts_with("PEAK "))
+                .expect("PEAK line");
+            let f: Vec<f64> = line
+                .split_whitespace()
+                .skip(6)
+                .map(|x| x.parse().expect("time"))
+                .collect();
+            all[k].push([f[0], f[1], f[2], f[3], f[4]]);
+        }
+    }
+    let med: Vec<[f64; 5]> = all
+        .iter()
+        .map(|runs| {
+            let mut m = [0.0; 5];
+            for (j, mj) in m.iter_mut().enumerate() {
+                let mut v: Vec<f64> = runs.iter().map(|t| t[j]).collect();
+                v.sort_by(f64::total_cmp);
+                *mj = v[v.len() / 2];
+            }
+            m
+        })
+        .collect();
+    let sum = |t: &[f64; 5]| -> f64 { t.iter().filter(|x| !x.is_nan()).sum() };
+    println!("## Compile pipeline in fresh processes, {shape:?}, median of {reps} runs each\n");
+    let mut header = vec!["N"];
+    header.extend(STAGES);
+    header.push("total");
+    let rows: Vec<Vec<String>> = sizes
+        .iter()
+        .zip(&med)
+        .map(|(n, t)| {
+            let mut row = vec![n.to_string()];
+            row.extend(
+                t.iter()
+                    .map(|&x| if x.is_nan() { "-".into() } else { fmt_time(x) }),
+            );
+            row.push(fmt_time(sum(t)));
+            row
+        })
+        .collect();
+    table(&header, &rows);
+    let ratios: Vec<Vec<String>> = (1..sizes.len())
+        .map(|w| {
+            let (a, b) = (&med[w - 1], &med[w]);
+            let mut row = vec![format!("{} / {}", sizes[w], sizes[w - 1])];
+            row.extend((0..5).map(|k| format!("{:.1}", b[k] / a[k])));
+            row.push(format!("{:.1}", sum(b) / sum(a)));
+            row
+        })
+        .collect();
+    if !ratios.is_empty() {
+        println!("Ratios of the medians (goal for 100000 / 10000: ≤ 12 per stage)\n");
+        let mut header = vec!["sizes"];
+        header.extend(STAGES);
+        header.push("total");
+        table(&header, &ratios);
+    }
+}
+
 fn main() {
     let shape = if common::flag("--tree") {
         Shape::Tree
@@ -232,6 +324,10 @@ fn main() {
     }
     if let Some(n) = common::arg("--one") {
         one(n.parse().expect("--one N"), shape);
+        return;
+    }
+    if let Some(r) = common::arg("--fresh") {
+        fresh(r.parse().expect("--fresh REPS"), shape);
         return;
     }
     let sizes: Vec<usize> = if let Some(n) = common::arg("--n") {
