@@ -197,7 +197,9 @@ fn text_for(n: usize, shape: Shape) -> String {
     }
 }
 
-fn peak_in_child(n: usize, shape: Shape) -> Option<(u64, u64)> {
+/// This binary re-run with `--one n` (and this run's shape and stage
+/// flags): the fields of its `PEAK` line.
+fn one_in_child(n: usize, shape: Shape) -> Option<Vec<String>> {
     let exe = std::env::current_exe().ok()?;
     let mut cmd = std::process::Command::new(exe);
     cmd.args(["--one", &n.to_string()]);
@@ -212,7 +214,11 @@ fn peak_in_child(n: usize, shape: Shape) -> Option<(u64, u64)> {
     let out = cmd.output().ok()?;
     let s = String::from_utf8_lossy(&out.stdout);
     let line = s.lines().find(|l| l.starts_with("PEAK "))?;
-    let f: Vec<&str> = line.split_whitespace().collect();
+    Some(line.split_whitespace().map(str::to_string).collect())
+}
+
+fn peak_in_child(n: usize, shape: Shape) -> Option<(u64, u64)> {
+    let f = one_in_child(n, shape)?;
     Some((f[2].parse().ok()?, f[3].parse().ok()?))
 }
 
@@ -230,31 +236,11 @@ fn fresh(reps: usize, shape: Shape) {
                 .collect()
         })
         .unwrap_or_else(|| vec![10_000, 100_000]);
-    let exe = std::env::current_exe().expect("own path");
     let mut all: Vec<Vec<[f64; 5]>> = vec![Vec::new(); sizes.len()];
     for _ in 0..reps.max(1) {
         for (k, &n) in sizes.iter().enumerate() {
-            let mut cmd = std::process::Command::new(&exe);
-            cmd.args(["--one", &n.to_string()]);
-            for f in ["--synthetic", "--skip-emit"] {
-                if common::flag(f) {
-                    cmd.arg(f);
-                }
-            }
-            if shape == Shape::Tree {
-                cmd.arg("--tree");
-            }
-            let out = cmd.output().expect("child run");
-            let s = String::from_utf8_lossy(&out.stdout);
-            let line = s
-                .lines()
-                .find(|l| l.starts_with("PEAK "))
-                .expect("PEAK line");
-            let f: Vec<f64> = line
-                .split_whitespace()
-                .skip(6)
-                .map(|x| x.parse().expect("time"))
-                .collect();
+            let line = one_in_child(n, shape).expect("a PEAK line from the child run");
+            let f: Vec<f64> = line[6..].iter().map(|x| x.parse().expect("time")).collect();
             all[k].push([f[0], f[1], f[2], f[3], f[4]]);
         }
     }
