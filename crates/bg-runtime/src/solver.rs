@@ -1571,6 +1571,12 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
 
     // ---- RODAS4 ------------------------------------------------------------
 
+    /// Whether the Jacobian is kept dense in `jac` (`n × n`, row-major):
+    /// with the dense LU, the only case `spectral_radius` can read.
+    fn dense_jac(&self) -> bool {
+        self.n > 0 && matches!(self.lin, Lin::Dense(_))
+    }
+
     fn jacobian(&mut self, t: f64, y: &[f64], f0: &[f64]) -> Result<Attempt, RhsError> {
         self.stats.jac_evals += 1;
         if let Some(mut sp) = self.sp.take() {
@@ -2587,7 +2593,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                 Method::Bdf => {
                     let jacs = wk.stats.jac_evals;
                     let r = wk.bdf_attempt(&mut bdf, t, h, &y, &f0, &mut ynew, &mut fnew);
-                    if auto && wk.stats.jac_evals > jacs && wk.jac.len() == n * n && n > 0 {
+                    if auto && wk.stats.jac_evals > jacs && wk.dense_jac() {
                         h_explicit = AUTO_H_RHO / spectral_radius(&wk.jac, n);
                     }
                     r
@@ -2717,7 +2723,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                         // with a dense Jacobian: confirm on its spectral
                         // radius (the test's estimate can be high), and
                         // BDF's first step uses this Jacobian
-                        if wk.sp.is_none() || matches!(wk.lin, Lin::Dense(_)) {
+                        if wk.dense_jac() {
                             if let Ok(Attempt::Done(_)) = wk.jacobian(t, &y, &f0) {
                                 let rho = spectral_radius(&wk.jac, n);
                                 if h * rho >= AUTO_CONFIRM_H_RHO {
