@@ -211,10 +211,9 @@ impl<'a> Deriver<'a> {
     fn new(m: &'a FlatModel, c: &'a CausalModel) -> Self {
         let adj = Adj::new(m);
         // about 3.5 expression nodes per bond on chains of mass-spring-damper
-        // cells: reserving 3 per bond saves the interning table's rehashes
-        // but the last without doubling its final size; the node vectors
-        // get room for 4 (reserved, not touched: no copy when they grow)
-        let mut a = Arena::with_capacities(3 * m.bonds.len() + 16, 4 * m.bonds.len() + 16);
+        // cells: the node vectors get room for 4 (reserved, not touched: no
+        // copy when they grow)
+        let mut a = Arena::with_capacity(4 * m.bonds.len() + 16);
         for t in &m.tables {
             a.tables.push(TableData {
                 name: t.name.clone(),

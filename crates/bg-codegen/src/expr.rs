@@ -144,17 +144,10 @@ impl TableData {
     }
 }
 
-/// An interning table of an [`Arena`]: open addressing over node ids, an
-/// id (4 bytes) per slot, compared through the arena's nodes. (A map of
-/// `(Node, ExprId)` entries takes 24 bytes a slot, and at 100,000 cells,
-/// 1.8 million nodes, a lookup missed the cache wherever it probed.)
-///
-/// The arena keeps two: the old table holds the ids below a boundary `G`,
-/// a small young one (in cache) the ids from `G` on, and the young table is
-/// merged into the old when it fills. A node's id is greater than its
-/// children's, so a node with a child at or above `G` can only be young:
-/// most new nodes are built on recent ones and are looked up in the young
-/// table alone, instead of missing the cache in the old one.
+/// The overflow interning table of an [`Arena`]: open addressing over node
+/// ids, an id (4 bytes) per slot, compared through the arena's nodes. It
+/// holds only the parents of the nodes with more than [`FAN_LIST`] parents
+/// (see [`Arena::intern`]); the others are found by their youngest child.
 #[derive(Clone, Debug, Default)]
 struct InternTable {
     /// [`EMPTY`] or a node id; a power of two long, at most half full.
@@ -162,7 +155,7 @@ struct InternTable {
     len: usize,
 }
 
-/// An empty slot of an [`InternTable`].
+/// An empty slot of an [`InternTable`], and the end of a parent list.
 const EMPTY: u32 = u32::MAX;
 
 impl InternTable {
@@ -179,44 +172,42 @@ impl InternTable {
         (h.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
     }
 
-    /// Room for `n` ids without growing; the table holds the non-leaf nodes
-    /// of `nodes`.
-    fn reserve(&mut self, n: usize, nodes: &[Node]) {
-        let want = (2 * n.max(self.len + 1)).next_power_of_two().max(16);
-        if want > self.slots.len() {
-            self.slots = vec![EMPTY; want];
-            self.len = 0;
-            self.insert_new(nodes, 0..nodes.len());
+    /// Room for one more id: the table doubles (its ids re-inserted) before
+    /// it would be more than half full.
+    fn make_room(&mut self, nodes: &[Node]) {
+        if 2 * (self.len + 1) <= self.slots.len() {
+            return;
+        }
+        let want = (2 * self.slots.len()).max(64);
+        let old = std::mem::replace(&mut self.slots, vec![EMPTY; want]);
+        self.len = 0;
+        for id in old.into_iter().filter(|&id| id != EMPTY) {
+            self.insert(nodes, id);
         }
     }
 
-    /// Insert the ids of `range` but the leaves (found in the arena's own
-    /// tables of symbols and constants), none of which is in the table yet (no comparisons: the probes of
-    /// successive ids overlap in the memory system). The caller keeps the
-    /// table at most half full.
-    fn insert_new(&mut self, nodes: &[Node], range: std::ops::Range<usize>) {
+    /// Insert an id that is not in the table (the caller made room).
+    fn insert(&mut self, nodes: &[Node], id: u32) {
         let mask = self.slots.len() - 1;
-        for id in range {
-            if matches!(nodes[id], Node::Sym(_) | Node::Const(_)) {
-                continue;
-            }
-            self.len += 1;
-            let mut i = self.home(Self::hash(&nodes[id]));
-            while self.slots[i] != EMPTY {
-                i = (i + 1) & mask;
-            }
-            self.slots[i] = id as u32;
+        let mut i = self.home(Self::hash(&nodes[id as usize]));
+        while self.slots[i] != EMPTY {
+            i = (i + 1) & mask;
         }
+        self.slots[i] = id;
+        self.len += 1;
     }
 
-    /// The id of `n`, or the empty slot where it goes.
-    fn find(&self, n: &Node, nodes: &[Node]) -> Result<ExprId, usize> {
+    /// The id of `n`, if the table has it.
+    fn find(&self, n: &Node, nodes: &[Node]) -> Option<ExprId> {
+        if self.slots.is_empty() {
+            return None;
+        }
         let mask = self.slots.len() - 1;
         let mut i = self.home(Self::hash(n));
         loop {
             match self.slots[i] {
-                EMPTY => return Err(i),
-                id if nodes[id as usize] == *n => return Ok(ExprId(id)),
+                EMPTY => return None,
+                id if nodes[id as usize] == *n => return Some(ExprId(id)),
                 _ => i = (i + 1) & mask,
             }
         }
@@ -229,12 +220,19 @@ pub struct Arena {
     nodes: Vec<Node>,
     /// Per node: parameter-only (no state, time or unknown below it).
     stat: Vec<bool>,
-    /// The interning table of the old nodes (ids below `young_from`).
-    map: InternTable,
-    /// The interning table of the young nodes (ids from `young_from` on),
-    /// growing to [`YOUNG_SLOTS`] slots.
-    young: InternTable,
-    young_from: u32,
+    /// Interning by youngest child: per node `c`, the list of the nodes
+    /// whose largest child id is `c` (its first in `parents`, the next of
+    /// each in `sibling`, [`EMPTY`] ending it) and their number, saturating
+    /// past [`FAN_LIST`] (`fan`). A node is created after its children, and
+    /// an expression is built near its children, so the list of a node
+    /// lies near it in memory; a hash table of all nodes would miss the
+    /// cache on every lookup of a large model.
+    parents: Vec<u32>,
+    sibling: Vec<u32>,
+    fan: Vec<u8>,
+    /// The parents of the nodes whose lists are longer than [`FAN_LIST`]
+    /// (shared constants, parameters, time), looked up by hash.
+    overflow: InternTable,
     /// Sym nodes by symbol (direct-indexed, [`EMPTY`] when not built yet):
     /// states, parameters, unknowns, and time.
     sym_state: Vec<u32>,
@@ -293,9 +291,9 @@ const NOT_EXPANDED: u32 = u32::MAX;
 /// A node whose derivative is being computed in the current `diff` call.
 const PENDING: ExprId = ExprId(u32::MAX);
 
-/// Slots of the young interning table (256 KB; it is merged into the old
-/// table at half full, 32,768 nodes, whose 512 KB stay in cache too).
-const YOUNG_SLOTS: usize = 1 << 16;
+/// The longest parent list searched by walking it; the parents of a node
+/// with more go to the arena's overflow hash table.
+const FAN_LIST: u8 = 6;
 
 /// The largest child of a node (None for a leaf).
 #[inline]
@@ -402,25 +400,11 @@ impl Arena {
         Self::default()
     }
 
-    /// An arena with room for about `n` nodes (no rehash of the interning
-    /// table while it grows to that size).
+    /// An arena with room for about `n` nodes in its per-node vectors (see
+    /// [`Arena::reserve_nodes`]), each allocated once at that size.
     pub fn with_capacity(n: usize) -> Self {
         let mut a = Self::default();
-        a.nodes.reserve(n);
-        a.stat.reserve(n);
-        a.map.reserve(n, &[]);
-        a
-    }
-
-    /// An arena whose interning table has room for about `table` nodes and
-    /// whose per-node vectors (see [`Arena::reserve_nodes`]) have room for
-    /// `nodes`, each allocated once at its final size (reserving the node
-    /// vector for `table` first and then growing it to `nodes` would copy
-    /// the first, untouched allocation into one twice its size).
-    pub fn with_capacities(table: usize, nodes: usize) -> Self {
-        let mut a = Self::default();
-        a.map.reserve(table, &[]);
-        a.reserve_nodes(nodes.max(table));
+        a.reserve_nodes(n);
         a
     }
 
@@ -432,6 +416,9 @@ impl Arena {
         let more = n.saturating_sub(self.nodes.len());
         self.nodes.reserve(more);
         self.stat.reserve(more);
+        self.parents.reserve(more);
+        self.sibling.reserve(more);
+        self.fan.reserve(more);
         for v in [&mut self.stamp, &mut self.focus_stamp] {
             v.reserve(n.saturating_sub(v.len()));
         }
@@ -505,21 +492,6 @@ impl Arena {
         &mut v[i]
     }
 
-    /// Move the young nodes into the old table.
-    fn merge_young(&mut self) {
-        let len = self.nodes.len();
-        let from = self.young_from as usize;
-        let young = self.young.len;
-        if 2 * (self.map.len + young + 1) > self.map.slots.len() {
-            self.map
-                .reserve(2 * (self.map.len + young) + 1, &self.nodes[..from]);
-        }
-        self.map.insert_new(&self.nodes, from..len);
-        self.young.slots.fill(EMPTY);
-        self.young.len = 0;
-        self.young_from = len as u32;
-    }
-
     fn intern(&mut self, n: Node) -> ExprId {
         // symbols: direct-indexed, not hashed
         if let Node::Sym(s) = n {
@@ -548,31 +520,37 @@ impl Arena {
             self.consts.insert(b, id);
             return id;
         }
-        if 2 * (self.young.len + 1) > self.young.slots.len() {
-            if self.young.slots.len() < YOUNG_SLOTS {
-                // a small arena stays small: the young table grows to its size
-                let want = (2 * self.young.slots.len()).max(16);
-                self.young.slots = vec![EMPTY; want];
-                self.young.len = 0;
-                let from = self.young_from as usize;
-                self.young.insert_new(&self.nodes, from..self.nodes.len());
-            } else {
-                self.merge_young();
+        let c = max_child(&n).expect("a node with children") as usize;
+        if self.fan[c] <= FAN_LIST {
+            // the list holds every node whose youngest child is c
+            let mut p = self.parents[c];
+            while p != EMPTY {
+                if self.nodes[p as usize] == n {
+                    return ExprId(p);
+                }
+                p = self.sibling[p as usize];
             }
+            let id = self.push_node(n);
+            self.sibling[id.idx()] = self.parents[c];
+            self.parents[c] = id.0;
+            self.fan[c] += 1;
+            if self.fan[c] > FAN_LIST {
+                // from now on c's parents are looked up by hash
+                let mut p = self.parents[c];
+                while p != EMPTY {
+                    self.overflow.make_room(&self.nodes);
+                    self.overflow.insert(&self.nodes, p);
+                    p = self.sibling[p as usize];
+                }
+            }
+            return id;
         }
-        let slot = match self.young.find(&n, &self.nodes) {
-            Ok(id) => return id,
-            Err(slot) => slot,
-        };
-        // a node with a young child is young: the old table need not be searched
-        if self.map.len > 0 && max_child(&n).is_some_and(|c| c < self.young_from) {
-            if let Ok(id) = self.map.find(&n, &self.nodes) {
-                return id;
-            }
+        if let Some(id) = self.overflow.find(&n, &self.nodes) {
+            return id;
         }
         let id = self.push_node(n);
-        self.young.slots[slot] = id.0;
-        self.young.len += 1;
+        self.overflow.make_room(&self.nodes);
+        self.overflow.insert(&self.nodes, id.0);
         id
     }
 
@@ -588,6 +566,9 @@ impl Arena {
         };
         self.stat.push(st);
         self.nodes.push(n);
+        self.parents.push(EMPTY);
+        self.sibling.push(EMPTY);
+        self.fan.push(0);
         id
     }
 
