@@ -19,7 +19,7 @@
 
 mod common;
 
-use bg_runtime::{simulate, Method, OutputTimes, SolverOptions};
+use bg_runtime::{simulate, Method, OutputTimes, SolverOptions, Stats};
 use common::{check_mixed, Hires, Robertson, VanDerPol};
 
 fn opts(method: Method, t_end: f64, rtol: f64, atol: Vec<f64>) -> SolverOptions {
@@ -76,15 +76,15 @@ const ROBER_REF: [f64; 3] = [
 
 #[test]
 fn robertson_to_1e11() {
-    robertson(Method::Rodas);
+    let _ = robertson(Method::Rodas);
 }
 
 #[test]
 fn robertson_to_1e11_bdf() {
-    robertson(Method::Bdf);
+    let _ = robertson(Method::Bdf);
 }
 
-fn robertson(method: Method) {
+fn robertson(method: Method) -> Stats {
     // y2 peaks at 3.65e-5; y1, y3 are O(1) for most of the run.
     let times: Vec<f64> = (0..=11).map(|k| 10f64.powi(k)).collect();
     let o = opts(method.clone(), 1e11, 1e-9, vec![1e-14, 1e-20, 1e-14])
@@ -104,6 +104,7 @@ fn robertson(method: Method) {
     // floors: y1 judged at the scale of its last orders of magnitude (1e-7
     // ... 1e-8 over the last decade), y2 at 1e-13, y3 at 1.
     check_mixed("rober", y, &ROBER_REF, 1e-6, &[2e-8, 8e-14, 1.0]);
+    r.stats
 }
 
 // HIRES reference at t = 321.8122.
@@ -213,7 +214,10 @@ fn auto_switches_to_bdf_on_the_stiff_problems() {
 /// 4,100 steps of the initial transient (about 27,000 rhs, against BDF's
 /// 2,900 alone; 43,000 steps and 250,000 rhs before the test also used the
 /// weighted norm). The guide says so: on a model stiff throughout pick `bdf`.
+/// The bound below guards the weighted test, as the one above does for Van
+/// der Pol and HIRES: without it the cost returns to a quarter million rhs.
 #[test]
 fn robertson_to_1e11_auto() {
-    robertson(Method::Auto);
+    let stats = robertson(Method::Auto);
+    assert!(stats.switches >= 1 && stats.rhs_evals < 50_000, "{stats:?}");
 }
