@@ -1016,8 +1016,12 @@ impl<'a> Builder<'a> {
                     self.skip[x.idx()] = true;
                     Instr::MulDiv(d, a, b, self.reg[y.idx()])
                 }),
+                // √√y: not when the inner root is itself a fused √√ (its
+                // own argument y is skipped, never computed)
                 Node::F1(F1::Sqrt, x) => match self.nodes[x.idx()] {
-                    Node::F1(F1::Sqrt, y) if self.mark[x.idx()] && self.uses[x.idx()] == 1 => {
+                    Node::F1(F1::Sqrt, y)
+                        if self.mark[x.idx()] && self.uses[x.idx()] == 1 && !self.skip[y.idx()] =>
+                    {
                         self.skip[x.idx()] = true;
                         Some(Instr::Sqrt2(d, self.reg[y.idx()]))
                     }

@@ -672,3 +672,26 @@ fn timing_rhs_vs_arena_eval() {
         );
     }
 }
+
+/// Nested square roots, each used once: the evaluator fuses `√√a` into one
+/// instruction, and a third root must read the second, not the first it
+/// skipped (it read a register never written: NaN). `(x⁸)^(1/8) = x`, and
+/// with the innermost node not a root: `√√√16 = 16^(1/8) = √2`.
+#[test]
+fn three_nested_square_roots_are_evaluated() {
+    let mut a = Arena::new();
+    let y = a.sym(Sym::State(0));
+    let s1 = a.f1(F1::Sqrt, y);
+    let s2 = a.f1(F1::Sqrt, s1);
+    let s3 = a.f1(F1::Sqrt, s2);
+    let one = a.num(1.0);
+    let zero = a.num(0.0);
+    let mut sys = system(a, vec![state("x", one)], vec![], vec![zero]);
+    sys.outputs = vec![named("root8", s3)];
+    let m = compile(&sys);
+    let mut out = [f64::NAN];
+    m.outputs(0.0, &[16.0], &mut out).unwrap();
+    assert!((out[0] - 2f64.sqrt()).abs() < 1e-15, "{}", out[0]);
+    m.outputs(0.0, &[256.0], &mut out).unwrap();
+    assert!((out[0] - 2.0).abs() < 1e-15, "{}", out[0]);
+}
