@@ -572,20 +572,40 @@ struct Builder<'a> {
     nodes: &'a [Node],
     /// Register of each reachable node (`u32::MAX` when unreachable).
     reg: Vec<u32>,
-    /// Number of uses (parent edges plus root references).
-    uses: Vec<u32>,
-    /// Scratch marks (collection and fusion).
-    mark: Vec<bool>,
-    skip: Vec<bool>,
-    /// Scratch of [`Builder::collect_apart`]: the nodes of the list being
-    /// gathered, all false between calls.
-    picked: Vec<bool>,
+    /// Number of uses (parent edges plus root references), saturating:
+    /// only "used once" matters (fusion).
+    uses: Vec<u8>,
+    /// Scratch marks per node, one byte for all (one cache line where three
+    /// arrays took three): [`MARK`] and [`SKIP`] (fusion, within one
+    /// [`Builder::emit`]) and [`PICKED`] ([`Builder::collect_apart`]'s
+    /// nodes of the list being gathered), all clear between calls.
+    flags: Vec<u8>,
+    /// Scratch of [`Builder::collect_apart`] (its walk's stack and the
+    /// nodes it visited) and of [`Builder::emit`] (the fused instructions),
+    /// kept between calls.
+    stack: Vec<u32>,
+    seen: Vec<u32>,
+    fused: Vec<(usize, Instr)>,
 }
 
 /// [`Builder::collect`] orders a list by scanning the id range it spans
 /// when that range is at most this many times the list's length (a
 /// sequential pass over bytes), by sorting otherwise.
 const SCAN_SPAN: usize = 16;
+
+/// [`Builder::flags`]: in the list being emitted.
+const MARK: u8 = 1;
+/// [`Builder::flags`]: fused into its consumer (no instruction of its own).
+const SKIP: u8 = 2;
+/// [`Builder::flags`]: gathered by the current [`Builder::collect_apart`].
+const PICKED: u8 = 4;
+/// [`Builder::flags`]: in a Newton block's program already (the later
+/// programs do not compute it again).
+const DONE: u8 = 8;
+/// [`Builder::flags`]: depends on the unknowns of the Newton block being
+/// split (cleared after each block: one array for all blocks, where an
+/// array per block made the set-up quadratic in the number of blocks).
+const DEP: u8 = 16;
 
 fn children(n: Node, mut f: impl FnMut(ExprId)) {
     match n {
@@ -612,9 +632,10 @@ impl<'a> Builder<'a> {
             nodes,
             reg: vec![u32::MAX; len],
             uses: vec![0; len],
-            mark: vec![false; len],
-            skip: vec![false; len],
-            picked: vec![false; len],
+            flags: vec![0; len],
+            stack: Vec::new(),
+            seen: Vec::new(),
+            fused: Vec::new(),
         }
     }
 
@@ -647,23 +668,14 @@ impl<'a> Builder<'a> {
         let n = sys.states.len();
         let roots = self.all_roots();
 
-        // reachability and use counts (ids are topological: children < parents)
-        let mut reach = vec![false; len];
-        for &r in &roots {
-            reach[r.idx()] = true;
-            self.uses[r.idx()] += 1;
-        }
-        for i in (0..len).rev() {
-            if reach[i] {
-                let (reach, uses) = (&mut reach, &mut self.uses);
-                children(self.nodes[i], |c| {
-                    reach[c.idx()] = true;
-                    uses[c.idx()] += 1;
-                });
-            }
-        }
-
-        // register layout
+        // Register layout: the states, time, the unknowns, the parameters,
+        // then the other leaves (constants, and NaN for a state or unknown
+        // without a slot), then the hoisted (parameter-only) operations and
+        // the others, each group in id order. Two passes over the nodes
+        // (there were seven; at 100,000 cells each streams 40 MB): the
+        // first, backward, marks what the roots reach and counts uses (ids
+        // are topological, so a node's reach is final when the pass comes
+        // to it) and places the leaves; the second, forward, the operations.
         let time_reg = n as u32;
         let mut next = n as u32 + 1;
         let unknown_regs: Vec<(u32, u32)> = sys
@@ -677,64 +689,84 @@ impl<'a> Builder<'a> {
                 (u, r)
             })
             .collect();
-        let mut n_params = sys.params.len();
-        for (i, nd) in self.nodes.iter().enumerate() {
-            if let (true, Node::Sym(Sym::Param(p))) = (reach[i], nd) {
-                n_params = n_params.max(*p as usize + 1);
-            }
-        }
         let param_base = next;
-        next += n_params as u32;
-        let mut consts: Vec<(u32, f64)> = Vec::new();
-        // unknowns without a Newton block (should not occur) read a NaN register
-        let mut nan_regs: Vec<u32> = Vec::new();
-        for (i, &reached) in reach.iter().enumerate() {
-            if !reached {
+        let mut n_params = sys.params.len();
+        // the leaves that take a register after the parameters, newest first
+        let mut fresh: Vec<u32> = Vec::new();
+        let mut n_static = 0usize;
+        let mut reach = vec![false; len];
+        for &r in &roots {
+            reach[r.idx()] = true;
+            self.uses[r.idx()] = self.uses[r.idx()].saturating_add(1);
+        }
+        for i in (0..len).rev() {
+            if !reach[i] {
                 continue;
             }
-            self.reg[i] = match self.nodes[i] {
+            let node = self.nodes[i];
+            let (reach, uses) = (&mut reach, &mut self.uses);
+            children(node, |c| {
+                reach[c.idx()] = true;
+                uses[c.idx()] = uses[c.idx()].saturating_add(1);
+            });
+            self.reg[i] = match node {
                 Node::Sym(Sym::State(j)) if (j as usize) < n => j,
-                Node::Sym(Sym::State(_)) => {
-                    nan_regs.push(next);
-                    next += 1;
-                    next - 1
-                }
                 Node::Sym(Sym::Time) => time_reg,
-                Node::Sym(Sym::Param(p)) => param_base + p,
+                Node::Sym(Sym::Param(p)) => {
+                    n_params = n_params.max(p as usize + 1);
+                    param_base + p
+                }
                 Node::Sym(Sym::Unknown(u)) => match unknown_regs.iter().find(|x| x.0 == u) {
                     Some(&(_, r)) => r,
                     None => {
-                        nan_regs.push(next);
-                        next += 1;
-                        next - 1
+                        fresh.push(i as u32);
+                        continue;
                     }
                 },
-                Node::Const(b) => {
-                    consts.push((next, f64::from_bits(b)));
-                    next += 1;
-                    next - 1
+                Node::Const(_) | Node::Sym(_) => {
+                    fresh.push(i as u32);
+                    continue;
                 }
-                _ => continue,
+                _ => {
+                    n_static += usize::from(self.is_static(i));
+                    continue;
+                }
             };
         }
-        // hoisted static nodes first, then dynamic ones
-        for pass_static in [true, false] {
-            for (i, &reached) in reach.iter().enumerate() {
-                if reached && self.reg[i] == u32::MAX && self.is_static(i) == pass_static {
+        next = param_base + n_params as u32;
+        let mut consts: Vec<(u32, f64)> = Vec::new();
+        // unknowns without a Newton block (should not occur) read a NaN register
+        let mut nan_regs: Vec<u32> = Vec::new();
+        for &i in fresh.iter().rev() {
+            let i = i as usize;
+            self.reg[i] = next;
+            match self.nodes[i] {
+                Node::Const(b) => consts.push((next, f64::from_bits(b))),
+                _ => nan_regs.push(next),
+            }
+            next += 1;
+        }
+        // the operations: hoisted ones first, then the dynamic ones
+        let mut hoist_nodes = Vec::with_capacity(n_static);
+        let mut next_dyn = next + n_static as u32;
+        for (i, &reached) in reach.iter().enumerate() {
+            if reached && self.reg[i] == u32::MAX {
+                if self.is_static(i) {
                     self.reg[i] = next;
                     next += 1;
+                    hoist_nodes.push(i);
+                } else {
+                    self.reg[i] = next_dyn;
+                    next_dyn += 1;
                 }
             }
         }
+        next = next_dyn;
 
         // hoist program
-        let hoist_nodes: Vec<usize> = (0..len)
-            .filter(|&i| reach[i] && self.is_static(i) && self.is_op(i))
-            .collect();
         let hoist = self.emit(&hoist_nodes);
 
         // Newton blocks
-        let mut done = vec![false; len];
         let mut newton = Vec::new();
         let mut coupled = Vec::new();
         let order = sys.blocks();
@@ -742,28 +774,16 @@ impl<'a> Builder<'a> {
             let k = match blk {
                 BlockRef::Scalar(k) => k,
                 BlockRef::Coupled(c) => {
-                    let prog = self.coupled_prog(&sys.coupled[c], &unknown_regs, &mut done);
+                    let prog = self.coupled_prog(&sys.coupled[c], &unknown_regs);
                     coupled.push(prog);
                     continue;
                 }
             };
             let b = &sys.newton[k];
-            let list = self.collect(&[b.guess, b.residual, b.dresidual], &mut done);
+            let list = self.collect(&[b.guess, b.residual, b.dresidual]);
             let z_sym = b.unknown;
-            let mut dep = vec![false; len];
-            let (mut pre_nodes, mut iter_nodes) = (Vec::new(), Vec::new());
-            for &i in &list {
-                let mut d = false;
-                children(self.nodes[i], |c| {
-                    d |= dep[c.idx()] || self.nodes[c.idx()] == Node::Sym(Sym::Unknown(z_sym))
-                });
-                dep[i] = d;
-                if d {
-                    iter_nodes.push(i);
-                } else {
-                    pre_nodes.push(i);
-                }
-            }
+            let (pre_nodes, iter_nodes) =
+                self.split_dep(&list, |n| n == Node::Sym(Sym::Unknown(z_sym)));
             newton.push(NewtonProg {
                 name: b.name.clone(),
                 z: unknown_regs[k].1,
@@ -776,19 +796,22 @@ impl<'a> Builder<'a> {
         }
 
         let init_roots: Vec<ExprId> = sys.states.iter().map(|s| s.init).collect();
-        let init = self.segment(&init_roots, &vec![false; len]);
-        let rhs = self.segment(&sys.derivs, &done);
+        let init = self.segment(&init_roots, false);
+        let rhs = self.segment(&sys.derivs, true);
         let out_roots: Vec<ExprId> = sys.outputs.iter().map(|o| o.expr).collect();
-        let outputs = self.segment(&out_roots, &done);
+        let outputs = self.segment(&out_roots, true);
         let jac = sys.jacobian.as_ref().map(|j| {
             let roots: Vec<ExprId> = j.iter().map(|e| e.2).collect();
-            let seg = self.segment(&roots, &done);
-            let entries = j
-                .iter()
-                .zip(&seg.out)
-                .filter(|(e, _)| e.0 < n && e.1 < n)
-                .map(|(e, &r)| (e.0 * n + e.1, r))
-                .collect();
+            let seg = self.segment(&roots, true);
+            // sized at once: a filtered collect grows by doubling, copying
+            // megabytes at 100,000 cells
+            let mut entries = Vec::with_capacity(j.len());
+            entries.extend(
+                j.iter()
+                    .zip(&seg.out)
+                    .filter(|(e, _)| e.0 < n && e.1 < n)
+                    .map(|(e, &r)| (e.0 * n + e.1, r)),
+            );
             (seg.prog, entries)
         });
         let dfdt = (sys.jacobian.is_some() && sys.dfdt.len() == n).then(|| {
@@ -797,13 +820,13 @@ impl<'a> Builder<'a> {
                 // autonomous between discontinuities (no walk over the DAG)
                 return (Vec::new(), Vec::new());
             }
-            let seg = self.segment(&roots, &done);
+            let seg = self.segment(&roots, true);
             (seg.prog, at.into_iter().zip(seg.out).collect())
         });
         let energy = sys
             .energy
             .as_ref()
-            .map(|e| self.segment(&[e.stored, e.supplied, e.dissipated], &done));
+            .map(|e| self.segment(&[e.stored, e.supplied, e.dissipated], true));
         let disc = sys
             .discontinuities
             .iter()
@@ -852,12 +875,11 @@ impl<'a> Builder<'a> {
     }
 
     /// The programs of a coupled block: the nodes of its guesses, residuals
-    /// and ∂R/∂z not yet `done`, split by dependence on its unknowns.
+    /// and ∂R/∂z not yet [`DONE`], split by dependence on its unknowns.
     fn coupled_prog(
         &mut self,
         b: &crate::system::CoupledBlock,
         unknown_regs: &[(u32, u32)],
-        done: &mut [bool],
     ) -> CoupledProg {
         let roots: Vec<ExprId> = b
             .guesses
@@ -866,22 +888,11 @@ impl<'a> Builder<'a> {
             .chain(&b.jacobian)
             .copied()
             .collect();
-        let list = self.collect(&roots, done);
-        let mut dep = vec![false; self.nodes.len()];
-        let (mut pre_nodes, mut iter_nodes) = (Vec::new(), Vec::new());
-        for &i in &list {
-            let mut d = false;
-            children(self.nodes[i], |c| {
-                d |= dep[c.idx()]
-                    || matches!(self.nodes[c.idx()], Node::Sym(Sym::Unknown(u)) if b.unknowns.contains(&u))
-            });
-            dep[i] = d;
-            if d {
-                iter_nodes.push(i);
-            } else {
-                pre_nodes.push(i);
-            }
-        }
+        let list = self.collect(&roots);
+        let (pre_nodes, iter_nodes) = self.split_dep(
+            &list,
+            |n| matches!(n, Node::Sym(Sym::Unknown(u)) if b.unknowns.contains(&u)),
+        );
         let reg_of = |u: u32| {
             unknown_regs
                 .iter()
@@ -908,57 +919,98 @@ impl<'a> Builder<'a> {
         !matches!(self.nodes[i], Node::Const(_) | Node::Sym(_))
     }
 
-    /// Dynamic operation nodes needed by `roots` and not yet `done`, in
+    /// Dynamic operation nodes needed by `roots` and not yet [`DONE`], in
     /// topological order; marks them done.
-    fn collect(&mut self, roots: &[ExprId], done: &mut [bool]) -> Vec<usize> {
-        let list = self.collect_apart(roots, done);
+    fn collect(&mut self, roots: &[ExprId]) -> Vec<usize> {
+        let list = self.collect_apart(roots, true);
         for &i in &list {
-            done[i] = true;
+            self.flags[i] |= DONE;
         }
         list
     }
 
-    /// [`Builder::collect`] without marking: the nodes visited are marked in
-    /// `picked` (cleared again before returning), so a segment needs no copy
-    /// of `done`.
-    fn collect_apart(&mut self, roots: &[ExprId], done: &[bool]) -> Vec<usize> {
-        let mut stack: Vec<usize> = roots.iter().map(|r| r.idx()).collect();
-        let mut list = Vec::new();
+    /// A block's nodes (in id order) apart: those independent of its
+    /// unknowns (`is_unknown` on a child) and those that depend on them.
+    fn split_dep(
+        &mut self,
+        list: &[usize],
+        is_unknown: impl Fn(Node) -> bool,
+    ) -> (Vec<usize>, Vec<usize>) {
+        let (mut pre, mut iter) = (Vec::new(), Vec::new());
+        for &i in list {
+            let mut d = false;
+            children(self.nodes[i], |c| {
+                d |= self.flags[c.idx()] & DEP != 0 || is_unknown(self.nodes[c.idx()])
+            });
+            if d {
+                self.flags[i] |= DEP;
+                iter.push(i);
+            } else {
+                pre.push(i);
+            }
+        }
+        for &i in &iter {
+            self.flags[i] &= !DEP;
+        }
+        (pre, iter)
+    }
+
+    /// [`Builder::collect`] without marking them done (and, with
+    /// `skip_done` false, not skipping the done ones either: the initial
+    /// values are computed apart from the blocks). The nodes visited are
+    /// marked [`PICKED`], cleared again before returning.
+    fn collect_apart(&mut self, roots: &[ExprId], skip_done: bool) -> Vec<usize> {
+        // the walk's stack and the nodes it visits live in scratch vectors
+        // kept between calls: at 100,000 cells their growth by doubling
+        // copied tens of megabytes per segment
+        let mut stack = std::mem::take(&mut self.stack);
+        let mut seen = std::mem::take(&mut self.seen);
+        stack.clear();
+        seen.clear();
+        stack.extend(roots.iter().map(|r| r.idx() as u32));
         let (mut lo, mut hi) = (usize::MAX, 0);
         while let Some(i) = stack.pop() {
-            if done[i] || self.picked[i] || self.is_static(i) || !self.is_op(i) {
+            let i = i as usize;
+            let f = self.flags[i];
+            if f & PICKED != 0
+                || (skip_done && f & DONE != 0)
+                || self.is_static(i)
+                || !self.is_op(i)
+            {
                 continue;
             }
-            self.picked[i] = true;
-            list.push(i);
+            self.flags[i] |= PICKED;
+            seen.push(i as u32);
             lo = lo.min(i);
             hi = hi.max(i);
-            children(self.nodes[i], |c| stack.push(c.idx()));
+            children(self.nodes[i], |c| stack.push(c.0));
         }
-        // Ascending ids (each is in the list once). A large list spans a
-        // range not much longer than itself: scanning the marks over that
-        // range is linear, where the sort was k log k (a fifth of this
-        // stage's instructions at 10,000 cells).
-        if !list.is_empty() && hi - lo < SCAN_SPAN * list.len() {
-            let mut k = 0;
-            for (off, p) in self.picked[lo..=hi].iter_mut().enumerate() {
-                if *p {
-                    *p = false;
-                    list[k] = lo + off;
-                    k += 1;
+        // Ascending ids (each is in the list once), allocated once at its
+        // size. A large list spans a range not much longer than itself:
+        // scanning the marks over that range is linear, where the sort was
+        // k log k (a fifth of this stage's instructions at 10,000 cells).
+        let mut list = Vec::with_capacity(seen.len());
+        if !seen.is_empty() && hi - lo < SCAN_SPAN * seen.len() {
+            for (off, p) in self.flags[lo..=hi].iter_mut().enumerate() {
+                if *p & PICKED != 0 {
+                    *p &= !PICKED;
+                    list.push(lo + off);
                 }
             }
         } else {
-            list.sort_unstable();
-            for &i in &list {
-                self.picked[i] = false;
+            seen.sort_unstable();
+            for &i in &seen {
+                self.flags[i as usize] &= !PICKED;
+                list.push(i as usize);
             }
         }
+        self.stack = stack;
+        self.seen = seen;
         list
     }
 
-    fn segment(&mut self, roots: &[ExprId], done: &[bool]) -> Segment {
-        let list = self.collect_apart(roots, done);
+    fn segment(&mut self, roots: &[ExprId], skip_done: bool) -> Segment {
+        let list = self.collect_apart(roots, skip_done);
         Segment {
             prog: self.emit(&list),
             out: roots.iter().map(|r| self.reg[r.idx()]).collect(),
@@ -969,7 +1021,7 @@ impl<'a> Builder<'a> {
     fn fusable_mul(&self, c: ExprId) -> Option<(u32, u32)> {
         let i = c.idx();
         match self.nodes[i] {
-            Node::F2(F2::Mul, a, b) if self.mark[i] && self.uses[i] == 1 => {
+            Node::F2(F2::Mul, a, b) if self.flags[i] & MARK != 0 && self.uses[i] == 1 => {
                 Some((self.reg[a.idx()], self.reg[b.idx()]))
             }
             _ => None,
@@ -979,19 +1031,19 @@ impl<'a> Builder<'a> {
     /// Instructions for the nodes of `list` (topologically sorted), fusing
     /// single-use products into their consumer within the list.
     fn emit(&mut self, list: &[usize]) -> Vec<Instr> {
+        let mut fused = std::mem::take(&mut self.fused);
+        fused.clear();
         for &i in list {
-            self.mark[i] = true;
-        }
-        let mut fused: Vec<(usize, Instr)> = Vec::new();
-        for &i in list {
+            // the list is in id order: a child in it is marked already
+            self.flags[i] |= MARK;
             let d = self.reg[i];
             let ins = match self.nodes[i] {
                 Node::F2(F2::Add, x, y) => {
                     if let Some((a, b)) = self.fusable_mul(x) {
-                        self.skip[x.idx()] = true;
+                        self.flags[x.idx()] |= SKIP;
                         Some(Instr::MulAdd(d, a, b, self.reg[y.idx()]))
                     } else if let Some((a, b)) = self.fusable_mul(y) {
-                        self.skip[y.idx()] = true;
+                        self.flags[y.idx()] |= SKIP;
                         Some(Instr::MulAdd(d, a, b, self.reg[x.idx()]))
                     } else {
                         None
@@ -999,30 +1051,32 @@ impl<'a> Builder<'a> {
                 }
                 Node::F2(F2::Sub, x, y) => {
                     if let Some((a, b)) = self.fusable_mul(x) {
-                        self.skip[x.idx()] = true;
+                        self.flags[x.idx()] |= SKIP;
                         Some(Instr::MulSub(d, a, b, self.reg[y.idx()]))
                     } else if let Some((a, b)) = self.fusable_mul(y) {
-                        self.skip[y.idx()] = true;
+                        self.flags[y.idx()] |= SKIP;
                         Some(Instr::SubMul(d, a, b, self.reg[x.idx()]))
                     } else {
                         None
                     }
                 }
                 Node::F1(F1::Neg, x) => self.fusable_mul(x).map(|(a, b)| {
-                    self.skip[x.idx()] = true;
+                    self.flags[x.idx()] |= SKIP;
                     Instr::NegMul(d, a, b)
                 }),
                 Node::F2(F2::Div, x, y) => self.fusable_mul(x).map(|(a, b)| {
-                    self.skip[x.idx()] = true;
+                    self.flags[x.idx()] |= SKIP;
                     Instr::MulDiv(d, a, b, self.reg[y.idx()])
                 }),
                 // √√y: not when the inner root is itself a fused √√ (its
                 // own argument y is skipped, never computed)
                 Node::F1(F1::Sqrt, x) => match self.nodes[x.idx()] {
                     Node::F1(F1::Sqrt, y)
-                        if self.mark[x.idx()] && self.uses[x.idx()] == 1 && !self.skip[y.idx()] =>
+                        if self.flags[x.idx()] & MARK != 0
+                            && self.uses[x.idx()] == 1
+                            && self.flags[y.idx()] & SKIP == 0 =>
                     {
-                        self.skip[x.idx()] = true;
+                        self.flags[x.idx()] |= SKIP;
                         Some(Instr::Sqrt2(d, self.reg[y.idx()]))
                     }
                     _ => None,
@@ -1043,15 +1097,13 @@ impl<'a> Builder<'a> {
                 }
                 _ => None,
             };
-            if self.skip[i] {
-                continue;
+            let skip = self.flags[i] & SKIP != 0;
+            self.flags[i] &= !(MARK | SKIP);
+            if !skip {
+                prog.push(f.unwrap_or_else(|| self.instr(i)));
             }
-            prog.push(f.unwrap_or_else(|| self.instr(i)));
         }
-        for &i in list {
-            self.mark[i] = false;
-            self.skip[i] = false;
-        }
+        self.fused = fused;
         prog
     }
 
