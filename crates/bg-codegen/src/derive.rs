@@ -1483,50 +1483,92 @@ impl Deriver<'_> {
             .map(|g| apply(&mut self.a, g, &solved))
             .collect();
 
-        // Newton unknowns, ordered so each depends only on earlier ones.
+        // Newton unknowns, ordered so each depends only on earlier ones: the
+        // first residual (in the order found) whose other unknowns are all
+        // solved is next; when none is, the first group that reads only
+        // itself and solved ones is a coupled block. Each residual's reads
+        // are found once, and a count of its unsolved ones says when it is
+        // ready (asking every remaining residual again at every pick made
+        // this cubic in the number of loops).
         let newton_ids: Vec<u32> = newton_raw.iter().map(|n| n.0).collect();
         let mut newton: Vec<NewtonBlock> = Vec::new();
         let mut coupled: Vec<CoupledBlock> = Vec::new();
         {
-            let mut remaining = newton_raw;
-            let mut done: Vec<u32> = Vec::new();
-            while !remaining.is_empty() {
-                let pos = remaining.iter().position(|(k, r, _, _)| {
-                    let others: Vec<u32> = newton_ids
-                        .iter()
-                        .copied()
-                        .filter(|x| x != k && !done.contains(x))
-                        .collect();
-                    !self.is_unknown_in(*r, &others)
-                });
-                match pos {
-                    Some(i) => {
-                        let (k, r, name, span) = remaining.remove(i);
-                        let z = Sym::Unknown(k);
-                        let dr = self.a.diff(r, z);
-                        let guess = self.a.num(0.0);
-                        newton.push(NewtonBlock {
-                            unknown: k,
-                            residual: r,
-                            dresidual: dr,
-                            guess,
-                            name,
-                            span,
-                        });
-                        done.push(k);
-                    }
-                    None => {
-                        // every remaining residual reads another remaining
-                        // unknown: solve the first group that reads only
-                        // itself (and earlier blocks) together
-                        let group = self.coupled_group(&remaining);
-                        let block = self.coupled_block(&remaining, &group, newton.len());
-                        for &i in group.iter().rev() {
-                            remaining.remove(i);
+            let at: HashMap<u32, usize> = newton_ids
+                .iter()
+                .enumerate()
+                .map(|(i, &k)| (k, i))
+                .collect();
+            let roots: Vec<ExprId> = newton_raw.iter().map(|n| n.1).collect();
+            let mut pending = vec![0usize; newton_raw.len()];
+            let mut readers: Vec<Vec<usize>> = vec![Vec::new(); newton_raw.len()];
+            for (i, syms) in self.a.symbols_each(&roots).into_iter().enumerate() {
+                for sym in syms {
+                    if let Sym::Unknown(u) = sym {
+                        if let Some(&j) = at.get(&u) {
+                            if j != i {
+                                pending[i] += 1;
+                                readers[j].push(i);
+                            }
                         }
-                        done.extend(&block.unknowns);
-                        coupled.push(block);
                     }
+                }
+            }
+            let mut remaining: std::collections::BTreeSet<usize> = (0..newton_raw.len()).collect();
+            let mut ready: std::collections::BTreeSet<usize> = remaining
+                .iter()
+                .copied()
+                .filter(|&i| pending[i] == 0)
+                .collect();
+            let mut raw: Vec<Option<(u32, ExprId, String, Span)>> =
+                newton_raw.into_iter().map(Some).collect();
+            let solved = |i: usize,
+                          remaining: &std::collections::BTreeSet<usize>,
+                          pending: &mut Vec<usize>,
+                          ready: &mut std::collections::BTreeSet<usize>| {
+                for &r in &readers[i] {
+                    pending[r] -= 1;
+                    if pending[r] == 0 && remaining.contains(&r) {
+                        ready.insert(r);
+                    }
+                }
+            };
+            while !remaining.is_empty() {
+                if let Some(i) = ready.pop_first() {
+                    remaining.remove(&i);
+                    let (k, r, name, span) = raw[i].take().expect("each residual once");
+                    let z = Sym::Unknown(k);
+                    let dr = self.a.diff(r, z);
+                    let guess = self.a.num(0.0);
+                    newton.push(NewtonBlock {
+                        unknown: k,
+                        residual: r,
+                        dresidual: dr,
+                        guess,
+                        name,
+                        span,
+                    });
+                    solved(i, &remaining, &mut pending, &mut ready);
+                } else {
+                    // every remaining residual reads another remaining
+                    // unknown: solve the first group that reads only
+                    // itself (and earlier blocks) together
+                    let order: Vec<usize> = remaining.iter().copied().collect();
+                    let rest: Vec<(u32, ExprId, String, Span)> = order
+                        .iter()
+                        .map(|&i| raw[i].clone().expect("a remaining residual"))
+                        .collect();
+                    let group = self.coupled_group(&rest);
+                    let block = self.coupled_block(&rest, &group, newton.len());
+                    for &g in &group {
+                        let i = order[g];
+                        remaining.remove(&i);
+                        raw[i] = None;
+                    }
+                    for &g in &group {
+                        solved(order[g], &remaining, &mut pending, &mut ready);
+                    }
+                    coupled.push(block);
                 }
             }
         }
@@ -1716,87 +1758,118 @@ impl Deriver<'_> {
         }
 
         // 3. Jacobian (analytic; chain rule through the Newton unknowns).
+        // The sensitivities dz_k/dx_j are sparse: a residual reads a few
+        // states and a few earlier unknowns, so row k holds only the states
+        // it reaches, in increasing j. (Dense rows, every block against
+        // every state and every earlier unknown, made this cubic in the
+        // size of a model with a nonlinear loop per cell.) The expressions
+        // are built in the order the dense loops built them, skipping only
+        // terms that are zero, which build no node: the arena, and so the
+        // emitted code, is the same.
         let n = self.states.len();
         // every unknown in the order solved, with dz/dx_j and dz/dt
         let mut solved_u: Vec<u32> = Vec::new();
-        let mut dz: Vec<Vec<ExprId>> = Vec::new(); // dz_k/dx_j
+        let mut dz: Vec<Vec<(u32, ExprId)>> = Vec::new(); // (j, dz_k/dx_j), j increasing
         let mut dzdt: Vec<ExprId> = Vec::new();
+        // position in solved_u of each unknown solved so far
+        let mut solved_at: HashMap<u32, usize> = HashMap::default();
         let mut has_jacobian = true;
         let before: Vec<usize> = coupled.iter().map(|c| c.before).collect();
+        let zero = self.a.num(0.0);
+        let newton_syms = self
+            .a
+            .symbols_each(&newton.iter().map(|b| b.residual).collect::<Vec<_>>());
         for blk_ref in block_order(newton.len(), &before) {
             let k = match blk_ref {
                 BlockRef::Scalar(k) => k,
                 BlockRef::Coupled(c) => {
-                    has_jacobian &=
-                        self.coupled_sensitivities(&coupled[c], &mut solved_u, &mut dz, &mut dzdt);
+                    let from = solved_u.len();
+                    has_jacobian &= self.coupled_sensitivities(
+                        &coupled[c],
+                        &mut solved_u,
+                        &solved_at,
+                        &mut dz,
+                        &mut dzdt,
+                    );
+                    for (m, &u) in solved_u.iter().enumerate().skip(from) {
+                        solved_at.insert(u, m);
+                    }
                     continue;
                 }
             };
             let blk = &newton[k];
-            let mut row = Vec::new();
-            for j in 0..=n {
-                let s = if j < n {
-                    Sym::State(j as u32)
-                } else {
-                    Sym::Time
-                };
-                let mut acc = self.a.diff(blk.residual, s);
-                for (m, &earlier) in solved_u.iter().enumerate() {
-                    let drm = self.a.diff(blk.residual, Sym::Unknown(earlier));
-                    let prev = if j < n { dz[m][j] } else { dzdt[m] };
-                    let t = self.a.mul(drm, prev);
-                    acc = self.a.add(acc, t);
+            let (states, earlier) = split_syms(&newton_syms[k], &solved_at);
+            let cols = sensitivity_columns(&states, earlier.iter().map(|&m| &dz[m]), n);
+            let mut drm: Vec<ExprId> = Vec::with_capacity(earlier.len());
+            let mut row = Vec::with_capacity(cols.len());
+            for (c, &j) in cols.iter().enumerate() {
+                let mut acc = self.a.diff(blk.residual, Sym::State(j));
+                for (e, &m) in earlier.iter().enumerate() {
+                    if c == 0 {
+                        drm.push(self.a.diff(blk.residual, Sym::Unknown(solved_u[m])));
+                    }
+                    if let Some(prev) = entry(&dz[m], j) {
+                        let t = self.a.mul(drm[e], prev);
+                        acc = self.a.add(acc, t);
+                    }
                 }
                 let q = self.a.div(acc, blk.dresidual);
                 let q = self.a.neg(q);
-                if j < n {
-                    row.push(q);
-                } else {
-                    dzdt.push(q);
+                if q != zero {
+                    row.push((j, q));
                 }
             }
+            let mut acc = self.a.diff(blk.residual, Sym::Time);
+            for (e, &m) in earlier.iter().enumerate() {
+                let drm_e = match drm.get(e) {
+                    Some(&x) => x,
+                    None => self.a.diff(blk.residual, Sym::Unknown(solved_u[m])),
+                };
+                let t = self.a.mul(drm_e, dzdt[m]);
+                acc = self.a.add(acc, t);
+            }
+            let q = self.a.div(acc, blk.dresidual);
+            dzdt.push(self.a.neg(q));
             dz.push(row);
+            solved_at.insert(blk.unknown, solved_u.len());
             solved_u.push(blk.unknown);
         }
         let mut jac = Vec::new();
         let mut dfdt = Vec::new();
-        let zero = self.a.num(0.0);
         let all_syms = self.a.symbols_each(&derivs);
         for (i, &d) in derivs.iter().enumerate() {
             let syms = &all_syms[i];
             // the walks below visit only the nodes that depend on the symbol
             self.a.diff_focus(d, syms);
-            let dz_dep: Vec<usize> = solved_u
-                .iter()
-                .enumerate()
-                .filter(|(_, &u)| syms.contains(&Sym::Unknown(u)))
-                .map(|(k, _)| k)
-                .collect();
-            let mut cols: Vec<usize> = syms
-                .iter()
-                .filter_map(|s| match s {
-                    Sym::State(j) => Some(*j as usize),
-                    _ => None,
-                })
-                .collect();
-            if !dz_dep.is_empty() {
-                cols = (0..n).collect();
-            }
-            for j in cols {
-                let mut e = self.a.diff(d, Sym::State(j as u32));
-                for &k in &dz_dep {
-                    let dd = self.a.diff(d, Sym::Unknown(solved_u[k]));
-                    let t = self.a.mul(dd, dz[k][j]);
-                    e = self.a.add(e, t);
+            let (states, dz_dep) = split_syms(syms, &solved_at);
+            let cols = if dz_dep.is_empty() {
+                states
+            } else {
+                sensitivity_columns(&states, dz_dep.iter().map(|&k| &dz[k]), n)
+            };
+            let mut dd: Vec<ExprId> = Vec::with_capacity(dz_dep.len());
+            for (c, &j) in cols.iter().enumerate() {
+                let mut e = self.a.diff(d, Sym::State(j));
+                for (x, &k) in dz_dep.iter().enumerate() {
+                    if c == 0 {
+                        dd.push(self.a.diff(d, Sym::Unknown(solved_u[k])));
+                    }
+                    if let Some(prev) = entry(&dz[k], j) {
+                        let t = self.a.mul(dd[x], prev);
+                        e = self.a.add(e, t);
+                    }
                 }
                 if e != zero {
-                    jac.push((i, j, e));
+                    jac.push((i, j as usize, e));
                 }
             }
             let mut et = self.a.diff(d, Sym::Time);
-            for &k in &dz_dep {
-                let dd = self.a.diff(d, Sym::Unknown(solved_u[k]));
-                let t = self.a.mul(dd, dzdt[k]);
+            for (x, &k) in dz_dep.iter().enumerate() {
+                let ddk = match dd.get(x) {
+                    Some(&v) => v,
+                    None => self.a.diff(d, Sym::Unknown(solved_u[k])),
+                };
+                let t = self.a.mul(ddk, dzdt[k]);
                 et = self.a.add(et, t);
             }
             dfdt.push(et);
@@ -2020,15 +2093,16 @@ impl Deriver<'_> {
 
     /// dz/dx_j and dz/dt of a coupled block by implicit differentiation,
     /// ∂R/∂z · dz = −(∂R/∂x + Σ ∂R/∂z_e · dz_e) over the earlier unknowns
-    /// z_e, solved by Cramer's rule; appended to `solved_u`, `dz`, `dzdt`.
-    /// False (and NaN placeholders) for a block larger than [`MAX_CRAMER`].
-    // columns run over states and time (dz[e][j] or dzdt[e]); ranges read best
-    #[allow(clippy::needless_range_loop)]
+    /// z_e, solved by Cramer's rule; appended to `solved_u`, `dz` (sparse
+    /// rows, as in [`Deriver::finish`]), `dzdt`. False (empty rows and NaN
+    /// for dz/dt: the Jacobian is not used) for a block larger than
+    /// [`MAX_CRAMER`].
     fn coupled_sensitivities(
         &mut self,
         blk: &CoupledBlock,
         solved_u: &mut Vec<u32>,
-        dz: &mut Vec<Vec<ExprId>>,
+        solved_at: &HashMap<u32, usize>,
+        dz: &mut Vec<Vec<(u32, ExprId)>>,
         dzdt: &mut Vec<ExprId>,
     ) -> bool {
         let n = self.states.len();
@@ -2037,38 +2111,106 @@ impl Deriver<'_> {
             let nan = self.a.num(f64::NAN);
             for &u in &blk.unknowns {
                 solved_u.push(u);
-                dz.push(vec![nan; n]);
+                dz.push(Vec::new());
                 dzdt.push(nan);
             }
             return false;
         }
-        let mut cols: Vec<Vec<ExprId>> = Vec::with_capacity(n + 1);
-        for j in 0..=n {
-            let s = if j < n {
-                Sym::State(j as u32)
-            } else {
-                Sym::Time
-            };
-            let mut rhs = Vec::with_capacity(m);
-            for &r in &blk.residuals {
-                let mut acc = self.a.diff(r, s);
-                for (e, &earlier) in solved_u.iter().enumerate() {
-                    let dre = self.a.diff(r, Sym::Unknown(earlier));
-                    let prev = if j < n { dz[e][j] } else { dzdt[e] };
-                    let t = self.a.mul(dre, prev);
-                    acc = self.a.add(acc, t);
+        let zero = self.a.num(0.0);
+        let per: Vec<(Vec<u32>, Vec<usize>)> = self
+            .a
+            .symbols_each(&blk.residuals)
+            .iter()
+            .map(|s| split_syms(s, solved_at))
+            .collect();
+        let states: Vec<u32> = per.iter().flat_map(|p| p.0.iter().copied()).collect();
+        let mut earlier: Vec<usize> = per.iter().flat_map(|p| p.1.iter().copied()).collect();
+        earlier.sort_unstable();
+        earlier.dedup();
+        let cols = sensitivity_columns(&states, earlier.iter().map(|&e| &dz[e]), n);
+        // ∂R_r/∂z_e, built at the first column as the dense loops did
+        let mut dre: Vec<Vec<ExprId>> = vec![Vec::new(); m];
+        let mut column =
+            |me: &mut Self, s: Sym, first: bool, prev: &dyn Fn(usize) -> Option<ExprId>| {
+                let mut rhs = Vec::with_capacity(m);
+                for (ri, &r) in blk.residuals.iter().enumerate() {
+                    let mut acc = me.a.diff(r, s);
+                    for (x, &e) in per[ri].1.iter().enumerate() {
+                        if first {
+                            dre[ri].push(me.a.diff(r, Sym::Unknown(solved_u[e])));
+                        }
+                        if let Some(p) = prev(e) {
+                            let t = me.a.mul(dre[ri][x], p);
+                            acc = me.a.add(acc, t);
+                        }
+                    }
+                    rhs.push(me.a.neg(acc));
                 }
-                rhs.push(self.a.neg(acc));
+                solve_small(&mut me.a, &blk.jacobian, &rhs, m)
+            };
+        let mut rows: Vec<Vec<(u32, ExprId)>> = vec![Vec::new(); m];
+        for (c, &j) in cols.iter().enumerate() {
+            let sol = column(self, Sym::State(j), c == 0, &|e| entry(&dz[e], j));
+            for (row, x) in rows.iter_mut().zip(sol) {
+                if x != zero {
+                    row.push((j, x));
+                }
             }
-            cols.push(solve_small(&mut self.a, &blk.jacobian, &rhs, m));
         }
-        for (i, &u) in blk.unknowns.iter().enumerate() {
+        let t_sol = column(self, Sym::Time, cols.is_empty(), &|e| Some(dzdt[e]));
+        for ((&u, row), t) in blk.unknowns.iter().zip(rows).zip(t_sol) {
             solved_u.push(u);
-            dz.push((0..n).map(|j| cols[j][i]).collect());
-            dzdt.push(cols[n][i]);
+            dz.push(row);
+            dzdt.push(t);
         }
         true
     }
+}
+
+/// The states of `syms` (in its order) and the positions, increasing, of
+/// its unknowns solved so far (`solved_at`).
+fn split_syms(syms: &[Sym], solved_at: &HashMap<u32, usize>) -> (Vec<u32>, Vec<usize>) {
+    let mut states = Vec::new();
+    let mut earlier = Vec::new();
+    for s in syms {
+        match *s {
+            Sym::State(j) => states.push(j),
+            Sym::Unknown(u) => {
+                if let Some(&m) = solved_at.get(&u) {
+                    earlier.push(m);
+                }
+            }
+            _ => {}
+        }
+    }
+    earlier.sort_unstable();
+    (states, earlier)
+}
+
+/// The columns where a sensitivity can be nonzero, increasing: `states` and
+/// those of the `rows` it reads, and column 0 (where the dense loops built
+/// the derivatives by the earlier unknowns first; kept for the arena's
+/// order) when there are states at all.
+fn sensitivity_columns<'r>(
+    states: &[u32],
+    rows: impl Iterator<Item = &'r Vec<(u32, ExprId)>>,
+    n: usize,
+) -> Vec<u32> {
+    let mut cols: Vec<u32> = states.to_vec();
+    for r in rows {
+        cols.extend(r.iter().map(|e| e.0));
+    }
+    if n > 0 {
+        cols.push(0);
+    }
+    cols.sort_unstable();
+    cols.dedup();
+    cols
+}
+
+/// Entry `j` of a sparse row (increasing columns).
+fn entry(row: &[(u32, ExprId)], j: u32) -> Option<ExprId> {
+    row.binary_search_by_key(&j, |e| e.0).ok().map(|k| row[k].1)
 }
 
 /// Solve A x = b (n ≤ 3, row-major A) symbolically by Cramer's rule.

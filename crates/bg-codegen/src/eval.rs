@@ -40,6 +40,8 @@
 
 use std::cell::RefCell;
 
+use bg_lang::fxhash::FxHashMap as HashMap;
+
 use bg_runtime::{Energy, Model, RhsError};
 
 use crate::expr::{f1_eval, f2_eval, pow_eval, ExprId, Node, Sym, TableData, F1, F2};
@@ -689,6 +691,12 @@ impl<'a> Builder<'a> {
                 (u, r)
             })
             .collect();
+        // looked up per unknown node: a map (a search of the list per node
+        // was quadratic in the number of Newton blocks)
+        let mut unknown_reg: HashMap<u32, u32> = HashMap::default();
+        for &(u, r) in &unknown_regs {
+            unknown_reg.entry(u).or_insert(r);
+        }
         let param_base = next;
         let mut n_params = sys.params.len();
         // the leaves that take a register after the parameters, newest first
@@ -716,8 +724,8 @@ impl<'a> Builder<'a> {
                     n_params = n_params.max(p as usize + 1);
                     param_base + p
                 }
-                Node::Sym(Sym::Unknown(u)) => match unknown_regs.iter().find(|x| x.0 == u) {
-                    Some(&(_, r)) => r,
+                Node::Sym(Sym::Unknown(u)) => match unknown_reg.get(&u) {
+                    Some(&r) => r,
                     None => {
                         fresh.push(i as u32);
                         continue;
@@ -774,7 +782,7 @@ impl<'a> Builder<'a> {
             let k = match blk {
                 BlockRef::Scalar(k) => k,
                 BlockRef::Coupled(c) => {
-                    let prog = self.coupled_prog(&sys.coupled[c], &unknown_regs);
+                    let prog = self.coupled_prog(&sys.coupled[c], &unknown_reg);
                     coupled.push(prog);
                     continue;
                 }
@@ -879,7 +887,7 @@ impl<'a> Builder<'a> {
     fn coupled_prog(
         &mut self,
         b: &crate::system::CoupledBlock,
-        unknown_regs: &[(u32, u32)],
+        unknown_reg: &HashMap<u32, u32>,
     ) -> CoupledProg {
         let roots: Vec<ExprId> = b
             .guesses
@@ -893,12 +901,7 @@ impl<'a> Builder<'a> {
             &list,
             |n| matches!(n, Node::Sym(Sym::Unknown(u)) if b.unknowns.contains(&u)),
         );
-        let reg_of = |u: u32| {
-            unknown_regs
-                .iter()
-                .find(|x| x.0 == u)
-                .map_or(u32::MAX, |x| x.1)
-        };
+        let reg_of = |u: u32| unknown_reg.get(&u).copied().unwrap_or(u32::MAX);
         CoupledProg {
             names: b.names.join(", "),
             z: b.unknowns.iter().map(|&u| reg_of(u)).collect(),

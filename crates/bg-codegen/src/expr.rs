@@ -377,6 +377,43 @@ pub fn pow_eval(a: f64, b: f64) -> f64 {
     }
 }
 
+/// The visited nodes of one walk over an arena of `len` nodes: a hash set
+/// while the walk is small, a mark per node once it has visited more than
+/// one in 64 of them. A walk costs its own size either way: called once
+/// per Newton block (on its residual) or per emitted block, a mark per
+/// node of the arena made the callers quadratic in the model's size.
+struct Visited {
+    set: bg_lang::fxhash::FxHashSet<u32>,
+    marks: Vec<bool>,
+    len: usize,
+}
+
+impl Visited {
+    fn new(len: usize) -> Self {
+        Visited {
+            set: Default::default(),
+            marks: Vec::new(),
+            len,
+        }
+    }
+
+    /// Mark `n`; true the first time.
+    fn insert(&mut self, n: ExprId) -> bool {
+        if !self.marks.is_empty() {
+            return !std::mem::replace(&mut self.marks[n.idx()], true);
+        }
+        let new = self.set.insert(n.0);
+        if new && self.set.len() * 64 > self.len {
+            self.marks = vec![false; self.len];
+            for &k in &self.set {
+                self.marks[k as usize] = true;
+            }
+            self.set = Default::default();
+        }
+        new
+    }
+}
+
 /// Start a new generation of a generation-stamped table (an entry is valid
 /// when its stamp equals the generation): bump the counter, clearing the
 /// stamps when it wraps, and grow the table to `len` entries. Returns
@@ -822,13 +859,12 @@ impl Arena {
 
     /// Does `e` depend on symbol `s`? (memo-free DFS with a visited set)
     pub fn depends_on(&self, e: ExprId, pred: &dyn Fn(Sym) -> bool) -> bool {
-        let mut seen = vec![false; self.nodes.len()];
+        let mut seen = Visited::new(self.nodes.len());
         let mut stack = vec![e];
         while let Some(n) = stack.pop() {
-            if seen[n.idx()] {
+            if !seen.insert(n) {
                 continue;
             }
-            seen[n.idx()] = true;
             match self.node(n) {
                 Node::Sym(s) if pred(s) => return true,
                 _ => {
@@ -842,14 +878,13 @@ impl Arena {
 
     /// All symbols reachable from the roots.
     pub fn symbols(&self, roots: &[ExprId]) -> Vec<Sym> {
-        let mut seen = vec![false; self.nodes.len()];
+        let mut seen = Visited::new(self.nodes.len());
         let mut stack: Vec<ExprId> = roots.to_vec();
         let mut out = Vec::new();
         while let Some(n) = stack.pop() {
-            if seen[n.idx()] {
+            if !seen.insert(n) {
                 continue;
             }
-            seen[n.idx()] = true;
             match self.node(n) {
                 Node::Sym(s) => out.push(s),
                 _ => {
