@@ -1,6 +1,7 @@
 //! Compile pipeline on synthetic models (issue 7, item 4).
 //!
-//! [`chain_text`] writes the `.bg` text of a chain (or binary tree) of N
+//! [`chain_text`] writes the `.bg` text of a chain (or binary tree, or a
+//! chain with a nonlinear loop per cell: `--newton`) of N
 //! mass–spring–damper cells driven by an effort source; each stage of the
 //! pipeline is timed for N = 100, 1 000, 10 000, 100 000: parse and
 //! elaborate (`bg_lang::load_str`), causality (`bg_causality::assign`),
@@ -15,6 +16,7 @@
 //! cargo bench --bench pipeline -- --n 100,1000      # chosen sizes
 //! cargo bench --bench pipeline -- --synthetic --skip-emit   # back end only
 //! cargo bench --bench pipeline -- --fresh 9         # each run a process of its own
+//! cargo bench --bench pipeline -- --newton --n 1000,10000  # a Newton block per cell
 //! cargo bench --bench pipeline -- --n 100000 --faults # page faults per stage and run
 //! ```
 
@@ -35,6 +37,10 @@ enum Shape {
     Chain,
     /// Cell i hangs from cell (i − 1) / 2.
     Tree,
+    /// A chain whose dampers follow a law written for the flow,
+    /// `f = e/b + e³/b³`, where causality asks for the effort: an
+    /// algebraic loop per cell, solved by Newton's method (N scalar blocks).
+    Newton,
 }
 
 /// `.bg` text of `n` mass–spring–damper cells: a 1-junction with a mass and
@@ -53,12 +59,17 @@ fn chain_text(n: usize, shape: Shape) -> String {
     for i in 0..n {
         let _ = writeln!(
             s,
-            "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} = b\nC k{i} = 1 / k",
-            1 + i % 7
+            "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} {}\nC k{i} = 1 / k",
+            1 + i % 7,
+            if shape == Shape::Newton {
+                "{ f = e / b + e * e * e / (b * b * b) }"
+            } else {
+                "= b"
+            }
         );
         let parent = match (i, shape) {
             (0, _) => "F".to_string(),
-            (_, Shape::Chain) => format!("n{}", i - 1),
+            (_, Shape::Chain | Shape::Newton) => format!("n{}", i - 1),
             (_, Shape::Tree) => format!("n{}", (i - 1) / 2),
         };
         let _ = writeln!(
@@ -208,9 +219,11 @@ fn one_in_child(n: usize, shape: Shape) -> Option<Vec<String>> {
             cmd.arg(f);
         }
     }
-    if shape == Shape::Tree {
-        cmd.arg("--tree");
-    }
+    match shape {
+        Shape::Tree => cmd.arg("--tree"),
+        Shape::Newton => cmd.arg("--newton"),
+        Shape::Chain => &mut cmd,
+    };
     let out = cmd.output().ok()?;
     let s = String::from_utf8_lossy(&out.stdout);
     let line = s.lines().find(|l| l.starts_with("PEAK "))?;
@@ -296,6 +309,8 @@ fn fresh(reps: usize, shape: Shape) {
 fn main() {
     let shape = if common::flag("--tree") {
         Shape::Tree
+    } else if common::flag("--newton") {
+        Shape::Newton
     } else {
         Shape::Chain
     };
