@@ -258,3 +258,57 @@ fn banded_chain_matches_the_matrix_exponential() {
     eprintln!("chain of {cells} cells vs exp(At): largest error {worst:e} of the range");
     assert!(worst < 1e-6, "{worst:e}");
 }
+
+/// The chain with each damper's law written for its flow, `f = e/b + e³/b³`,
+/// where causality asks for the effort: a Newton block per cell, and the
+/// analytic Jacobian goes through every block's sensitivities dz/dx (sparse
+/// rows). Against central differences of the right-hand side (which solves
+/// the blocks by Newton's method at each evaluation).
+#[test]
+fn jacobian_through_many_newton_blocks_matches_finite_differences() {
+    let cells = 30;
+    let text: String = chain_text(cells, false)
+        .lines()
+        .map(|l| {
+            if l.starts_with("R b") {
+                let name = l.split_whitespace().nth(1).unwrap();
+                format!("R {name} {{ f = e / b + e * e * e / (b * b * b) }}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    let (model, _) = match bg_lang::load_str("newton_chain.bg", &text, None) {
+        Ok(m) => m,
+        Err((src, d)) => panic!("{}", bg_lang::diag::render(&src, &d)),
+    };
+    let causal = bg_causality::assign(&model).expect("causality");
+    let sys = bg_codegen::derive(&model, &causal).expect("equations");
+    assert_eq!(sys.newton.len(), cells, "a Newton block per damper");
+    let m = compile(&sys);
+    let n = m.n_states();
+    // away from rest, so the cubic terms matter
+    let y: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64 + 1.0).sin()).collect();
+    let mut jac = vec![0.0; n * n];
+    assert!(m.jacobian(0.0, &y, &mut jac).unwrap());
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        // the right-hand side solves each block to Newton's tolerance, whose
+        // noise divided by h dominates below h = 1e-4 relative (6.5e-4 at
+        // 1e-6, 6.6e-6 at 1e-4, 1.1e-6 at 1e-3): a wrong sensitivity errs
+        // by O(1)
+        let h = 1e-3 * y[j].abs().max(1e-3);
+        let (mut yp, mut ym) = (y.clone(), y.clone());
+        yp[j] += h;
+        ym[j] -= h;
+        m.rhs(0.0, &yp, &mut fp).unwrap();
+        m.rhs(0.0, &ym, &mut fm).unwrap();
+        for i in 0..n {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            let an = jac[i * n + j];
+            worst = worst.max((fd - an).abs() / an.abs().max(1.0));
+        }
+    }
+    assert!(worst < 1e-5, "largest relative difference {worst:e}");
+}
