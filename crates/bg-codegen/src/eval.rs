@@ -574,13 +574,12 @@ struct Builder<'a> {
     nodes: &'a [Node],
     /// Register of each reachable node (`u32::MAX` when unreachable).
     reg: Vec<u32>,
-    /// Number of uses (parent edges plus root references), saturating:
-    /// only "used once" matters (fusion).
-    uses: Vec<u8>,
-    /// Scratch marks per node, one byte for all (one cache line where three
-    /// arrays took three): [`MARK`] and [`SKIP`] (fusion, within one
-    /// [`Builder::emit`]) and [`PICKED`] ([`Builder::collect_apart`]'s
-    /// nodes of the list being gathered), all clear between calls.
+    /// Marks per node, one byte for all (the walks read one array where
+    /// they read five): what the node is ([`HELD`], and [`USED`] and
+    /// [`MULTI`] for its number of uses, set once), and the scratch marks
+    /// [`MARK`] and [`SKIP`] (fusion, within one [`Builder::emit`]),
+    /// [`PICKED`] ([`Builder::collect_apart`]'s nodes of the list being
+    /// gathered) and [`DEP`], all clear between calls, and [`DONE`].
     flags: Vec<u8>,
     /// Scratch of [`Builder::collect_apart`] (its walk's stack and the
     /// nodes it visited) and of [`Builder::emit`] (the fused instructions),
@@ -608,6 +607,23 @@ const DONE: u8 = 8;
 /// split (cleared after each block: one array for all blocks, where an
 /// array per block made the set-up quadratic in the number of blocks).
 const DEP: u8 = 16;
+/// [`Builder::flags`]: reached and not computed by the programs: a leaf (a
+/// register of its own) or a parameter-only operation (hoisted).
+const HELD: u8 = 32;
+/// [`Builder::flags`]: used once at least (a parent edge or a root).
+const USED: u8 = 64;
+/// [`Builder::flags`]: used twice at least.
+const MULTI: u8 = 128;
+
+/// One more use of a node, in its [`Builder::flags`].
+fn count_use(f: &mut u8) {
+    *f |= if *f & USED != 0 { MULTI } else { USED };
+}
+
+/// Used exactly once (fusable into its consumer).
+fn used_once(f: u8) -> bool {
+    f & (USED | MULTI) == USED
+}
 
 fn children(n: Node, mut f: impl FnMut(ExprId)) {
     match n {
@@ -633,7 +649,6 @@ impl<'a> Builder<'a> {
             sys,
             nodes,
             reg: vec![u32::MAX; len],
-            uses: vec![0; len],
             flags: vec![0; len],
             stack: Vec::new(),
             seen: Vec::new(),
@@ -705,18 +720,23 @@ impl<'a> Builder<'a> {
         let mut reach = vec![false; len];
         for &r in &roots {
             reach[r.idx()] = true;
-            self.uses[r.idx()] = self.uses[r.idx()].saturating_add(1);
+            count_use(&mut self.flags[r.idx()]);
         }
         for i in (0..len).rev() {
             if !reach[i] {
                 continue;
             }
             let node = self.nodes[i];
-            let (reach, uses) = (&mut reach, &mut self.uses);
+            let (reach, flags) = (&mut reach, &mut self.flags);
             children(node, |c| {
                 reach[c.idx()] = true;
-                uses[c.idx()] = uses[c.idx()].saturating_add(1);
+                count_use(&mut flags[c.idx()]);
             });
+            if !matches!(node, Node::Const(_) | Node::Sym(_)) && !self.is_static(i) {
+                // a dynamic operation: its register comes in the second pass
+                continue;
+            }
+            self.flags[i] |= HELD;
             self.reg[i] = match node {
                 Node::Sym(Sym::State(j)) if (j as usize) < n => j,
                 Node::Sym(Sym::Time) => time_reg,
@@ -736,7 +756,7 @@ impl<'a> Builder<'a> {
                     continue;
                 }
                 _ => {
-                    n_static += usize::from(self.is_static(i));
+                    n_static += 1;
                     continue;
                 }
             };
@@ -759,7 +779,7 @@ impl<'a> Builder<'a> {
         let mut next_dyn = next + n_static as u32;
         for (i, &reached) in reach.iter().enumerate() {
             if reached && self.reg[i] == u32::MAX {
-                if self.is_static(i) {
+                if self.flags[i] & HELD != 0 {
                     self.reg[i] = next;
                     next += 1;
                     hoist_nodes.push(i);
@@ -918,10 +938,6 @@ impl<'a> Builder<'a> {
         self.sys.arena.is_static(ExprId(i as u32))
     }
 
-    fn is_op(&self, i: usize) -> bool {
-        !matches!(self.nodes[i], Node::Const(_) | Node::Sym(_))
-    }
-
     /// Dynamic operation nodes needed by `roots` and not yet [`DONE`], in
     /// topological order; marks them done.
     fn collect(&mut self, roots: &[ExprId]) -> Vec<usize> {
@@ -975,11 +991,7 @@ impl<'a> Builder<'a> {
         while let Some(i) = stack.pop() {
             let i = i as usize;
             let f = self.flags[i];
-            if f & PICKED != 0
-                || (skip_done && f & DONE != 0)
-                || self.is_static(i)
-                || !self.is_op(i)
-            {
+            if f & (PICKED | HELD) != 0 || (skip_done && f & DONE != 0) {
                 continue;
             }
             self.flags[i] |= PICKED;
@@ -1024,7 +1036,7 @@ impl<'a> Builder<'a> {
     fn fusable_mul(&self, c: ExprId) -> Option<(u32, u32)> {
         let i = c.idx();
         match self.nodes[i] {
-            Node::F2(F2::Mul, a, b) if self.flags[i] & MARK != 0 && self.uses[i] == 1 => {
+            Node::F2(F2::Mul, a, b) if self.flags[i] & MARK != 0 && used_once(self.flags[i]) => {
                 Some((self.reg[a.idx()], self.reg[b.idx()]))
             }
             _ => None,
@@ -1076,7 +1088,7 @@ impl<'a> Builder<'a> {
                 Node::F1(F1::Sqrt, x) => match self.nodes[x.idx()] {
                     Node::F1(F1::Sqrt, y)
                         if self.flags[x.idx()] & MARK != 0
-                            && self.uses[x.idx()] == 1
+                            && used_once(self.flags[x.idx()])
                             && self.flags[y.idx()] & SKIP == 0 =>
                     {
                         self.flags[x.idx()] |= SKIP;
