@@ -582,11 +582,9 @@ struct Builder<'a> {
     /// gathered) and [`DEP`], all clear between calls, and [`DONE`].
     flags: Vec<u8>,
     /// Scratch of [`Builder::collect_apart`] (its walk's stack and the
-    /// nodes it visited) and of [`Builder::emit`] (the fused instructions),
-    /// kept between calls.
+    /// nodes it visited), kept between calls.
     stack: Vec<u32>,
     seen: Vec<u32>,
-    fused: Vec<(usize, Instr)>,
 }
 
 /// [`Builder::collect`] orders a list by scanning the id range it spans
@@ -652,7 +650,6 @@ impl<'a> Builder<'a> {
             flags: vec![0; len],
             stack: Vec::new(),
             seen: Vec::new(),
-            fused: Vec::new(),
         }
     }
 
@@ -1046,8 +1043,10 @@ impl<'a> Builder<'a> {
     /// Instructions for the nodes of `list` (topologically sorted), fusing
     /// single-use products into their consumer within the list.
     fn emit(&mut self, list: &[usize]) -> Vec<Instr> {
-        let mut fused = std::mem::take(&mut self.fused);
-        fused.clear();
+        // one instruction per node, in one pass (each node read once: a
+        // second pass read the nodes again at 100,000 cells, out of cache),
+        // then the fused ones' children dropped
+        let mut prog = Vec::with_capacity(list.len());
         for &i in list {
             // the list is in id order: a child in it is marked already
             self.flags[i] |= MARK;
@@ -1098,27 +1097,18 @@ impl<'a> Builder<'a> {
                 },
                 _ => None,
             };
-            if let Some(ins) = ins {
-                fused.push((i, ins));
+            prog.push(ins.unwrap_or_else(|| self.instr(i)));
+        }
+        let mut kept = 0;
+        for (k, &i) in list.iter().enumerate() {
+            let f = self.flags[i];
+            self.flags[i] = f & !(MARK | SKIP);
+            if f & SKIP == 0 {
+                prog[kept] = prog[k];
+                kept += 1;
             }
         }
-        let mut prog = Vec::with_capacity(list.len());
-        let mut fi = fused.iter().peekable();
-        for &i in list {
-            let f = match fi.peek() {
-                Some(&&(j, ins)) if j == i => {
-                    fi.next();
-                    Some(ins)
-                }
-                _ => None,
-            };
-            let skip = self.flags[i] & SKIP != 0;
-            self.flags[i] &= !(MARK | SKIP);
-            if !skip {
-                prog.push(f.unwrap_or_else(|| self.instr(i)));
-            }
-        }
-        self.fused = fused;
+        prog.truncate(kept);
         prog
     }
 
