@@ -1395,6 +1395,39 @@ impl Arena {
 mod tests {
     use super::*;
 
+    /// Interning finds a node again whether its youngest child keeps its
+    /// parents in a list (up to [`FAN_LIST`]) or has overflowed into the
+    /// hash table, and before and after the overflow.
+    #[test]
+    fn interning_finds_nodes_by_list_and_after_overflow() {
+        // 40 products p_k · sin(y), the parameters made first: sin(y) is
+        // the youngest child of all of them, and its list overflows
+        let mut b = Arena::new();
+        let params: Vec<ExprId> = (0..40).map(|k| b.sym(Sym::Param(k))).collect();
+        let y = b.sym(Sym::State(0));
+        let sy = b.f1(F1::Sin, y);
+        let prods: Vec<ExprId> = params.iter().map(|&p| b.f2(F2::Mul, p, sy)).collect();
+        assert!(b.fan[sy.idx()] > FAN_LIST);
+        let len = b.len();
+        // each found again (the first FAN_LIST went to the list, then all
+        // to the hash table), none built twice
+        for (k, &p) in params.iter().enumerate() {
+            assert_eq!(b.f2(F2::Mul, p, sy), prods[k]);
+            assert_eq!(b.f2(F2::Mul, sy, p), prods[k]);
+        }
+        assert_eq!(b.len(), len);
+        let mut distinct = prods.clone();
+        distinct.sort();
+        distinct.dedup();
+        assert_eq!(distinct.len(), params.len());
+        // a node with few parents: found through its list
+        let two = b.num(2.0);
+        let cy = b.f1(F1::Cos, y);
+        let c2 = b.f2(F2::Add, cy, two);
+        assert_eq!(b.f2(F2::Add, two, cy), c2);
+        assert_eq!((b.fan[cy.idx()], b.parents[cy.idx()]), (1, c2.0));
+    }
+
     #[test]
     fn divisions_by_parameters_become_products_and_factors_gather() {
         let mut a = Arena::new();
