@@ -1802,32 +1802,31 @@ impl Deriver<'_> {
             let cols = sensitivity_columns(&states, earlier.iter().map(|&m| &dz[m]), n);
             let mut drm: Vec<ExprId> = Vec::with_capacity(earlier.len());
             let mut row = Vec::with_capacity(cols.len());
-            for (c, &j) in cols.iter().enumerate() {
-                let mut acc = self.a.diff(blk.residual, Sym::State(j));
-                for (e, &m) in earlier.iter().enumerate() {
-                    if c == 0 {
-                        drm.push(self.a.diff(blk.residual, Sym::Unknown(solved_u[m])));
-                    }
-                    if let Some(prev) = entry(&dz[m], j) {
-                        let t = self.a.mul(drm[e], prev);
-                        acc = self.a.add(acc, t);
-                    }
-                }
+            for &j in &cols {
+                let acc = chain_rule(
+                    &mut self.a,
+                    blk.residual,
+                    Sym::State(j),
+                    &earlier,
+                    &solved_u,
+                    &mut drm,
+                    |m| entry(&dz[m], j),
+                );
                 let q = self.a.div(acc, blk.dresidual);
                 let q = self.a.neg(q);
                 if q != zero {
                     row.push((j, q));
                 }
             }
-            let mut acc = self.a.diff(blk.residual, Sym::Time);
-            for (e, &m) in earlier.iter().enumerate() {
-                let drm_e = match drm.get(e) {
-                    Some(&x) => x,
-                    None => self.a.diff(blk.residual, Sym::Unknown(solved_u[m])),
-                };
-                let t = self.a.mul(drm_e, dzdt[m]);
-                acc = self.a.add(acc, t);
-            }
+            let acc = chain_rule(
+                &mut self.a,
+                blk.residual,
+                Sym::Time,
+                &earlier,
+                &solved_u,
+                &mut drm,
+                |m| Some(dzdt[m]),
+            );
             let q = self.a.div(acc, blk.dresidual);
             dzdt.push(self.a.neg(q));
             dz.push(row);
@@ -1848,30 +1847,29 @@ impl Deriver<'_> {
                 sensitivity_columns(&states, dz_dep.iter().map(|&k| &dz[k]), n)
             };
             let mut dd: Vec<ExprId> = Vec::with_capacity(dz_dep.len());
-            for (c, &j) in cols.iter().enumerate() {
-                let mut e = self.a.diff(d, Sym::State(j));
-                for (x, &k) in dz_dep.iter().enumerate() {
-                    if c == 0 {
-                        dd.push(self.a.diff(d, Sym::Unknown(solved_u[k])));
-                    }
-                    if let Some(prev) = entry(&dz[k], j) {
-                        let t = self.a.mul(dd[x], prev);
-                        e = self.a.add(e, t);
-                    }
-                }
+            for &j in &cols {
+                let e = chain_rule(
+                    &mut self.a,
+                    d,
+                    Sym::State(j),
+                    &dz_dep,
+                    &solved_u,
+                    &mut dd,
+                    |k| entry(&dz[k], j),
+                );
                 if e != zero {
                     jac.push((i, j as usize, e));
                 }
             }
-            let mut et = self.a.diff(d, Sym::Time);
-            for (x, &k) in dz_dep.iter().enumerate() {
-                let ddk = match dd.get(x) {
-                    Some(&v) => v,
-                    None => self.a.diff(d, Sym::Unknown(solved_u[k])),
-                };
-                let t = self.a.mul(ddk, dzdt[k]);
-                et = self.a.add(et, t);
-            }
+            let et = chain_rule(
+                &mut self.a,
+                d,
+                Sym::Time,
+                &dz_dep,
+                &solved_u,
+                &mut dd,
+                |k| Some(dzdt[k]),
+            );
             dfdt.push(et);
         }
         self.a.diff_unfocus();
@@ -2117,47 +2115,38 @@ impl Deriver<'_> {
             return false;
         }
         let zero = self.a.num(0.0);
-        let per: Vec<(Vec<u32>, Vec<usize>)> = self
-            .a
-            .symbols_each(&blk.residuals)
+        // each residual's symbols by a walk of its own size (one array of
+        // the arena per block would be quadratic in the number of blocks)
+        let per: Vec<(Vec<u32>, Vec<usize>)> = blk
+            .residuals
             .iter()
-            .map(|s| split_syms(s, solved_at))
+            .map(|&r| split_syms(&self.a.symbols(&[r]), solved_at))
             .collect();
         let states: Vec<u32> = per.iter().flat_map(|p| p.0.iter().copied()).collect();
         let mut earlier: Vec<usize> = per.iter().flat_map(|p| p.1.iter().copied()).collect();
         earlier.sort_unstable();
         earlier.dedup();
         let cols = sensitivity_columns(&states, earlier.iter().map(|&e| &dz[e]), n);
-        // ∂R_r/∂z_e, built at the first column as the dense loops did
+        // ∂R_r/∂z_e of each residual, built at the first column
         let mut dre: Vec<Vec<ExprId>> = vec![Vec::new(); m];
-        let mut column =
-            |me: &mut Self, s: Sym, first: bool, prev: &dyn Fn(usize) -> Option<ExprId>| {
-                let mut rhs = Vec::with_capacity(m);
-                for (ri, &r) in blk.residuals.iter().enumerate() {
-                    let mut acc = me.a.diff(r, s);
-                    for (x, &e) in per[ri].1.iter().enumerate() {
-                        if first {
-                            dre[ri].push(me.a.diff(r, Sym::Unknown(solved_u[e])));
-                        }
-                        if let Some(p) = prev(e) {
-                            let t = me.a.mul(dre[ri][x], p);
-                            acc = me.a.add(acc, t);
-                        }
-                    }
-                    rhs.push(me.a.neg(acc));
-                }
-                solve_small(&mut me.a, &blk.jacobian, &rhs, m)
-            };
+        let mut column = |a: &mut Arena, s: Sym, prev: &dyn Fn(usize) -> Option<ExprId>| {
+            let mut rhs = Vec::with_capacity(m);
+            for (ri, &r) in blk.residuals.iter().enumerate() {
+                let acc = chain_rule(a, r, s, &per[ri].1, solved_u, &mut dre[ri], prev);
+                rhs.push(a.neg(acc));
+            }
+            solve_small(a, &blk.jacobian, &rhs, m)
+        };
         let mut rows: Vec<Vec<(u32, ExprId)>> = vec![Vec::new(); m];
-        for (c, &j) in cols.iter().enumerate() {
-            let sol = column(self, Sym::State(j), c == 0, &|e| entry(&dz[e], j));
+        for &j in &cols {
+            let sol = column(&mut self.a, Sym::State(j), &|e| entry(&dz[e], j));
             for (row, x) in rows.iter_mut().zip(sol) {
                 if x != zero {
                     row.push((j, x));
                 }
             }
         }
-        let t_sol = column(self, Sym::Time, cols.is_empty(), &|e| Some(dzdt[e]));
+        let t_sol = column(&mut self.a, Sym::Time, &|e| Some(dzdt[e]));
         for ((&u, row), t) in blk.unknowns.iter().zip(rows).zip(t_sol) {
             solved_u.push(u);
             dz.push(row);
@@ -2165,6 +2154,34 @@ impl Deriver<'_> {
         }
         true
     }
+}
+
+/// `∂f/∂s + Σ_e ∂f/∂z_e · prev(e)` over the solved unknowns z_e that f
+/// reads (`earlier`, positions in `solved_u`): one column of the chain rule,
+/// with `prev(e)` the sensitivity dz_e/ds (None where it is zero). The
+/// derivatives ∂f/∂z_e are built at the first column and kept in `df_dz`
+/// for the others, in the order the dense loops built them, each before
+/// its product (the arena's order, and so the output, is theirs).
+fn chain_rule(
+    a: &mut Arena,
+    f: ExprId,
+    s: Sym,
+    earlier: &[usize],
+    solved_u: &[u32],
+    df_dz: &mut Vec<ExprId>,
+    prev: impl Fn(usize) -> Option<ExprId>,
+) -> ExprId {
+    let mut acc = a.diff(f, s);
+    for (x, &e) in earlier.iter().enumerate() {
+        if df_dz.len() == x {
+            df_dz.push(a.diff(f, Sym::Unknown(solved_u[e])));
+        }
+        if let Some(p) = prev(e) {
+            let t = a.mul(df_dz[x], p);
+            acc = a.add(acc, t);
+        }
+    }
+    acc
 }
 
 /// The states of `syms` (in its order) and the positions, increasing, of
