@@ -6,7 +6,8 @@
 //! pipeline is timed for N = 100, 1 000, 10 000, 100 000: parse and
 //! elaborate (`bg_lang::load_str`), causality (`bg_causality::assign`),
 //! equations (`bg_codegen::derive`), Rust emission (`rust::emit`) and
-//! direct-evaluation set-up (`eval::compile`). Peak memory (VmHWM) is
+//! direct-evaluation set-up (`eval::compile_with`, as `bgc run` calls it:
+//! the energy bookkeeping only with `--energy`). Peak memory (VmHWM) is
 //! measured per N in a fresh child process (this binary re-run with
 //! `--one N`).
 //!
@@ -18,6 +19,7 @@
 //! cargo bench --bench pipeline -- --fresh 9         # each run a process of its own
 //! cargo bench --bench pipeline -- --newton --n 1000,10000  # a Newton block per cell
 //! cargo bench --bench pipeline -- --n 100000 --faults # page faults per stage and run
+//! cargo bench --bench pipeline -- --fresh 9 --energy  # eval set-up as `bgc run --energy`
 //! ```
 
 // Index loops over small fixed-size state vectors read best as they are.
@@ -133,7 +135,11 @@ fn run_once(text: &str) -> ([f64; 5], usize, usize) {
     };
     f[4] = minflt();
     let t0 = Instant::now();
-    let ev = bg_codegen::eval::compile(&sys);
+    // as `bgc run` compiles it: the energy program with `--energy` only
+    let opts = bg_codegen::eval::Options {
+        energy: common::flag("--energy"),
+    };
+    let ev = bg_codegen::eval::compile_with(&sys, &sys.param_values(), opts);
     t[4] = t0.elapsed().as_secs_f64();
     f[5] = minflt();
     if common::flag("--faults") {
@@ -214,7 +220,7 @@ fn one_in_child(n: usize, shape: Shape) -> Option<Vec<String>> {
     let exe = std::env::current_exe().ok()?;
     let mut cmd = std::process::Command::new(exe);
     cmd.args(["--one", &n.to_string()]);
-    for f in ["--synthetic", "--skip-emit"] {
+    for f in ["--synthetic", "--skip-emit", "--energy"] {
         if common::flag(f) {
             cmd.arg(f);
         }

@@ -8,8 +8,9 @@ use bg_runtime::{Method, Model, OutputTimes, SimResult, SolverOptions, Trajector
 use crate::pipeline::{self, Failed};
 use crate::{EXIT_INTERRUPTED, EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
 
+/// The options of a simulation, shared by `bgc run` and `bgc sweep`.
 #[derive(clap::Args, Clone, Debug)]
-pub struct RunArgs {
+pub struct SimArgs {
     /// The model file.
     pub file: PathBuf,
     /// Override a parameter (SI value), e.g. `--set beta=1.2e9`; repeatable.
@@ -36,12 +37,23 @@ pub struct RunArgs {
     /// Results file: .csv or .json (default: `<model>.csv` beside nothing: stdout summary only).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Plot file: .png or .svg.
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
     /// Columns to write and plot, comma-separated (default: the declared outputs, else all states).
     #[arg(long, value_delimiter = ',')]
     pub vars: Vec<String>,
+    /// No progress or summary on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// `bgc run`: a simulation, and what only a single run does with it (a
+/// plot, the energy balance, the generated Rust compiled natively).
+#[derive(clap::Args, Clone, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub sim: SimArgs,
+    /// Plot file: .png or .svg.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
     /// Plot against this column instead of time (characteristics, phase plots).
     #[arg(long, value_name = "COLUMN")]
     pub x: Option<String>,
@@ -53,9 +65,6 @@ pub struct RunArgs {
     /// evaluating the equations directly.
     #[arg(long)]
     pub native: bool,
-    /// No progress or summary on stderr.
-    #[arg(short, long)]
-    pub quiet: bool,
 }
 
 /// The method a solver name stands for (one of [`bg_lang::ir::SOLVER_NAMES`],
@@ -74,7 +83,7 @@ fn method_of(name: &str, rk4_h: f64) -> Option<Method> {
 }
 
 /// Solver options from the command line and the model's defaults.
-pub fn solver_options(args: &RunArgs, sys: &EquationSystem) -> Result<SolverOptions, String> {
+pub fn solver_options(args: &SimArgs, sys: &EquationSystem) -> Result<SolverOptions, String> {
     let sim = &sys.sim;
     let t_start = sim.t_start.unwrap_or(0.0);
     let t_end = args.t_end.or(sim.t_end).unwrap_or(1.0);
@@ -192,7 +201,7 @@ pub fn cmd_run(args: &RunArgs) -> u8 {
 }
 
 fn run(args: &RunArgs) -> Result<u8, Failed> {
-    if let Some(o) = &args.output {
+    if let Some(o) = &args.sim.output {
         let ext = o.extension().and_then(|e| e.to_str()).unwrap_or("");
         if ext != "csv" && ext != "json" {
             eprintln!(
@@ -212,20 +221,28 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
         }
     }
     // results go where asked: create the folders of -o and --plot
-    for p in [&args.output, &args.plot].into_iter().flatten() {
+    for p in [&args.sim.output, &args.plot].into_iter().flatten() {
         pipeline::create_parent_dir(p)?;
     }
-    let (model, sys) = pipeline::compile(&args.file, &args.set)?;
-    let mut opts = solver_options(args, &sys).map_err(|m| {
+    let (model, sys) = pipeline::compile(&args.sim.file, &args.sim.set)?;
+    let mut opts = solver_options(&args.sim, &sys).map_err(|m| {
         eprintln!("error: {m}");
         Failed(EXIT_USAGE)
     })?;
     // Ctrl-C stops the simulation at its next step; the results so far are written
     opts.cancel = Some(interrupt_flag());
-    let compiled = bg_codegen::eval::compile(&sys);
+    // the energy program only when the balance is asked for (it is as long
+    // as the right-hand side's)
+    let compiled = bg_codegen::eval::compile_with(
+        &sys,
+        &sys.param_values(),
+        bg_codegen::eval::Options {
+            energy: args.energy,
+        },
+    );
     let started = std::time::Instant::now();
     let result = if args.native {
-        match crate::native::run(&sys, &args.file, &opts, args.quiet) {
+        match crate::native::run(&sys, &args.sim.file, &opts, args.sim.quiet) {
             Ok(r) => r,
             Err(m) => {
                 eprintln!("error: {m}");
@@ -233,13 +250,13 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
             }
         }
     } else {
-        let bar = ProgressBar::start(&mut opts, args.quiet);
+        let bar = ProgressBar::start(&mut opts, args.sim.quiet);
         let r = bg_runtime::simulate(&compiled, &opts);
         bar.finish();
         r
     };
     let elapsed = started.elapsed();
-    let cols = columns(&args.vars, &result.traj).map_err(|m| {
+    let cols = columns(&args.sim.vars, &result.traj).map_err(|m| {
         eprintln!("error: {m}");
         Failed(EXIT_USAGE)
     })?;
@@ -250,11 +267,11 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
         .map(|p| (p.name.clone(), p.value))
         .collect();
     let mut status = EXIT_OK;
-    if let Some(o) = &args.output {
+    if let Some(o) = &args.sim.output {
         if let Err(m) = write_results(o, &result, &sys.name, &params, &opts, &cols) {
             eprintln!("error: {m}");
             status = EXIT_IO;
-        } else if !args.quiet {
+        } else if !args.sim.quiet {
             eprintln!("wrote {} ({} rows)", o.display(), result.traj.len());
         }
     }
@@ -263,8 +280,10 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
             .iter()
             .map(|c| bg_runtime::Series::new(c.clone(), column_unit(&model, c)))
             .collect();
-        let mut spec =
-            bg_runtime::PlotSpec::new(format!("{} — {}", sys.name, args.file.display()), series);
+        let mut spec = bg_runtime::PlotSpec::new(
+            format!("{} — {}", sys.name, args.sim.file.display()),
+            series,
+        );
         spec.layout = bg_runtime::PlotLayout::Auto;
         let mut against = None;
         if let Some(x) = &args.x {
@@ -281,11 +300,11 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
         if let Err(e) = bg_runtime::plot(p, against.as_ref().unwrap_or(&result.traj), &spec) {
             eprintln!("error: cannot plot to {}: {}", p.display(), e.0);
             status = EXIT_IO;
-        } else if !args.quiet {
+        } else if !args.sim.quiet {
             eprintln!("wrote {}", p.display());
         }
     }
-    if args.output.is_none() && !args.quiet {
+    if args.sim.output.is_none() && !args.sim.quiet {
         // no file asked for: print the final values
         if let Some(last) = result.traj.times.last() {
             println!("t = {last}");
@@ -305,7 +324,7 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
             sys.energy.as_ref().is_none_or(|e| e.complete),
         );
     }
-    if !args.quiet {
+    if !args.sim.quiet {
         let s = &result.stats;
         let lu = match s.linear_solver {
             bg_runtime::LinearSolver::None => String::new(),
@@ -339,7 +358,7 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
     if let Some(err) = &result.error {
         if err.kind == bg_runtime::SimErrorKind::Cancelled {
             eprintln!("{} by Ctrl-C", err.message);
-            if args.output.is_some() {
+            if args.sim.output.is_some() {
                 eprintln!(
                     "note: the results up to t = {} are in the output file",
                     err.time
@@ -348,7 +367,7 @@ fn run(args: &RunArgs) -> Result<u8, Failed> {
             return Ok(EXIT_INTERRUPTED);
         }
         eprintln!("error: simulation failed: {}", err.message);
-        if args.output.is_some() {
+        if args.sim.output.is_some() {
             eprintln!(
                 "note: the results up to t = {} are in the output file",
                 err.time

@@ -7,13 +7,16 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 
 use crate::pipeline::{self, Failed};
-use crate::run::{self, RunArgs};
+use crate::run::{self, SimArgs};
 use crate::{EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
+
+/// A sweep prints no energy balance: its points are compiled without it.
+const NO_ENERGY: bg_codegen::eval::Options = bg_codegen::eval::Options { energy: false };
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct SweepArgs {
     #[command(flatten)]
-    pub run: RunArgs,
+    pub run: SimArgs,
     /// Random draws instead of the full grid: ranges `a..b` are sampled uniformly.
     #[arg(long)]
     pub samples: Option<usize>,
@@ -222,7 +225,7 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
                         for (a, i) in idx.iter().enumerate() {
                             values[i.unwrap_or(0)] = p[a];
                         }
-                        bg_codegen::eval::with_params(&sys, &values)
+                        bg_codegen::eval::compile_with(&sys, &values, NO_ENERGY)
                     } else {
                         let c = bg_causality::assign(&m).map_err(|d| {
                             d.first().map(|d| d.message.clone()).unwrap_or_default()
@@ -230,7 +233,7 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
                         let s = bg_codegen::derive(&m, &c).map_err(|d| {
                             d.first().map(|d| d.message.clone()).unwrap_or_default()
                         })?;
-                        bg_codegen::eval::compile(&s)
+                        bg_codegen::eval::compile_with(&s, &s.param_values(), NO_ENERGY)
                     };
                     let result = bg_runtime::simulate(&compiled, &opts);
                     let cols = run::columns(&args.run.vars, &result.traj)?;

@@ -446,6 +446,30 @@ fn plot_overlays_runs_and_reports_bad_input() {
     );
 }
 
+/// The options only a single run has (a plot, the energy balance, the native
+/// build) are refused by `bgc sweep` as usage errors, not silently ignored.
+#[test]
+fn sweep_refuses_the_options_of_a_single_run() {
+    let f = write("osc_sweep_opts.bg", OSC);
+    for opt in [
+        &["--plot", "x.png"][..],
+        &["--x", "v"],
+        &["--energy"],
+        &["--native"],
+    ] {
+        let out = bgc()
+            .args(["sweep", "--set", "m=1,2"])
+            .args(opt)
+            .arg(&f)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{opt:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(opt[0]), "{opt:?}: {err}");
+        assert!(out.stdout.is_empty(), "{opt:?}: no run made");
+    }
+}
+
 /// A sweep point whose values make the model singular fails in its row with
 /// the validation message, as a single run would; the others still run.
 #[test]

@@ -248,6 +248,23 @@ pub struct Compiled {
     regs: RefCell<Vec<f64>>,
 }
 
+/// What [`compile_with`] compiles besides the state equations, the
+/// outputs, the initial values and the Jacobian.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Options {
+    /// The energy bookkeeping, for [`Model::energy`] (which returns `None`
+    /// without it). On by default; `bgc run` asks for it with `--energy`
+    /// only, as the program of the three sums is as long as the right-hand
+    /// side's (a third of the set-up of a 100,000-cell chain).
+    pub energy: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { energy: true }
+    }
+}
+
 /// Compile an equation system with its default parameter values.
 pub fn compile(sys: &EquationSystem) -> Compiled {
     with_params(sys, &sys.param_values())
@@ -257,7 +274,12 @@ pub fn compile(sys: &EquationSystem) -> Compiled {
 /// `sys.params` (missing trailing values take their defaults; values of
 /// derived parameters are ignored, as those are inlined).
 pub fn with_params(sys: &EquationSystem, params: &[f64]) -> Compiled {
-    Builder::new(sys).build(params)
+    compile_with(sys, params, Options::default())
+}
+
+/// [`with_params`] with the choice of what else to compile.
+pub fn compile_with(sys: &EquationSystem, params: &[f64], opts: Options) -> Compiled {
+    Builder::new(sys, opts).build(params)
 }
 
 impl Compiled {
@@ -571,6 +593,7 @@ impl Model for Compiled {
 /// Compiles the DAG of one system.
 struct Builder<'a> {
     sys: &'a EquationSystem,
+    opts: Options,
     nodes: &'a [Node],
     /// Register of each reachable node (`u32::MAX` when unreachable).
     reg: Vec<u32>,
@@ -640,11 +663,12 @@ fn children(n: Node, mut f: impl FnMut(ExprId)) {
 }
 
 impl<'a> Builder<'a> {
-    fn new(sys: &'a EquationSystem) -> Self {
+    fn new(sys: &'a EquationSystem, opts: Options) -> Self {
         let nodes = sys.arena.nodes();
         let len = nodes.len();
         Builder {
             sys,
+            opts,
             nodes,
             reg: vec![u32::MAX; len],
             flags: vec![0; len],
@@ -669,7 +693,7 @@ impl<'a> Builder<'a> {
             roots.extend(j.iter().map(|e| e.2));
             roots.extend(&s.dfdt);
         }
-        if let Some(e) = &s.energy {
+        if let Some(e) = s.energy.as_ref().filter(|_| self.opts.energy) {
             roots.extend([e.stored, e.supplied, e.dissipated]);
         }
         roots.extend(&s.discontinuities);
@@ -714,21 +738,19 @@ impl<'a> Builder<'a> {
         // the leaves that take a register after the parameters, newest first
         let mut fresh: Vec<u32> = Vec::new();
         let mut n_static = 0usize;
-        let mut reach = vec![false; len];
+        // reached = used once at least (a root or a reached node's child):
+        // the USED bit, where an array of its own streamed another byte per
+        // node and faulted in its pages
         for &r in &roots {
-            reach[r.idx()] = true;
             count_use(&mut self.flags[r.idx()]);
         }
         for i in (0..len).rev() {
-            if !reach[i] {
+            if self.flags[i] & USED == 0 {
                 continue;
             }
             let node = self.nodes[i];
-            let (reach, flags) = (&mut reach, &mut self.flags);
-            children(node, |c| {
-                reach[c.idx()] = true;
-                count_use(&mut flags[c.idx()]);
-            });
+            let flags = &mut self.flags;
+            children(node, |c| count_use(&mut flags[c.idx()]));
             if !matches!(node, Node::Const(_) | Node::Sym(_)) && !self.is_static(i) {
                 // a dynamic operation: its register comes in the second pass
                 continue;
@@ -774,9 +796,10 @@ impl<'a> Builder<'a> {
         // the operations: hoisted ones first, then the dynamic ones
         let mut hoist_nodes = Vec::with_capacity(n_static);
         let mut next_dyn = next + n_static as u32;
-        for (i, &reached) in reach.iter().enumerate() {
-            if reached && self.reg[i] == u32::MAX {
-                if self.flags[i] & HELD != 0 {
+        for i in 0..len {
+            let f = self.flags[i];
+            if f & USED != 0 && self.reg[i] == u32::MAX {
+                if f & HELD != 0 {
                     self.reg[i] = next;
                     next += 1;
                     hoist_nodes.push(i);
@@ -851,6 +874,7 @@ impl<'a> Builder<'a> {
         let energy = sys
             .energy
             .as_ref()
+            .filter(|_| self.opts.energy)
             .map(|e| self.segment(&[e.stored, e.supplied, e.dissipated], true));
         let disc = sys
             .discontinuities

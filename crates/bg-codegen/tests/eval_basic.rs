@@ -1,6 +1,6 @@
 //! The direct evaluator on hand-built equation systems.
 
-use bg_codegen::eval::{compile, with_params, Compiled};
+use bg_codegen::eval::{compile, compile_with, with_params, Compiled, Options};
 use bg_codegen::expr::{Arena, ExprId, Node, Sym, TableData, F1, F2};
 use bg_codegen::system::*;
 use bg_lang::ir::{SignalId, SimSettings, Span};
@@ -141,6 +141,33 @@ fn oscillator_rhs_jacobian_outputs_energy() {
     assert_eq!(e.supplied, 0.0);
     assert_eq!(e.dissipated, 0.0);
     assert!(m.discontinuities().is_empty());
+}
+
+/// Compiled without the energy bookkeeping (as `bgc run` does unless
+/// `--energy`): no energy, and the same right-hand side, Jacobian and
+/// outputs as with it, to the bit.
+#[test]
+fn energy_is_compiled_on_request_only() {
+    let sys = oscillator();
+    let with = compile(&sys);
+    let without = compile_with(&sys, &sys.param_values(), Options { energy: false });
+    assert!(without.energy(0.0, &[0.3, -1.5]).is_none());
+    assert!(with.energy(0.0, &[0.3, -1.5]).is_some());
+    assert!(without.stats().registers < with.stats().registers);
+    assert_eq!(without.stats().energy, 0);
+    let y = [0.3, -1.5];
+    let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+    with.rhs(0.0, &y, &mut a).unwrap();
+    without.rhs(0.0, &y, &mut b).unwrap();
+    assert_eq!(a, b);
+    let (mut ja, mut jb) = ([0.0; 4], [0.0; 4]);
+    with.jacobian(0.0, &y, &mut ja).unwrap();
+    without.jacobian(0.0, &y, &mut jb).unwrap();
+    assert_eq!(ja, jb);
+    let (mut oa, mut ob) = ([0.0], [0.0]);
+    with.outputs(0.0, &y, &mut oa).unwrap();
+    without.outputs(0.0, &y, &mut ob).unwrap();
+    assert_eq!(oa, ob);
 }
 
 #[test]
