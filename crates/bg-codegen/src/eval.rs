@@ -679,7 +679,20 @@ impl<'a> Builder<'a> {
 
     fn all_roots(&self) -> Vec<ExprId> {
         let s = self.sys;
-        let mut roots: Vec<ExprId> = Vec::new();
+        // sized at once: grown by doubling it copied megabytes at 100,000
+        // cells (a million roots)
+        let cap = s.states.len()
+            + 3 * s.newton.len()
+            + s.coupled
+                .iter()
+                .map(|b| b.guesses.len() + b.residuals.len() + b.jacobian.len())
+                .sum::<usize>()
+            + s.derivs.len()
+            + s.outputs.len()
+            + s.jacobian.as_ref().map_or(0, |j| j.len() + s.dfdt.len())
+            + 3
+            + s.discontinuities.len();
+        let mut roots: Vec<ExprId> = Vec::with_capacity(cap);
         roots.extend(s.states.iter().map(|x| x.init));
         for b in &s.newton {
             roots.extend([b.guess, b.residual, b.dresidual]);
@@ -1007,6 +1020,7 @@ impl<'a> Builder<'a> {
         let mut seen = std::mem::take(&mut self.seen);
         stack.clear();
         seen.clear();
+        stack.reserve(2 * roots.len());
         stack.extend(roots.iter().map(|r| r.idx() as u32));
         let (mut lo, mut hi) = (usize::MAX, 0);
         while let Some(i) = stack.pop() {
