@@ -40,7 +40,7 @@ enum Shape {
     /// Cell i hangs from cell (i − 1) / 2.
     Tree,
     /// A chain whose dampers follow a law written for the flow,
-    /// `f = e/b + e³/b³`, where causality asks for the effort: an
+    /// `f = e/b·(1 + e²/F0²)`, where causality asks for the effort: an
     /// algebraic loop per cell, solved by Newton's method (N scalar blocks).
     Newton,
 }
@@ -64,7 +64,7 @@ fn chain_text(n: usize, shape: Shape) -> String {
             "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} {}\nC k{i} = 1 / k",
             1 + i % 7,
             if shape == Shape::Newton {
-                "{ f = e / b + e * e * e / (b * b * b) }"
+                "{ f = e / b * (1 + e * e / (F0 * F0)) }"
             } else {
                 "= b"
             }

@@ -371,7 +371,7 @@ fn energy_balance_of_the_oscillator() {
 
     let nonlinear = OSC.replace(
         "C spring = 1 / k { init q = x0 }",
-        "C spring { e = k * q + k * q^3; init q = x0 }",
+        "C spring { e = k * q + k * q^3 / (x0 * x0); init q = x0 }",
     );
     let f = write("osc_energy_nl.bg", &nonlinear);
     let out = bgc().args(["run", "--energy"]).arg(&f).output().unwrap();

@@ -259,7 +259,7 @@ fn banded_chain_matches_the_matrix_exponential() {
     assert!(worst < 1e-6, "{worst:e}");
 }
 
-/// The chain with each damper's law written for its flow, `f = e/b + e³/b³`,
+/// The chain with each damper's law written for its flow, `f = e/b·(1 + e²/F0²)`,
 /// where causality asks for the effort: a Newton block per cell, and the
 /// analytic Jacobian goes through every block's sensitivities dz/dx (sparse
 /// rows). Against central differences of the right-hand side (which solves
@@ -272,7 +272,7 @@ fn jacobian_through_many_newton_blocks_matches_finite_differences() {
         .map(|l| {
             if l.starts_with("R b") {
                 let name = l.split_whitespace().nth(1).unwrap();
-                format!("R {name} {{ f = e / b + e * e * e / (b * b * b) }}\n")
+                format!("R {name} {{ f = e / b * (1 + e * e / (F0 * F0)) }}\n")
             } else {
                 format!("{l}\n")
             }

@@ -242,6 +242,11 @@ pub(crate) struct Elab<'a> {
     sdim: Vec<Dv>,
     elems: Vec<ElemSrc<'a>>,
     ndom: Vec<Option<Domain>>,
+    /// Where each node's domain comes from: an index into `dom_origins`
+    /// (`u32::MAX`: no domain), for the diagnostics that check against it.
+    dom_from: Vec<u32>,
+    /// The ports and element values that set domains: span and words.
+    dom_origins: Vec<(Span, String)>,
     port_nodes: HashSet<NodeId>,
     ders: HashMap<SignalId, (Expr, Span)>,
     table_pts: Vec<Vec<(Expr, Expr, Span)>>,
@@ -264,6 +269,14 @@ pub(crate) struct Outcome {
     pub instances: usize,
 }
 
+/// The physical domains, in the order element values are matched against.
+const DOMAINS: [Domain; 4] = [
+    Domain::Hydraulic,
+    Domain::Translational,
+    Domain::Rotational,
+    Domain::Electrical,
+];
+
 fn domain_dims(d: Domain) -> Option<(Dim, Dim)> {
     Some(match d {
         Domain::Hydraulic => (dim(-1, 1, -2, 0), dim(3, 0, -1, 0)),
@@ -271,6 +284,23 @@ fn domain_dims(d: Domain) -> Option<(Dim, Dim)> {
         Domain::Rotational => (dim(2, 1, -2, 0), dim(0, 0, -1, 0)),
         Domain::Electrical => (dim(2, 1, -3, -1), dim(0, 0, 0, 1)),
         Domain::Signal => return None,
+    })
+}
+
+/// The dimension of the value of an element of `kind` in domain `dom`:
+/// distinct for every domain (a translational I is in kg, a rotational one
+/// in kg m^2, a hydraulic one in kg/m^4, an electrical one in H), so a
+/// value of known dimension names its domain.
+fn kind_dim(kind: NodeKind, dom: Domain) -> Dv {
+    let (e, f) = domain_dims(dom)?;
+    let s = dim(0, 0, 1, 0);
+    Some(match kind {
+        NodeKind::Se | NodeKind::MSe => e,
+        NodeKind::Sf | NodeKind::MSf => f,
+        NodeKind::C => units::div(units::mul(f, s), e),
+        NodeKind::I => units::div(units::mul(e, s), f),
+        NodeKind::R | NodeKind::MR => units::div(e, f),
+        _ => return None,
     })
 }
 
@@ -304,6 +334,22 @@ fn join(path: &str, name: &str) -> String {
 }
 
 /// Is the expression built from literals only?
+/// Made of numbers and the time only (no parameter, signal, node or
+/// table): an element value such as `step(0.1, 10)` or `5 * sin(2 * pi * t)`
+/// is then in the SI unit of the element's law, as a plain number is.
+fn numbers_and_time_only(e: &Expr) -> bool {
+    let mut ok = true;
+    e.walk(&mut |x| {
+        if matches!(
+            x,
+            Expr::Param(_) | Expr::Signal(_) | Expr::NodeVar(..) | Expr::Table(..)
+        ) {
+            ok = false
+        }
+    });
+    ok
+}
+
 fn literal_only(e: &Expr) -> bool {
     let mut ok = true;
     e.walk(&mut |x| {
@@ -525,6 +571,8 @@ impl<'a> Elab<'a> {
             sdim: Vec::new(),
             elems: Vec::new(),
             ndom: Vec::new(),
+            dom_from: Vec::new(),
+            dom_origins: Vec::new(),
             port_nodes: HashSet::default(),
             ders: HashMap::default(),
             table_pts: Vec::new(),
@@ -1603,7 +1651,10 @@ impl<'a> Elab<'a> {
                 parent[x] = y;
             }
         }
-        let mut set_dom: HashMap<usize, (Domain, Span, String)> = HashMap::default();
+        // per root, an index into `doms`: the domain and where it comes from
+        // (an array, where a map was probed once per node)
+        let mut set_dom: Vec<u32> = vec![u32::MAX; n];
+        let mut doms: Vec<(Domain, Span, String)> = Vec::new();
         let mut conflicts = Vec::new();
         for s in 0..self.scopes.len() {
             let comp = self
@@ -1630,7 +1681,7 @@ impl<'a> Elab<'a> {
                     continue;
                 }
                 let root = find(&mut parent, nid.idx());
-                match set_dom.get(&root) {
+                match doms.get(set_dom[root] as usize) {
                     Some((d0, sp0, what)) if *d0 != d => {
                         conflicts.push((
                             d,
@@ -1643,9 +1694,44 @@ impl<'a> Elab<'a> {
                     }
                     Some(_) => {}
                     None => {
-                        set_dom.insert(root, (d, sp, format!("port `{pname}` of `{comp}`")));
+                        set_dom[root] = doms.len() as u32;
+                        doms.push((d, sp, format!("port `{pname}` of `{comp}`")));
                     }
                 }
+            }
+        }
+        // The parts of the graph that no port reaches take the domain their
+        // elements' values name (`Se F = 1 [N]`, `I mass = m` with m in kg):
+        // the first such element in source order sets it, and the values of
+        // the others are checked against it (E0404), as they are against a
+        // port's domain.
+        for el in &self.elems {
+            let i = el.node.idx();
+            if i >= n || el.kind.is_two_port() {
+                continue;
+            }
+            let root = find(&mut parent, i);
+            if set_dom[root] != u32::MAX {
+                continue;
+            }
+            let Some(d) = self.value_dim(el) else {
+                continue;
+            };
+            let mut named = DOMAINS
+                .iter()
+                .filter(|&&dom| kind_dim(el.kind, dom) == Some(d));
+            if let (Some(&dom), None) = (named.next(), named.next()) {
+                set_dom[root] = doms.len() as u32;
+                doms.push((
+                    dom,
+                    el.name.span,
+                    format!(
+                        "`{} {}`, whose value is {}",
+                        el.kind,
+                        el.name.name,
+                        units::show(d)
+                    ),
+                ));
             }
         }
         let mut seen = HashSet::default();
@@ -1667,17 +1753,22 @@ impl<'a> Elab<'a> {
             .with_help("only TF and GY elements connect different domains");
             self.err(e);
         }
+        self.dom_from = vec![u32::MAX; n];
         for i in 0..n {
             if two(&self.m, NodeId::from(i)) {
                 continue;
             }
-            let r = find(&mut parent, i);
-            let d = set_dom.get(&r).map(|x| x.0);
-            self.ndom[i] = d;
+            let k = set_dom[find(&mut parent, i)];
+            let Some(&(d, _, _)) = doms.get(k as usize) else {
+                continue;
+            };
+            self.ndom[i] = Some(d);
             if let Some(node) = self.m.nodes.get_mut(i) {
-                node.domain = d;
+                node.domain = Some(d);
             }
+            self.dom_from[i] = k;
         }
+        self.dom_origins = doms.into_iter().map(|(_, sp, what)| (sp, what)).collect();
         for bi in 0..self.m.bonds.len() {
             let (f, t, dom) = {
                 let b = &self.m.bonds[bi];
@@ -2636,17 +2727,70 @@ impl<'a> Elab<'a> {
     }
 
     fn expected_param_dim(&self, el: &ElemSrc) -> Dv {
-        let dom = self.ndom.get(el.node.idx()).copied().flatten();
-        let (e, f) = domain_dims(dom?)?;
-        let s = dim(0, 0, 1, 0);
-        Some(match el.kind {
-            NodeKind::Se | NodeKind::MSe => e,
-            NodeKind::Sf | NodeKind::MSf => f,
-            NodeKind::C => units::div(units::mul(f, s), e),
-            NodeKind::I => units::div(units::mul(e, s), f),
-            NodeKind::R | NodeKind::MR => units::div(e, f),
-            _ => return None,
-        })
+        kind_dim(el.kind, self.ndom.get(el.node.idx()).copied().flatten()?)
+    }
+
+    /// The dimension of an element's `= value` where it can be known before
+    /// the domains are: its written unit, or an expression of parameters
+    /// and numbers. `None` for a plain number (it is in the SI unit of the
+    /// domain, whatever that is) and for anything else.
+    fn value_dim(&self, el: &ElemSrc) -> Option<Dim> {
+        let v = el.value?;
+        if let Some(u) = el.unit {
+            return self.unit_of_quiet(Some(u)).map(|x| x.1);
+        }
+        if matches!(v.kind, ExprKind::Num(_)) {
+            return None;
+        }
+        self.probe_dim(el.scope, v)
+    }
+
+    /// [`Elab::value_dim`] of an expression: numbers, parameters (also
+    /// `inst.p`), `pi`, `+ - * /`, a power with a number for exponent and
+    /// `sqrt`; reads the parameters' dimensions and reports nothing.
+    fn probe_dim(&self, scope: usize, e: &ast::Expr) -> Option<Dim> {
+        match &e.kind {
+            ExprKind::Num(_) => Some(Dim::ONE),
+            ExprKind::Name(p) => {
+                let mut cur = scope;
+                let n = p.parts.len();
+                for (i, part) in p.parts.iter().enumerate() {
+                    let last = i + 1 == n;
+                    let ent = self
+                        .scopes
+                        .get(cur)
+                        .and_then(|s| s.names.get(part.name.as_str()))
+                        .map(|x| x.0);
+                    match ent {
+                        Some(Ent::Inst(c)) if !last => cur = c,
+                        Some(Ent::Param(id)) if last => {
+                            return self.pdim.get(id.idx()).copied().flatten()
+                        }
+                        None if n == 1 && part.name == "pi" => return Some(Dim::ONE),
+                        _ => return None,
+                    }
+                }
+                None
+            }
+            ExprKind::Unary(UnOp::Neg, a) => self.probe_dim(scope, a),
+            ExprKind::Bin(op, a, b) => {
+                let x = self.probe_dim(scope, a)?;
+                match op {
+                    BinOp::Pow => match b.kind {
+                        ExprKind::Num(k) => units::powf(x, k),
+                        _ => None,
+                    },
+                    BinOp::Add | BinOp::Sub => (self.probe_dim(scope, b)? == x).then_some(x),
+                    BinOp::Mul => Some(units::mul(x, self.probe_dim(scope, b)?)),
+                    BinOp::Div => Some(units::div(x, self.probe_dim(scope, b)?)),
+                    _ => None,
+                }
+            }
+            ExprKind::Call(f, args) if f.name == "sqrt" && args.len() == 1 => {
+                units::powf(self.probe_dim(scope, &args[0])?, 0.5)
+            }
+            _ => None,
+        }
     }
 
     fn modulated_help(kind: NodeKind) -> String {
@@ -2700,7 +2844,7 @@ impl<'a> Elab<'a> {
                     el.unit.map(|u| u.span),
                     v.span,
                 ),
-                None if Self::literal_value(&x).is_some() => (x, None),
+                None if numbers_and_time_only(&x) => (x, None),
                 None => (x, d),
             };
             if !modulated {
@@ -2759,6 +2903,7 @@ impl<'a> Elab<'a> {
                     }
                     let (x, d) = self.resolve(value, &mut cx);
                     if source_like {
+                        let d = d.filter(|_| !numbers_and_time_only(&x));
                         if !modulated {
                             if let Some(s) = cx.dynamic {
                                 let dg = Diagnostic::error(
@@ -2883,6 +3028,9 @@ impl<'a> Elab<'a> {
                         "initial values are parameter expressions",
                     );
                     let dom = self.ndom.get(el.node.idx()).copied().flatten();
+                    // a plain number is in the SI unit of the variable, as an
+                    // element's plain-number value is in its law's
+                    let d = d.filter(|_| Self::literal_value(&x).is_none());
                     if let (Some(l), Some(r)) = (var_dim(dom, pv), d) {
                         if l != r {
                             let dg = Diagnostic::error(
@@ -2942,6 +3090,12 @@ impl<'a> Elab<'a> {
         }
     }
 
+    /// Where the domain of `node` was set (a port, or an element's value).
+    fn domain_origin(&self, node: NodeId) -> Option<(Span, String)> {
+        let k = *self.dom_from.get(node.idx())?;
+        self.dom_origins.get(k as usize).cloned()
+    }
+
     fn check_param_law(&mut self, el: &ElemSrc, d: Dv, span: Span) {
         let Some(d) = d else {
             return;
@@ -2971,7 +3125,22 @@ impl<'a> Elab<'a> {
                 )
                 .with_label(format!("the value is {}", units::show(d)))
                 .with_note(format!("the {what} of a {dom} {} is {}", el.kind, units::show(want)))
-                .with_help("a plain number is taken in SI units of the element; otherwise write the unit, e.g. `= 2 [N*s/m]`");
+                .with_help(if d == units::inv(want) {
+                    let eg = match el.kind {
+                        NodeKind::C => ", e.g. `= 1 / k` for a stiffness k",
+                        NodeKind::R | NodeKind::MR => ", e.g. `= 1 / G` for a conductance G",
+                        _ => "",
+                    };
+                    format!("the value is in the inverse unit: {} takes its {what}{eg}", article(el.kind))
+                } else {
+                    "a plain number is taken in SI units of the element; otherwise write the unit, e.g. `= 2 [N*s/m]`".to_string()
+                });
+                let dg = match self.domain_origin(el.node) {
+                    Some((sp, from)) if sp != el.name.span => {
+                        dg.with_secondary(sp, format!("{dom} from {from}"))
+                    }
+                    _ => dg,
+                };
                 self.err(dg);
             }
         }
@@ -3758,10 +3927,12 @@ impl<'a> Elab<'a> {
 
     fn finish(mut self) -> Outcome {
         self.resolve_bonds();
-        self.propagate_domains();
+        // the parameters' dimensions first: element values made of
+        // parameters name the domains of the graph that no port reaches
         for p in 0..self.m.params.len() {
             self.ensure_param(ParamId::from(p));
         }
+        self.propagate_domains();
         for s in 0..self.m.signals.len() {
             self.ensure_signal(SignalId::from(s));
         }

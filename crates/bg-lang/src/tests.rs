@@ -517,3 +517,56 @@ fn name_parts_and_list_read_as_str_and_slices() {
     }
     assert_eq!(l, (0..5).collect::<ast::List<u32>>());
 }
+
+/// Codes of the errors of a model text (empty when it loads).
+fn error_codes(text: &str) -> Vec<&'static str> {
+    match load_str("t.bg", text, None) {
+        Ok((_, d)) => d.iter().filter(|x| x.is_error()).map(|x| x.code).collect(),
+        Err((_, d)) => d.iter().filter(|x| x.is_error()).map(|x| x.code).collect(),
+    }
+}
+
+/// Where no port reaches, the domain comes from the first element value of
+/// known dimension: a source's unit or a parameter's; the graph's other
+/// values, laws and sensors are checked against it. Plain numbers (and
+/// expressions of numbers and the time) are in SI and name no domain.
+#[test]
+fn domains_from_element_values() {
+    let base = "param m = 2 [kg]\nparam k = 100 [N/m]\nSe F = 1 [N]\n1 v\nI mass = m\nC spring = 1 / k\nF -> v\nv -> mass\nv -> spring\n";
+    let (model, _) = load_str("t.bg", base, None).ok().unwrap();
+    assert!(model
+        .nodes
+        .iter()
+        .all(|n| n.domain == Some(ir::Domain::Translational)));
+    // a stiffness where the compliance goes
+    assert_eq!(error_codes(&base.replace("1 / k", "k")), ["E0404"]);
+    // the mass alone names the domain (kg: a translational I)
+    assert_eq!(
+        error_codes(
+            &base
+                .replace("Se F = 1 [N]", "Se F = 1")
+                .replace("1 / k", "k")
+        ),
+        ["E0404"]
+    );
+    // a law now checked: k q^3 is not a force
+    assert_eq!(
+        error_codes(&base.replace("C spring = 1 / k", "C spring { e = k * q + k * q^3 }")),
+        ["E0401"]
+    );
+    // plain numbers everywhere: no domain, nothing to check
+    let plain = "Se F = 1\n1 v\nI mass = 2\nC spring = 0.01\nF -> v\nv -> mass\nv -> spring\n";
+    let (model, _) = load_str("t.bg", plain, None).ok().unwrap();
+    assert!(model.nodes.iter().all(|n| n.domain.is_none()));
+    // a time function of numbers is in SI (10 N), and a plain initial value too
+    let timed = base
+        .replace("Se F = 1 [N]", "MSe F = step(0.1, 10)")
+        .replace("C spring = 1 / k", "C spring = 1 / k { init q = 0.01 }");
+    assert_eq!(error_codes(&timed), Vec::<&str>::new());
+    // two values naming different domains: the first sets it, the second is
+    // reported against it
+    assert_eq!(
+        error_codes(&base.replace("param m = 2 [kg]", "param m = 2 [kg*m^2]")),
+        ["E0404"]
+    );
+}
