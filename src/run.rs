@@ -105,6 +105,9 @@ pub fn solver_options(args: &SimArgs, sys: &EquationSystem) -> Result<SolverOpti
         .or_else(|| sim.solver.clone())
         .unwrap_or_else(|| "rodas".into());
     let max_step = args.max_step.or(sim.max_step);
+    if let Some(h) = max_step.filter(|h| !h.is_finite() || *h <= 0.0) {
+        return Err(format!("the largest step {h} must be positive"));
+    }
     let Some(method) = method_of(&solver, max_step.unwrap_or(dt_out / 10.0)) else {
         return Err(format!(
             "unknown solver `{solver}`: choose rodas, bdf, auto, tsit5, dopri5 or rk4"
@@ -133,7 +136,9 @@ pub fn columns(args_vars: &[String], traj: &Trajectory) -> Result<Vec<String>, S
     }
     for v in args_vars {
         if !all.iter().any(|c| c == v) {
-            let hint = bg_lang_suggest(v, &all);
+            let hint = bg_lang::names::did_you_mean(v, all.iter().map(String::as_str))
+                .map(|c| format!(" (did you mean `{c}`?)"))
+                .unwrap_or_default();
             return Err(format!(
                 "`--vars {v}`: no such column{hint}; columns are: {}",
                 all.join(", ")
@@ -141,33 +146,6 @@ pub fn columns(args_vars: &[String], traj: &Trajectory) -> Result<Vec<String>, S
         }
     }
     Ok(args_vars.to_vec())
-}
-
-fn bg_lang_suggest(name: &str, candidates: &[String]) -> String {
-    let best = candidates
-        .iter()
-        .map(|c| (strsim(name, c), c))
-        .min_by_key(|(d, _)| *d);
-    match best {
-        Some((d, c)) if d <= 2.max(name.len() / 3) => format!(" (did you mean `{c}`?)"),
-        _ => String::new(),
-    }
-}
-
-/// Levenshtein distance.
-fn strsim(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
-                .min(prev[j + 1] + 1)
-                .min(cur[j] + 1);
-        }
-        prev = cur;
-    }
-    prev[b.len()]
 }
 
 pub fn write_results(

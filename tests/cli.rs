@@ -191,6 +191,9 @@ fn usage_errors_exit_2() {
         vec!["run", m, "--set", "nope=3"],
         vec!["run", m, "-o", "x.txt"],
         vec!["run", m, "--vars", "y"],
+        vec!["run", m, "--max-step=-1"],
+        vec!["run", m, "--t-end=-1"],
+        vec!["run", m, "--rtol=0"],
         vec!["frobnicate"],
     ] {
         let o = bgc().args(&args).output().unwrap();
