@@ -309,6 +309,31 @@ fn fresh(reps: usize, shape: Shape) {
         header.extend(STAGES);
         header.push("total");
         table(&header, &ratios);
+        // the other cores' load only ever adds time: the fastest run of
+        // each is the estimate least moved by it
+        let min: Vec<[f64; 5]> = all
+            .iter()
+            .map(|runs| {
+                let mut m = [f64::INFINITY; 5];
+                for t in runs {
+                    for (mj, &tj) in m.iter_mut().zip(t) {
+                        *mj = mj.min(tj);
+                    }
+                }
+                m
+            })
+            .collect();
+        let rows: Vec<Vec<String>> = (1..sizes.len())
+            .map(|w| {
+                let (a, b) = (&min[w - 1], &min[w]);
+                let mut row = vec![format!("{} / {}", sizes[w], sizes[w - 1])];
+                row.extend((0..5).map(|k| format!("{:.1}", b[k] / a[k])));
+                row.push(format!("{:.1}", sum(b) / sum(a)));
+                row
+            })
+            .collect();
+        println!("Ratios of the fastest runs\n");
+        table(&header, &rows);
     }
 }
 
