@@ -2491,6 +2491,16 @@ impl<'a> Elab<'a> {
         if let Some(v) = Self::literal_value(&x) {
             return (Expr::Num(v * factor), Some(ud));
         }
+        if numbers_and_time_only(&x) {
+            // a function of time written in numbers (`step(0.1, 10) [kN]`)
+            // converts, as a plain number does
+            let x = if factor == 1.0 {
+                x
+            } else {
+                Expr::bin(BinOp::Mul, Expr::Num(factor), x)
+            };
+            return (x, Some(ud));
+        }
         if let Some(d) = d {
             if d != ud {
                 let mut dg =
@@ -2622,6 +2632,10 @@ impl<'a> Elab<'a> {
             Some(SSrc::Alg { scope, expr, unit }) => {
                 let mut cx = Ctx::new(scope);
                 let (x, d) = self.resolve(expr, &mut cx);
+                // without a unit, a signal of numbers and the time
+                // (`step(0.1, 10)`) is in the SI unit of where it is used, as
+                // a plain number is
+                let d = d.filter(|_| unit.is_some() || !numbers_and_time_only(&x));
                 let u = self.unit_of(unit);
                 let (x, d) =
                     self.apply_unit("signal", &name, x, d, u, unit.map(|u| u.span), expr.span);

@@ -558,6 +558,16 @@ fn domains_from_element_values() {
     let plain = "Se F = 1\n1 v\nI mass = 2\nC spring = 0.01\nF -> v\nv -> mass\nv -> spring\n";
     let (model, _) = load_str("t.bg", plain, None).ok().unwrap();
     assert!(model.nodes.iter().all(|n| n.domain.is_none()));
+    // a signal of numbers and time is in the unit of where it is used; with
+    // a unit it converts (0.01 kN = 10 N) and is checked
+    let sig = base.replace("Se F = 1 [N]", "signal u = step(0.1, 10)\nMSe F = u");
+    assert_eq!(error_codes(&sig), Vec::<&str>::new());
+    let kn = sig.replace("step(0.1, 10)", "step(0.1, 0.01) [kN]");
+    assert_eq!(error_codes(&kn), Vec::<&str>::new());
+    assert_eq!(
+        error_codes(&sig.replace("step(0.1, 10)", "step(0.1, 10) [m]")),
+        ["E0404"]
+    );
     // a time function of numbers is in SI (10 N), and a plain initial value too
     let timed = base
         .replace("Se F = 1 [N]", "MSe F = step(0.1, 10)")
@@ -569,4 +579,18 @@ fn domains_from_element_values() {
         error_codes(&base.replace("param m = 2 [kg]", "param m = 2 [kg*m^2]")),
         ["E0404"]
     );
+}
+
+/// The first model of the user guide and of the language reference are
+/// complete models: they load without an error (a change to the checks
+/// must not turn the documents' own examples into errors).
+#[test]
+fn the_documents_first_models_load() {
+    for doc in ["docs/guide.md", "docs/language.md"] {
+        let text = std::fs::read_to_string(root().join(doc)).unwrap();
+        let start = text.find("```bg\n").expect("a bg block") + 6;
+        let len = text[start..].find("```").unwrap();
+        let model = &text[start..start + len];
+        assert_eq!(error_codes(model), Vec::<&str>::new(), "{doc}:\n{model}");
+    }
 }
