@@ -2546,7 +2546,7 @@ impl<'a> Elab<'a> {
                 let (x, d) = self.resolve(expr, &mut cx);
                 self.const_only(&cx, "parameter", &name, "an instance argument for a parameter must be a parameter expression; to drive it with a signal, make it an `input`");
                 let du = self.unit_of_quiet(declared);
-                let au = self.unit_of(unit);
+                let mut au = self.unit_of(unit);
                 match (au, du) {
                     (Some(a), Some(dd)) if a.1 != dd.1 => {
                         if let Some(us) = unit {
@@ -2560,8 +2560,18 @@ impl<'a> Elab<'a> {
                                 units::show(a.1),
                                 units::show(dd.1)
                             ));
+                            let dg = match declared {
+                                Some(d) => dg.with_secondary(
+                                    d.span,
+                                    format!("declared in {}", d.text.trim()),
+                                ),
+                                None => dg,
+                            };
                             self.err(dg);
                         }
+                        // the parameter keeps its declared unit: the law
+                        // that uses it is not reported again
+                        au = Some((a.0, dd.1));
                     }
                     _ => {}
                 }
