@@ -294,21 +294,24 @@ fn fresh(reps: usize, shape: Shape) {
         })
         .collect();
     table(&header, &rows);
-    let ratios: Vec<Vec<String>> = (1..sizes.len())
-        .map(|w| {
-            let (a, b) = (&med[w - 1], &med[w]);
-            let mut row = vec![format!("{} / {}", sizes[w], sizes[w - 1])];
-            row.extend((0..5).map(|k| format!("{:.1}", b[k] / a[k])));
-            row.push(format!("{:.1}", sum(b) / sum(a)));
-            row
-        })
-        .collect();
-    if !ratios.is_empty() {
-        println!("Ratios of the medians (goal for 100000 / 10000: ≤ 12 per stage)\n");
+    // ratio rows of consecutive sizes, for one estimate per size and stage
+    let ratio_rows = |est: &[[f64; 5]]| -> Vec<Vec<String>> {
+        (1..sizes.len())
+            .map(|w| {
+                let (a, b) = (&est[w - 1], &est[w]);
+                let mut row = vec![format!("{} / {}", sizes[w], sizes[w - 1])];
+                row.extend((0..5).map(|k| format!("{:.1}", b[k] / a[k])));
+                row.push(format!("{:.1}", sum(b) / sum(a)));
+                row
+            })
+            .collect()
+    };
+    if sizes.len() > 1 {
         let mut header = vec!["sizes"];
         header.extend(STAGES);
         header.push("total");
-        table(&header, &ratios);
+        println!("Ratios of the medians (goal for 100000 / 10000: ≤ 12 per stage)\n");
+        table(&header, &ratio_rows(&med));
         // the other cores' load only ever adds time: the fastest run of
         // each is the estimate least moved by it
         let min: Vec<[f64; 5]> = all
@@ -323,17 +326,8 @@ fn fresh(reps: usize, shape: Shape) {
                 m
             })
             .collect();
-        let rows: Vec<Vec<String>> = (1..sizes.len())
-            .map(|w| {
-                let (a, b) = (&min[w - 1], &min[w]);
-                let mut row = vec![format!("{} / {}", sizes[w], sizes[w - 1])];
-                row.extend((0..5).map(|k| format!("{:.1}", b[k] / a[k])));
-                row.push(format!("{:.1}", sum(b) / sum(a)));
-                row
-            })
-            .collect();
         println!("Ratios of the fastest runs\n");
-        table(&header, &rows);
+        table(&header, &ratio_rows(&min));
     }
 }
 
