@@ -125,13 +125,21 @@ pub fn write_out(path: Option<&Path>, text: &str) -> Result<(), Failed> {
     }
 }
 
+/// `n` and the noun, plural unless n is 1: "1 junction", "4 bonds".
+fn count(n: usize, noun: &str) -> String {
+    format!("{n} {noun}{}", if n == 1 { "" } else { "s" })
+}
+
 pub fn cmd_check(path: &Path) -> u8 {
     match bg_lang::check_file(path) {
         Ok(s) => {
             if !s.warnings.is_empty() {
                 report(&s.sources, &s.warnings);
             }
-            let mut states = format!("{} storage elements and signal states", s.states_hint);
+            let mut states = format!(
+                "{} and signal states",
+                count(s.states_hint, "storage element")
+            );
             if s.kind == "model" {
                 // a model also gets its causality checked
                 if let Ok((model, _)) = bg_lang::load_file(path) {
@@ -151,20 +159,20 @@ pub fn cmd_check(path: &Path) -> u8 {
                         .filter(|s| matches!(s.kind, bg_lang::ir::SignalKind::State { .. }))
                         .count();
                     states = format!(
-                        "{} states, {derivative} storage elements in derivative causality",
-                        integral + signal
+                        "{}, {} in derivative causality",
+                        count(integral + signal, "state"),
+                        count(derivative, "storage element")
                     );
                 }
             }
             println!(
-                "{}: ok ({}; {} components, {} elements, {} junctions, {} bonds, {})",
+                "{}: ok ({}; {}, {}, {}, {}, {states})",
                 path.display(),
                 s.kind,
-                s.components,
-                s.elements,
-                s.junctions,
-                s.bonds,
-                states
+                count(s.components, "component"),
+                count(s.elements, "element"),
+                count(s.junctions, "junction"),
+                count(s.bonds, "bond"),
             );
             EXIT_OK
         }
