@@ -635,3 +635,26 @@ fn a_closed_stdout_ends_quietly() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(out.status.code(), Some(0), "{err}");
 }
+
+/// The user guide's first model, checked as the guide shows it: `bgc check
+/// msd.bg` prints the summary line the guide prints.
+#[test]
+fn the_guides_check_output_is_true() {
+    let guide = std::fs::read_to_string("docs/guide.md").unwrap();
+    let start = guide.find("```bg\n").unwrap() + 6;
+    let model = &guide[start..start + guide[start..].find("```").unwrap()];
+    let shown = guide
+        .lines()
+        .skip_while(|l| *l != "$ bgc check msd.bg")
+        .nth(1)
+        .expect("the guide's `bgc check msd.bg` example");
+    let dir = tmp("guide");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("msd.bg"), model).unwrap();
+    let out = bgc()
+        .current_dir(&dir)
+        .args(["check", "msd.bg"])
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8_lossy(&out.stdout).trim_end(), shown);
+}
