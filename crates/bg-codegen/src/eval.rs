@@ -29,7 +29,8 @@
 //!   emitter writes into generated code);
 //! - the right-hand side, the outputs, the Jacobian and the energy each get a
 //!   segment that reuses the Newton registers and computes everything else it
-//!   needs itself (so no work is spent on nodes it does not use).
+//!   needs itself (so no work is spent on nodes it does not use); the energy
+//!   one only when [`Options::energy`] asks for it (`bgc run --energy`).
 //!
 //! The scalar semantics are exactly those of [`f1_eval`], [`f2_eval`],
 //! [`pow_eval`] and [`TableData`] (fused instructions round each operation
