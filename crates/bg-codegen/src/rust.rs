@@ -133,8 +133,8 @@ const FORMAT_LIMIT: usize = 4 << 20;
 /// room is reserved, not touched).
 const MODULE_BYTES_PER_NODE: usize = 36;
 
-/// Emit the Rust module for `sys` (formatted with prettyplease up to
-/// [`FORMAT_LIMIT`] bytes of code).
+/// Emit the Rust module for `sys` (formatted with prettyplease up to 4 MiB
+/// of code, `FORMAT_LIMIT`).
 pub fn emit(sys: &EquationSystem, opts: &EmitOptions) -> String {
     let head = emit_head(sys, opts);
     let mut e = Emitter::new(sys, opts);
