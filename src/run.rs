@@ -34,7 +34,7 @@ pub struct SimArgs {
     /// Largest step [s]; for rk4 the fixed step (default dt_out / 10).
     #[arg(long)]
     pub max_step: Option<f64>,
-    /// Results file: .csv or .json (default: `<model>.csv` beside nothing: stdout summary only).
+    /// Results file: .csv or .json (`bgc sweep`: its table, .csv); without it, a summary on stdout.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Columns to write and plot, comma-separated (default: the declared outputs, else all states).

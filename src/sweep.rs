@@ -165,6 +165,14 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
             "a sweep needs at least one `--set NAME=VALUES`, e.g. `--set k=1e5..2e5:11`".into(),
         ));
     }
+    if let Some(o) = &args.run.output {
+        if o.extension().is_none_or(|e| e != "csv") {
+            return Err(usage(format!(
+                "`-o {}`: a sweep writes its table as CSV; name a .csv file",
+                o.display()
+            )));
+        }
+    }
     let pts = points(&axes, args.samples, args.seed);
     // compile once with the first point to validate names and options
     let mut model = pipeline::load(&args.run.file)?;

@@ -471,6 +471,17 @@ fn sweep_refuses_the_options_of_a_single_run() {
         assert!(err.contains(opt[0]), "{opt:?}: {err}");
         assert!(out.stdout.is_empty(), "{opt:?}: no run made");
     }
+    // its table is CSV: a .json name is refused, not filled with CSV
+    let json = tmp("sweep_table.json");
+    let out = bgc()
+        .args(["sweep", "--set", "m=1,2", "-o"])
+        .arg(&json)
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("CSV"));
+    assert!(!json.exists());
 }
 
 /// A sweep point whose values make the model singular fails in its row with
