@@ -333,7 +333,6 @@ fn join(path: &str, name: &str) -> String {
     }
 }
 
-/// Is the expression built from literals only?
 /// Made of numbers and the time only (no parameter, signal, node or
 /// table): an element value such as `step(0.1, 10)` or `5 * sin(2 * pi * t)`
 /// is then in the SI unit of the element's law, as a plain number is.
@@ -350,6 +349,7 @@ fn numbers_and_time_only(e: &Expr) -> bool {
     ok
 }
 
+/// Is the expression built from literals only?
 fn literal_only(e: &Expr) -> bool {
     let mut ok = true;
     e.walk(&mut |x| {
