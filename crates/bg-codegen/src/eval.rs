@@ -221,8 +221,8 @@ pub struct ProgramStats {
 #[derive(Clone, Debug)]
 pub struct Compiled {
     name: String,
-    state_names: Vec<String>,
-    output_names: Vec<String>,
+    state_names: Names,
+    output_names: Names,
     param_names: Vec<String>,
     param_derived: Vec<bool>,
     n: usize,
@@ -263,6 +263,42 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options { energy: true }
+    }
+}
+
+/// Names in one buffer: a `Vec<String>` is an allocation per name (200,000
+/// of them, 6.7 ms of the set-up of a 100,000-cell chain), and
+/// [`Model::state_names`] hands out a copy anyway.
+#[derive(Clone, Debug, Default)]
+struct Names {
+    text: String,
+    ends: Vec<u32>,
+}
+
+impl Names {
+    fn new<'s>(names: impl ExactSizeIterator<Item = &'s str>) -> Names {
+        // one pass over the names (a first one to size the buffer exactly
+        // streamed the states' records twice); 16 bytes a name to start with
+        let mut text = String::with_capacity(16 * names.len());
+        let ends = names
+            .map(|x| {
+                text.push_str(x);
+                text.len() as u32
+            })
+            .collect();
+        Names { text, ends }
+    }
+
+    fn to_vec(&self) -> Vec<String> {
+        let mut start = 0;
+        self.ends
+            .iter()
+            .map(|&end| {
+                let x = self.text[start..end as usize].to_string();
+                start = end as usize;
+                x
+            })
+            .collect()
     }
 }
 
@@ -466,7 +502,7 @@ impl Model for Compiled {
         self.n
     }
     fn state_names(&self) -> Vec<String> {
-        self.state_names.clone()
+        self.state_names.to_vec()
     }
     fn initial_state(&self, y: &mut [f64]) {
         let mut regs = self.regs.borrow_mut();
@@ -551,7 +587,7 @@ impl Model for Compiled {
         Ok(true)
     }
     fn output_names(&self) -> Vec<String> {
-        self.output_names.clone()
+        self.output_names.to_vec()
     }
     fn outputs(&self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), RhsError> {
         let mut regs = self.regs.borrow_mut();
@@ -910,8 +946,8 @@ impl<'a> Builder<'a> {
         }
         let mut c = Compiled {
             name: sys.name.clone(),
-            state_names: sys.state_names(),
-            output_names: sys.output_names(),
+            state_names: Names::new(sys.states.iter().map(|x| x.name.as_str())),
+            output_names: Names::new(sys.outputs.iter().map(|x| x.name.as_str())),
             param_names: sys.params.iter().map(|p| p.name.clone()).collect(),
             param_derived: sys.params.iter().map(|p| p.derived).collect(),
             n,
