@@ -1494,6 +1494,7 @@ impl Deriver<'_> {
         let mut newton: Vec<NewtonBlock> = Vec::new();
         let mut coupled: Vec<CoupledBlock> = Vec::new();
         {
+            use std::collections::BTreeSet;
             let at: HashMap<u32, usize> = newton_ids
                 .iter()
                 .enumerate()
@@ -1514,8 +1515,8 @@ impl Deriver<'_> {
                     }
                 }
             }
-            let mut remaining: std::collections::BTreeSet<usize> = (0..newton_raw.len()).collect();
-            let mut ready: std::collections::BTreeSet<usize> = remaining
+            let mut remaining: BTreeSet<usize> = (0..newton_raw.len()).collect();
+            let mut ready: BTreeSet<usize> = remaining
                 .iter()
                 .copied()
                 .filter(|&i| pending[i] == 0)
@@ -1523,9 +1524,9 @@ impl Deriver<'_> {
             let mut raw: Vec<Option<(u32, ExprId, String, Span)>> =
                 newton_raw.into_iter().map(Some).collect();
             let solved = |i: usize,
-                          remaining: &std::collections::BTreeSet<usize>,
+                          remaining: &BTreeSet<usize>,
                           pending: &mut Vec<usize>,
-                          ready: &mut std::collections::BTreeSet<usize>| {
+                          ready: &mut BTreeSet<usize>| {
                 for &r in &readers[i] {
                     pending[r] -= 1;
                     if pending[r] == 0 && remaining.contains(&r) {

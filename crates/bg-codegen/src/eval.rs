@@ -1104,11 +1104,17 @@ impl<'a> Builder<'a> {
         }
     }
 
+    /// In the list being emitted and used only once: its consumer may
+    /// absorb it.
+    fn fusable(&self, i: usize) -> bool {
+        self.flags[i] & MARK != 0 && used_once(self.flags[i])
+    }
+
     /// A fusable product: a `Mul` node in this list used only once.
     fn fusable_mul(&self, c: ExprId) -> Option<(u32, u32)> {
         let i = c.idx();
         match self.nodes[i] {
-            Node::F2(F2::Mul, a, b) if self.flags[i] & MARK != 0 && used_once(self.flags[i]) => {
+            Node::F2(F2::Mul, a, b) if self.fusable(i) => {
                 Some((self.reg[a.idx()], self.reg[b.idx()]))
             }
             _ => None,
@@ -1161,9 +1167,7 @@ impl<'a> Builder<'a> {
                 // own argument y is skipped, never computed)
                 Node::F1(F1::Sqrt, x) => match self.nodes[x.idx()] {
                     Node::F1(F1::Sqrt, y)
-                        if self.flags[x.idx()] & MARK != 0
-                            && used_once(self.flags[x.idx()])
-                            && self.flags[y.idx()] & SKIP == 0 =>
+                        if self.fusable(x.idx()) && self.flags[y.idx()] & SKIP == 0 =>
                     {
                         self.flags[x.idx()] |= SKIP;
                         Some(Instr::Sqrt2(d, self.reg[y.idx()]))
