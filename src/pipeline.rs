@@ -125,12 +125,8 @@ pub fn write_out(path: Option<&Path>, text: &str) -> Result<(), Failed> {
     }
 }
 
-/// `n` and the noun, plural unless n is 1: "1 junction", "4 bonds".
-fn count(n: usize, noun: &str) -> String {
-    format!("{n} {noun}{}", if n == 1 { "" } else { "s" })
-}
-
 pub fn cmd_check(path: &Path) -> u8 {
+    use bg_lang::names::counted;
     match bg_lang::check_file(path) {
         Ok(s) => {
             if !s.warnings.is_empty() {
@@ -138,7 +134,7 @@ pub fn cmd_check(path: &Path) -> u8 {
             }
             let mut states = format!(
                 "{} and signal states",
-                count(s.states_hint, "storage element")
+                counted(s.states_hint, "storage element", "storage elements")
             );
             if s.kind == "model" {
                 // a model also gets its causality checked
@@ -160,8 +156,8 @@ pub fn cmd_check(path: &Path) -> u8 {
                         .count();
                     states = format!(
                         "{}, {} in derivative causality",
-                        count(integral + signal, "state"),
-                        count(derivative, "storage element")
+                        counted(integral + signal, "state", "states"),
+                        counted(derivative, "storage element", "storage elements")
                     );
                 }
             }
@@ -169,10 +165,10 @@ pub fn cmd_check(path: &Path) -> u8 {
                 "{}: ok ({}; {}, {}, {}, {}, {states})",
                 path.display(),
                 s.kind,
-                count(s.components, "component"),
-                count(s.elements, "element"),
-                count(s.junctions, "junction"),
-                count(s.bonds, "bond"),
+                counted(s.components, "component", "components"),
+                counted(s.elements, "element", "elements"),
+                counted(s.junctions, "junction", "junctions"),
+                counted(s.bonds, "bond", "bonds"),
             );
             EXIT_OK
         }

@@ -46,6 +46,7 @@
 //! everything themselves.
 
 use bg_lang::fxhash::{FxHashMap, FxHashSet};
+use bg_lang::names::counted;
 use std::collections::{BTreeSet, HashSet};
 use std::fmt::Write as _;
 
@@ -186,11 +187,6 @@ fn emit_head(sys: &EquationSystem, opts: &EmitOptions) -> String {
         )
     );
     head
-}
-
-/// `1 state`, `2 states`.
-fn counted(n: usize, one: &str, many: &str) -> String {
-    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 /// Sanitise a dotted name into a Rust identifier: dots become `__`, other

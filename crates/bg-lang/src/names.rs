@@ -1,4 +1,9 @@
-//! "Did you mean" suggestions.
+//! Names in messages: "did you mean" suggestions, and counts of things.
+
+/// `1 state`, `2 states`.
+pub fn counted(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
 
 /// Levenshtein distance (on chars), case-insensitive-ish: a case-only
 /// difference counts as half an edit (rounded down at the end).
