@@ -16,10 +16,10 @@ pub struct SimArgs {
     /// Override a parameter (SI value), e.g. `--set beta=1.2e9`; repeatable.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
-    /// End time [s] (default: the model's `sim { t_end }`, else 1).
+    /// End time in seconds (default: the model's `sim { t_end }`, else 1).
     #[arg(long)]
     pub t_end: Option<f64>,
-    /// Output interval [s] (default: the model's `dt_out`, else t_end / 500).
+    /// Output interval in seconds (default: the model's `dt_out`, else t_end / 500).
     #[arg(long)]
     pub dt_out: Option<f64>,
     /// Integrator: rodas, bdf, auto (tsit5 switching to bdf where stiff), tsit5, dopri5 or rk4 (default: the model's, else rodas).
@@ -31,7 +31,7 @@ pub struct SimArgs {
     /// Absolute tolerance (default: the model's, else 1e-9).
     #[arg(long)]
     pub atol: Option<f64>,
-    /// Largest step [s]; for rk4 the fixed step (default dt_out / 10).
+    /// Largest step in seconds; for rk4 the fixed step (default dt_out / 10).
     #[arg(long)]
     pub max_step: Option<f64>,
     /// Results file: .csv or .json (`bgc sweep`: its table, .csv); without it, a summary on stdout.

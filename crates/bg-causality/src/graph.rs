@@ -51,7 +51,7 @@ impl Adjacency {
         }
     }
     /// The written law preference of node i if it is an R
-    /// ([`crate::optimal::law_preference`]).
+    /// (`optimal::law_preference`).
     pub fn r_pref(&self, i: usize) -> Option<bool> {
         self.r_pref[i]
     }

@@ -9,7 +9,7 @@
 //!
 //! Invariants (checked by elaboration, relied on downstream):
 //! - every index in the model is valid for its arena;
-//! - a [`Law`] is consistent with its node's kind (see [`NodeKind::law_shape`]);
+//! - a [`Law`] is consistent with its node's kind (the shapes are listed on [`Law`]);
 //! - expressions contain no user function calls and no unresolved names;
 //! - `Expr::NodeVar(n, _)` inside the law of node `n` is that element's own
 //!   port variable; elsewhere it is a sensor reading of node `n`

@@ -1,4 +1,4 @@
-//! Text → [`ast::File`]. The pest grammar (`grammar.pest`) parses one
+//! Text → [`crate::ast::File`]. The pest grammar (`grammar.pest`) parses one
 //! statement at a time; this driver loops over statements, collects doc
 //! comments, recovers after a syntax error by skipping to the next line, and
 //! turns pest's expectations into human words.

@@ -16,7 +16,7 @@
 //! restarted there.
 //!
 //! [`output`] writes trajectories as CSV or JSON (atomically: temporary file,
-//! fsync, rename); [`plot`] draws chosen variables against time into PNG or
+//! fsync, rename); [`plot`](mod@plot) draws chosen variables against time into PNG or
 //! SVG with an embedded font (no system font libraries); it is the feature
 //! `plot`, which generated models need not carry.
 //!
