@@ -264,6 +264,9 @@ pub struct SparseLu {
     ustart: Vec<usize>,
     upd: Vec<[u32; 3]>,
     tmp: Vec<f64>,
+    /// `1 / U[k][k]`, kept by [`SparseLu::factor`] for the back
+    /// substitution (see `BandLu::dinv`).
+    dinv: Vec<f64>,
 }
 
 impl SparseLu {
@@ -314,6 +317,7 @@ impl SparseLu {
             ustart: vec![0; n + 1],
             upd: Vec::new(),
             tmp: vec![0.0; n],
+            dinv: vec![0.0; n],
         };
         let mut total = 0usize;
         for k in 0..n {
@@ -396,6 +400,7 @@ impl SparseLu {
                 return false;
             }
             let inv = 1.0 / d;
+            self.dinv[k] = inv;
             for v in &mut vals[l0..l1] {
                 *v *= inv;
             }
@@ -426,7 +431,7 @@ impl SparseLu {
             for p in start[k]..start[k + 1] {
                 s -= vals[n + nnz + p] * y[idx[p] as usize];
             }
-            y[k] = s / vals[k];
+            y[k] = s * self.dinv[k];
         }
         for (k, &p) in self.perm.iter().enumerate() {
             b[p] = y[k];
@@ -488,6 +493,10 @@ pub struct BandLu {
     w: usize,
     ab: Vec<f64>,
     ipiv: Vec<usize>,
+    /// `1 / U[k][k]`, kept by [`BandLu::factor`]: the back substitution is a
+    /// dependency chain through one operation per row, and a product there
+    /// has a third of a division's latency.
+    dinv: Vec<f64>,
 }
 
 impl BandLu {
@@ -501,6 +510,7 @@ impl BandLu {
             w,
             ab: vec![0.0; n * w],
             ipiv: vec![0; n],
+            dinv: vec![0.0; n],
         }
     }
 
@@ -571,6 +581,7 @@ impl BandLu {
                 rk.swap_with_slice(&mut bot[o..o + len]);
             }
             let inv = 1.0 / d;
+            self.dinv[k] = inv;
             let (top, bot) = ab.split_at_mut((k + 1) * w);
             let urow = &top[at(k, k) + 1..at(k, k) + len];
             for r in k + 1..=k + km {
@@ -612,7 +623,7 @@ impl BandLu {
             for (u, x) in row[1..].iter().zip(&b[k + 1..=last]) {
                 s -= u * x;
             }
-            b[k] = s / row[0];
+            b[k] = s * self.dinv[k];
         }
     }
 }
