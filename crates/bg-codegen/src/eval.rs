@@ -94,6 +94,10 @@ enum Instr {
     /// `d = pow_eval(a, b)` (exponent not constant)
     Pow(u32, u32, u32),
     F1(F1, u32, u32),
+    /// `d = a.max(b)`, `d = a.min(b)` (valve openings and saturations: a
+    /// dispatch of their own, not through `f2_eval`'s)
+    Max(u32, u32, u32),
+    Min(u32, u32, u32),
     /// Remaining two-argument functions, through `f2_eval`.
     F2(F2, u32, u32, u32),
     /// `d = if c != 0 { a } else { b }`
@@ -141,6 +145,8 @@ fn run(prog: &[Instr], r: &mut [f64], tables: &[TableData]) {
             Instr::Powf(d, a, b) => r[d as usize] = r[a as usize].powf(r[b as usize]),
             Instr::Pow(d, a, b) => r[d as usize] = pow_eval(r[a as usize], r[b as usize]),
             Instr::F1(f, d, a) => r[d as usize] = f1_eval(f, r[a as usize]),
+            Instr::Max(d, a, b) => r[d as usize] = r[a as usize].max(r[b as usize]),
+            Instr::Min(d, a, b) => r[d as usize] = r[a as usize].min(r[b as usize]),
             Instr::F2(f, d, a, b) => r[d as usize] = f2_eval(f, r[a as usize], r[b as usize]),
             Instr::Select(d, c, a, b) => {
                 r[d as usize] = if r[c as usize] != 0.0 {
@@ -636,7 +642,8 @@ struct Builder<'a> {
     reg: Vec<u32>,
     /// Marks per node, one byte for all (the walks read one array where
     /// they read five): what the node is ([`HELD`], and [`USED`] and
-    /// [`MULTI`] for its number of uses, set once), and the scratch marks
+    /// [`MULTI`] for its number of uses: over all roots, then within each
+    /// segment, see [`Builder::count_local_uses`]), and the scratch marks
     /// [`MARK`] and [`SKIP`] (fusion, within one [`Builder::emit`]),
     /// [`PICKED`] ([`Builder::collect_apart`]'s nodes of the list being
     /// gathered) and [`DEP`], all clear between calls, and [`DONE`].
@@ -1098,9 +1105,39 @@ impl<'a> Builder<'a> {
 
     fn segment(&mut self, roots: &[ExprId], skip_done: bool) -> Segment {
         let list = self.collect_apart(roots, skip_done);
+        self.count_local_uses(&list, roots);
         Segment {
             prog: self.emit(&list),
             out: roots.iter().map(|r| self.reg[r.idx()]).collect(),
+        }
+    }
+
+    /// Recount the uses of the nodes of a segment's `list` within the
+    /// segment (its nodes' edges and its `roots`), in their [`USED`] and
+    /// [`MULTI`] bits, and mark them [`MARK`] (which [`Builder::emit`]
+    /// clears). A segment computes everything it needs except the hoisted
+    /// and the Newton blocks' nodes, so a node that another segment also
+    /// uses is still used once here, and fused (the inner root of the
+    /// orifice law's `√√`, which the Jacobian uses too, was computed apart
+    /// in the right-hand side). The hoist and Newton programs, whose
+    /// registers the segments read, are emitted before any segment, with the
+    /// counts over all roots.
+    fn count_local_uses(&mut self, list: &[usize], roots: &[ExprId]) {
+        for &i in list {
+            self.flags[i] = (self.flags[i] & !(USED | MULTI)) | MARK;
+        }
+        for &i in list {
+            let flags = &mut self.flags;
+            children(self.nodes[i], |c| {
+                if flags[c.idx()] & MARK != 0 {
+                    count_use(&mut flags[c.idx()]);
+                }
+            });
+        }
+        for r in roots {
+            if self.flags[r.idx()] & MARK != 0 {
+                count_use(&mut self.flags[r.idx()]);
+            }
         }
     }
 
@@ -1110,12 +1147,18 @@ impl<'a> Builder<'a> {
         self.flags[i] & MARK != 0 && used_once(self.flags[i])
     }
 
-    /// A fusable product: a `Mul` node in this list used only once.
+    /// A fusable product: a `Mul` node, or a square (`x^2`, which
+    /// [`Builder::instr`] runs as `x * x`), in this list and used only once.
     fn fusable_mul(&self, c: ExprId) -> Option<(u32, u32)> {
         let i = c.idx();
         match self.nodes[i] {
             Node::F2(F2::Mul, a, b) if self.fusable(i) => {
                 Some((self.reg[a.idx()], self.reg[b.idx()]))
+            }
+            Node::F2(F2::Pow, a, e)
+                if self.nodes[e.idx()] == Node::Const(2.0f64.to_bits()) && self.fusable(i) =>
+            {
+                Some((self.reg[a.idx()], self.reg[a.idx()]))
             }
             _ => None,
         }
@@ -1203,6 +1246,8 @@ impl<'a> Builder<'a> {
                 F2::Sub => Instr::Sub(d, r(a), r(b)),
                 F2::Mul => Instr::Mul(d, r(a), r(b)),
                 F2::Div => Instr::Div(d, r(a), r(b)),
+                F2::Max => Instr::Max(d, r(a), r(b)),
+                F2::Min => Instr::Min(d, r(a), r(b)),
                 F2::Pow => match self.nodes[b.idx()] {
                     // mirror pow_eval's dispatch on the (constant) exponent
                     Node::Const(bits) => {

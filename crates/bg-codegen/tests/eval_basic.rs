@@ -722,3 +722,46 @@ fn three_nested_square_roots_are_evaluated() {
     m.outputs(0.0, &[256.0], &mut out).unwrap();
     assert!((out[0] - 2.0).abs() < 1e-15, "{}", out[0]);
 }
+
+/// The orifice law `x / ⁴√(x² + c)` with its Jacobian: the square and the
+/// inner root are used by the Jacobian too, but once each within the
+/// right-hand side, which fuses them there (`x·x + c`, `√√`, the division:
+/// three instructions, where it ran five). Values against the law and its
+/// derivative written out: (x² + c)^(−1/4) − x²/2 · (x² + c)^(−5/4).
+#[test]
+fn right_hand_side_fuses_nodes_the_jacobian_shares() {
+    let mut a = Arena::new();
+    let x = a.sym(Sym::State(0));
+    let c = a.sym(Sym::Param(0));
+    let two = a.num(2.0);
+    let sq = a.f2(F2::Pow, x, two);
+    let s = a.add(sq, c);
+    let r1 = a.f1(F1::Sqrt, s);
+    let r2 = a.f1(F1::Sqrt, r1);
+    let f = a.div(x, r2);
+    let jac = jacobian(&mut a, &[f], 1);
+    let one = a.num(1.0);
+    let mut sys = system(a, vec![state("x", one)], vec![param("c", 0.3)], vec![f]);
+    sys.jacobian = Some(jac);
+    let m = compile(&sys);
+    assert_eq!(m.stats().rhs, 3, "{:?}", m.stats());
+    for xv in [-2.0, -0.1, 0.0, 0.7, 5.0] {
+        let mut dy = [f64::NAN];
+        m.rhs(0.0, &[xv], &mut dy).unwrap();
+        let s = xv * xv + 0.3;
+        let want = xv / s.powf(0.25);
+        assert!(
+            (dy[0] - want).abs() <= 1e-15 * want.abs().max(1.0),
+            "{xv}: {}",
+            dy[0]
+        );
+        let mut j = [f64::NAN];
+        assert!(m.jacobian(0.0, &[xv], &mut j).unwrap());
+        let dwant = s.powf(-0.25) - xv * xv / 2.0 * s.powf(-1.25);
+        assert!(
+            (j[0] - dwant).abs() <= 1e-14 * dwant.abs().max(1.0),
+            "{xv}: {}",
+            j[0]
+        );
+    }
+}
