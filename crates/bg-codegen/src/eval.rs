@@ -643,7 +643,7 @@ struct Builder<'a> {
     /// Marks per node, one byte for all (the walks read one array where
     /// they read five): what the node is ([`HELD`], and [`USED`] and
     /// [`MULTI`] for its number of uses: over all roots, then within each
-    /// segment, see [`Builder::count_local_uses`]), and the scratch marks
+    /// segment, see [`Builder::collect_apart`]), and the scratch marks
     /// [`MARK`] and [`SKIP`] (fusion, within one [`Builder::emit`]),
     /// [`PICKED`] ([`Builder::collect_apart`]'s nodes of the list being
     /// gathered) and [`DEP`], all clear between calls, and [`DONE`].
@@ -1019,7 +1019,7 @@ impl<'a> Builder<'a> {
     /// Dynamic operation nodes needed by `roots` and not yet [`DONE`], in
     /// topological order; marks them done.
     fn collect(&mut self, roots: &[ExprId]) -> Vec<usize> {
-        let list = self.collect_apart(roots, true);
+        let list = self.collect_apart(roots, true, false);
         for &i in &list {
             self.flags[i] |= DONE;
         }
@@ -1056,7 +1056,17 @@ impl<'a> Builder<'a> {
     /// `skip_done` false, not skipping the done ones either: the initial
     /// values are computed apart from the blocks). The nodes visited are
     /// marked [`PICKED`], cleared again before returning.
-    fn collect_apart(&mut self, roots: &[ExprId], skip_done: bool) -> Vec<usize> {
+    ///
+    /// With `recount`, the [`USED`] and [`MULTI`] bits of the nodes gathered
+    /// count their uses within this list (its edges and `roots`) instead of
+    /// over all roots: for a segment, which computes everything it needs
+    /// except the hoisted and the Newton blocks' nodes, so a node that
+    /// another segment also uses is still used once here and fused (the
+    /// inner root of the orifice law's `√√`, which the Jacobian uses too,
+    /// was computed apart in the right-hand side). The hoist and Newton
+    /// programs, whose registers the segments read, keep the counts over
+    /// all roots (they are emitted before any segment).
+    fn collect_apart(&mut self, roots: &[ExprId], skip_done: bool, recount: bool) -> Vec<usize> {
         // the walk's stack and the nodes it visits live in scratch vectors
         // kept between calls: at 100,000 cells their growth by doubling
         // copied tens of megabytes per segment
@@ -1070,10 +1080,21 @@ impl<'a> Builder<'a> {
         while let Some(i) = stack.pop() {
             let i = i as usize;
             let f = self.flags[i];
-            if f & (PICKED | HELD) != 0 || (skip_done && f & DONE != 0) {
+            if f & HELD != 0 || (skip_done && f & DONE != 0) {
                 continue;
             }
-            self.flags[i] |= PICKED;
+            if f & PICKED != 0 {
+                // a second use (one pop per edge and per root)
+                if recount {
+                    self.flags[i] |= MULTI;
+                }
+                continue;
+            }
+            self.flags[i] = if recount {
+                (f & !MULTI) | PICKED | USED
+            } else {
+                f | PICKED
+            };
             seen.push(i as u32);
             lo = lo.min(i);
             hi = hi.max(i);
@@ -1104,40 +1125,10 @@ impl<'a> Builder<'a> {
     }
 
     fn segment(&mut self, roots: &[ExprId], skip_done: bool) -> Segment {
-        let list = self.collect_apart(roots, skip_done);
-        self.count_local_uses(&list, roots);
+        let list = self.collect_apart(roots, skip_done, true);
         Segment {
             prog: self.emit(&list),
             out: roots.iter().map(|r| self.reg[r.idx()]).collect(),
-        }
-    }
-
-    /// Recount the uses of the nodes of a segment's `list` within the
-    /// segment (its nodes' edges and its `roots`), in their [`USED`] and
-    /// [`MULTI`] bits, and mark them [`MARK`] (which [`Builder::emit`]
-    /// clears). A segment computes everything it needs except the hoisted
-    /// and the Newton blocks' nodes, so a node that another segment also
-    /// uses is still used once here, and fused (the inner root of the
-    /// orifice law's `√√`, which the Jacobian uses too, was computed apart
-    /// in the right-hand side). The hoist and Newton programs, whose
-    /// registers the segments read, are emitted before any segment, with the
-    /// counts over all roots.
-    fn count_local_uses(&mut self, list: &[usize], roots: &[ExprId]) {
-        for &i in list {
-            self.flags[i] = (self.flags[i] & !(USED | MULTI)) | MARK;
-        }
-        for &i in list {
-            let flags = &mut self.flags;
-            children(self.nodes[i], |c| {
-                if flags[c.idx()] & MARK != 0 {
-                    count_use(&mut flags[c.idx()]);
-                }
-            });
-        }
-        for r in roots {
-            if self.flags[r.idx()] & MARK != 0 {
-                count_use(&mut self.flags[r.idx()]);
-            }
         }
     }
 
