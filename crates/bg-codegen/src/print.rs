@@ -382,10 +382,13 @@ impl<'a> Printer<'a> {
             (format!("{} {op} {}", self.expr(x, lp), self.expr(y, rp)), p)
         };
         match f {
-            // x + (-a * b) reads x - a * b; x - (-a * b) reads x + a * b
+            // x + (-a * b) reads x - a * b; x - (-a * b) reads x + a * b;
+            // x + (-a - b), a sum that starts with a negative term, reads
+            // x - a - b (a sum to the right of `+` is written without
+            // parentheses anyway)
             F2::Add | F2::Sub => {
                 let (ys, yp) = self.expr_prec(y, true);
-                let flip = ys.starts_with('-') && yp >= P_NEG;
+                let flip = ys.starts_with('-') && (yp >= P_NEG || (yp == P_ADD && f == F2::Add));
                 let op = match (f == F2::Add, flip) {
                     (true, false) | (false, true) => "+",
                     _ => "-",

@@ -311,6 +311,12 @@ fn precedence_and_parentheses() {
     let small = a.num(1.25e-9);
     let e = a.mul(small, x);
     exprs.push(e);
+    let ky = a.mul(k, y);
+    let s = a.sub(m, ky);
+    let e = a.add(x, s); // x + (-2 y - k y) -> x - 2 * y - k * y
+    exprs.push(e);
+    let e = a.sub(x, s); // x - (-2 y - k y): parentheses kept
+    exprs.push(e);
     let zero = a.num(0.0);
     let sys = system(
         a,
@@ -351,6 +357,8 @@ fn precedence_and_parentheses() {
             "if not (x < y and y <= k) then x else y",
             "abs(max(x, k))",
             "1.25e-9 * x",
+            "x - 2 * y - k * y",
+            "x - (-2 * y - k * y)",
         ]
     );
 }
