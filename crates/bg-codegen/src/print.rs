@@ -147,6 +147,10 @@ impl<'a> Printer<'a> {
         match a.node(id) {
             Node::Const(_) | Node::Sym(_) => true,
             Node::F1(F1::Neg, x) => matches!(a.node(x), Node::Const(_) | Node::Sym(_)),
+            // `1 / m`, which a product reads as a division (`p / m`)
+            Node::F2(F2::Div, one, x) => {
+                a.as_const(one) == Some(1.0) && matches!(a.node(x), Node::Const(_) | Node::Sym(_))
+            }
             _ => false,
         }
     }
