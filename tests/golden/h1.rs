@@ -378,7 +378,7 @@ pub struct Model {
     /// Parameter values used by every evaluation.
     params: Params,
     /// Parameter-only subexpressions of the per-call functions, computed from `params`.
-    c: [f64; 54],
+    c: [f64; 55],
 }
 #[allow(
     clippy::approx_constant,
@@ -526,7 +526,7 @@ impl Model {
     /// A model with the given parameters.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        let mut c = [0.0_f64; 54];
+        let mut c = [0.0_f64; 55];
         Self::hoist(&params, &mut c);
         Model { params, c }
     }
@@ -550,7 +550,7 @@ impl Model {
         Ok(())
     }
     /// Compute the parameter-only subexpressions of the per-call functions.
-    fn hoist(params: &Params, c: &mut [f64; 54]) {
+    fn hoist(params: &Params, c: &mut [f64; 55]) {
         let p3 = params.f_load;
         let p4 = params.rig__K_p;
         let p5 = params.rig__K_vff;
@@ -583,6 +583,7 @@ impl Model {
         let p39 = params.rig__load__b_v;
         let p40 = params.rig__load__F_c;
         let v22: f64 = p9 * p10 * (2.0 / p11).sqrt();
+        let v50: f64 = 1.0 / p27;
         let v52: f64 = p23 / p27;
         let v85: f64 = p37 / p35;
         let v87: f64 = p34 * p37;
@@ -590,7 +591,6 @@ impl Model {
         let v95: f64 = p37 / p36;
         let v97: f64 = v87 / p36;
         let v102: f64 = p38 / p27;
-        let v108: f64 = p39 / p27;
         let v115: f64 = p27 * p30;
         let v126: f64 = p26 * p23;
         let v127: f64 = v126 / p24;
@@ -601,15 +601,17 @@ impl Model {
         let v239: f64 = 1.0 / p22;
         let v280: f64 = p26 * 0.5;
         let v297: f64 = p37 * 0.5;
-        let v332: f64 = 1.0 / (1.0 + v102);
-        let v345: f64 = p26 * 2.0;
-        let v354: f64 = p26 * v22;
-        let v456: f64 = 2.0 * p37;
-        let v465: f64 = p37 * v152;
+        let v333: f64 = p40 + p29;
+        let v334: f64 = v50 * (p39 + p28);
+        let v342: f64 = 1.0 / (1.0 + v102);
+        let v355: f64 = p26 * 2.0;
+        let v364: f64 = p26 * v22;
+        let v462: f64 = 2.0 * p37;
+        let v471: f64 = p37 * v152;
         c[0] = p26 / p24;
         c[1] = v22;
         c[2] = p12 * p12;
-        c[3] = 1.0 / p27;
+        c[3] = v50;
         c[4] = v52;
         c[5] = p26 / p25;
         c[6] = v85;
@@ -617,7 +619,7 @@ impl Model {
         c[8] = v95;
         c[9] = v97;
         c[10] = v102;
-        c[11] = v108;
+        c[11] = p39 / p27;
         c[12] = 1.0 / v115;
         c[13] = v127;
         c[14] = v130;
@@ -637,29 +639,30 @@ impl Model {
         c[28] = v297 / p35;
         c[29] = v297 / p36;
         c[30] = 0.5 / p38;
-        c[31] = v332;
-        c[32] = v345 / p24;
-        c[33] = v354 / p24;
-        c[34] = -v52;
-        c[35] = v345 / p25;
-        c[36] = v354 / p25;
-        c[37] = v127 * v332;
-        c[38] = -(v130 * v332);
-        c[39] = p29 / v115;
-        c[40] = p40 / v115;
-        c[41] = -v108;
-        c[42] = -(v88 * v332);
-        c[43] = v97 * v332;
-        c[44] = v456 / p35;
-        c[45] = v465 / p35;
-        c[46] = -v176;
-        c[47] = v456 / p36;
-        c[48] = v465 / p36;
-        c[49] = -v212;
-        c[50] = -p4;
-        c[51] = -(p6 * (p34 * v85));
-        c[52] = p6 * (p34 * v95);
-        c[53] = -v239;
+        c[31] = v333;
+        c[32] = v334;
+        c[33] = v342;
+        c[34] = v355 / p24;
+        c[35] = v364 / p24;
+        c[36] = -v52;
+        c[37] = v355 / p25;
+        c[38] = v364 / p25;
+        c[39] = v127 * v342;
+        c[40] = -(v130 * v342);
+        c[41] = v333 / v115;
+        c[42] = -v334;
+        c[43] = -(v88 * v342);
+        c[44] = v97 * v342;
+        c[45] = v462 / p35;
+        c[46] = v471 / p35;
+        c[47] = -v176;
+        c[48] = v462 / p36;
+        c[49] = v471 / p36;
+        c[50] = -v212;
+        c[51] = -p4;
+        c[52] = -(p6 * (p34 * v85));
+        c[53] = p6 * (p34 * v95);
+        c[54] = -v239;
     }
 }
 #[allow(
@@ -754,11 +757,9 @@ impl ::bg_runtime::Model for Model {
         let c7 = self.c[7];
         let c8 = self.c[8];
         let c9 = self.c[9];
-        let c11 = self.c[11];
         let c12 = self.c[12];
         let c13 = self.c[13];
         let c14 = self.c[14];
-        let c15 = self.c[15];
         let c16 = self.c[16];
         let c17 = self.c[17];
         let c18 = self.c[18];
@@ -769,6 +770,8 @@ impl ::bg_runtime::Model for Model {
         let c23 = self.c[23];
         let c24 = self.c[24];
         let c31 = self.c[31];
+        let c32 = self.c[32];
+        let c33 = self.c[33];
         let p0 = self.params.x_step;
         let p1 = self.params.F_mean;
         let p2 = self.params.F_amp;
@@ -780,9 +783,7 @@ impl ::bg_runtime::Model for Model {
         let p15 = self.params.rig__valve_L__p_s;
         let p16 = self.params.rig__valve_L__p_t;
         let p21 = self.params.rig__valve_L__xv_max;
-        let p29 = self.params.rig__act__F_c;
         let p34 = self.params.rig__load__A;
-        let p40 = self.params.rig__load__F_c;
         let v7: f64 = s0 * c0;
         let v8: f64 = p7 - v7;
         let v23: f64 = 0.0_f64.max(s5) * c1;
@@ -794,7 +795,6 @@ impl ::bg_runtime::Model for Model {
         let v68: f64 = v59 - p8;
         let v86: f64 = s3 * c6;
         let v96: f64 = s4 * c8;
-        let v119: f64 = (s2 * c12).tanh();
         let v141: f64 = p15 - v86;
         let v153: f64 = 0.0_f64.max(s6) * c16;
         let v163: f64 = v86 - p16;
@@ -808,8 +808,8 @@ impl ::bg_runtime::Model for Model {
         dy[1] = v53
             + (v39 * v60 / (c2 + v60 * v60).sqrt().sqrt()
                 - v23 * v68 / (c2 + v68 * v68).sqrt().sqrt());
-        dy[2] = (s0 * c13 + (s4 * c9 - s3 * c7 + (-(s2 * c11) - p40 * v119)) - s1 * c14
-            - (s2 * c15 + v119 * p29)) * c31;
+        dy[2] = (s4 * c9 + s0 * c13 - s3 * c7 - s2 * c32 - (s2 * c12).tanh() * c31
+            - s1 * c14) * c33;
         dy[3] = v141 * v153 / (v141 * v141 + c17).sqrt().sqrt()
             - v163 * v168 / (c17 + v163 * v163).sqrt().sqrt() + v177;
         dy[4] = v168 * v180 / (c17 + v180 * v180).sqrt().sqrt()
@@ -868,7 +868,6 @@ impl ::bg_runtime::Model for Model {
         let c6 = self.c[6];
         let c8 = self.c[8];
         let c12 = self.c[12];
-        let c15 = self.c[15];
         let c16 = self.c[16];
         let c17 = self.c[17];
         let c18 = self.c[18];
@@ -878,8 +877,6 @@ impl ::bg_runtime::Model for Model {
         let c22 = self.c[22];
         let c23 = self.c[23];
         let c24 = self.c[24];
-        let c31 = self.c[31];
-        let c32 = self.c[32];
         let c33 = self.c[33];
         let c34 = self.c[34];
         let c35 = self.c[35];
@@ -901,6 +898,7 @@ impl ::bg_runtime::Model for Model {
         let c51 = self.c[51];
         let c52 = self.c[52];
         let c53 = self.c[53];
+        let c54 = self.c[54];
         let p0 = self.params.x_step;
         let p1 = self.params.F_mean;
         let p2 = self.params.F_amp;
@@ -955,64 +953,63 @@ impl ::bg_runtime::Model for Model {
         let v202: f64 = if 0.01 <= t { p0 } else { 0.0 };
         let v205: f64 = p4 * (v202 - s7);
         let v232: f64 = s2 * c21 + p6 * (p1 + p2 * (t * c22).sin() - p34 * (v86 - v96));
-        let v384: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
-        let v385: f64 = c1 * v384;
-        let v389: f64 = if s5 <= 0.0 { 0.0 } else { 1.0 };
-        let v390: f64 = c1 * v389;
-        let v440: f64 = 1.0 - v119 * v119;
-        let v494: f64 = if v164 <= 0.0 { 0.0 } else { -1.0 };
-        let v495: f64 = c16 * v494;
-        let v499: f64 = if s6 <= 0.0 { 0.0 } else { 1.0 };
-        let v500: f64 = c16 * v499;
-        let v549: f64 = if c19 <= v205 { c50 } else { 0.0 };
-        let v551: f64 = if p13 <= v205.max(c19) { 0.0 } else { v549 };
-        let v553: f64 = bg_le(c23, v232);
-        let v554: f64 = if v553 != 0.0 { c21 } else { 0.0 };
-        let v555: f64 = bg_le(p21, v232.max(c23));
-        let v556: f64 = if v555 != 0.0 { 0.0 } else { v554 };
-        let v562: f64 = if v553 != 0.0 { c51 } else { 0.0 };
-        let v563: f64 = if v555 != 0.0 { 0.0 } else { v562 };
-        let v568: f64 = if v553 != 0.0 { c52 } else { 0.0 };
-        let v569: f64 = if v555 != 0.0 { 0.0 } else { v568 };
-        vals[0] = v8 * c32 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
-            * (v8 * v23 / v31 / v31) - v13 * c33 / v31
-            - (v36 * c33 / v44
-                - v34 * c32 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
+        let v394: f64 = if v35 <= 0.0 { 0.0 } else { -1.0 };
+        let v395: f64 = c1 * v394;
+        let v399: f64 = if s5 <= 0.0 { 0.0 } else { 1.0 };
+        let v400: f64 = c1 * v399;
+        let v500: f64 = if v164 <= 0.0 { 0.0 } else { -1.0 };
+        let v501: f64 = c16 * v500;
+        let v505: f64 = if s6 <= 0.0 { 0.0 } else { 1.0 };
+        let v506: f64 = c16 * v505;
+        let v555: f64 = if c19 <= v205 { c51 } else { 0.0 };
+        let v557: f64 = if p13 <= v205.max(c19) { 0.0 } else { v555 };
+        let v559: f64 = bg_le(c23, v232);
+        let v560: f64 = if v559 != 0.0 { c21 } else { 0.0 };
+        let v561: f64 = bg_le(p21, v232.max(c23));
+        let v562: f64 = if v561 != 0.0 { 0.0 } else { v560 };
+        let v568: f64 = if v559 != 0.0 { c52 } else { 0.0 };
+        let v569: f64 = if v561 != 0.0 { 0.0 } else { v568 };
+        let v574: f64 = if v559 != 0.0 { c53 } else { 0.0 };
+        let v575: f64 = if v561 != 0.0 { 0.0 } else { v574 };
+        vals[0] = v8 * c34 * (1.0 / (2.0 * v30)) * (1.0 / (2.0 * v31))
+            * (v8 * v23 / v31 / v31) - v13 * c35 / v31
+            - (v36 * c35 / v44
+                - v34 * c34 * (1.0 / (2.0 * v43)) * (1.0 / (2.0 * v44))
                     * (v34 * v39 / v44 / v44));
-        vals[1] = c34;
-        vals[2] = v8 * v390 / v31 - v34 * v385 / v44;
-        vals[3] = v60 * c35 * (1.0 / (2.0 * v64)) * (1.0 / (2.0 * v65))
-            * (v39 * v60 / v65 / v65) - v36 * c36 / v65
-            - (v13 * c36 / v73
-                - v68 * c35 * (1.0 / (2.0 * v72)) * (1.0 / (2.0 * v73))
+        vals[1] = c36;
+        vals[2] = v8 * v400 / v31 - v34 * v395 / v44;
+        vals[3] = v60 * c37 * (1.0 / (2.0 * v64)) * (1.0 / (2.0 * v65))
+            * (v39 * v60 / v65 / v65) - v36 * c38 / v65
+            - (v13 * c38 / v73
+                - v68 * c37 * (1.0 / (2.0 * v72)) * (1.0 / (2.0 * v73))
                     * (v23 * v68 / v73 / v73));
         vals[4] = c4;
-        vals[5] = v60 * v385 / v65 - v68 * v390 / v73;
-        vals[6] = c37;
-        vals[7] = c38;
-        vals[8] = c31 * (c41 - v440 * c40 - (c15 + v440 * c39));
-        vals[9] = c42;
-        vals[10] = c43;
+        vals[5] = v60 * v395 / v65 - v68 * v400 / v73;
+        vals[6] = c39;
+        vals[7] = c40;
+        vals[8] = c33 * (c42 - (1.0 - v119 * v119) * c41);
+        vals[9] = c43;
+        vals[10] = c44;
         vals[11] = c18;
-        vals[12] = v141 * c44 * (1.0 / (2.0 * v159)) * (1.0 / (2.0 * v160))
-            * (v141 * v153 / v160 / v160) - v145 * c45 / v160
-            - (v165 * c45 / v173
-                - v163 * c44 * (1.0 / (2.0 * v172)) * (1.0 / (2.0 * v173))
+        vals[12] = v141 * c45 * (1.0 / (2.0 * v159)) * (1.0 / (2.0 * v160))
+            * (v141 * v153 / v160 / v160) - v145 * c46 / v160
+            - (v165 * c46 / v173
+                - v163 * c45 * (1.0 / (2.0 * v172)) * (1.0 / (2.0 * v173))
                     * (v163 * v168 / v173 / v173));
-        vals[13] = v141 * v500 / v160 - v163 * v495 / v173;
-        vals[14] = c46;
-        vals[15] = v180 * c47 * (1.0 / (2.0 * v184)) * (1.0 / (2.0 * v185))
-            * (v168 * v180 / v185 / v185) - v165 * c48 / v185
-            - (v145 * c48 / v193
-                - v188 * c47 * (1.0 / (2.0 * v192)) * (1.0 / (2.0 * v193))
+        vals[13] = v141 * v506 / v160 - v163 * v501 / v173;
+        vals[14] = c47;
+        vals[15] = v180 * c48 * (1.0 / (2.0 * v184)) * (1.0 / (2.0 * v185))
+            * (v168 * v180 / v185 / v185) - v165 * c49 / v185
+            - (v145 * c49 / v193
+                - v188 * c48 * (1.0 / (2.0 * v192)) * (1.0 / (2.0 * v193))
                     * (v153 * v188 / v193 / v193));
-        vals[16] = v180 * v495 / v185 - v188 * v500 / v193;
-        vals[17] = c49;
-        vals[18] = c20 * v551;
-        vals[19] = c24 * v556;
-        vals[20] = c24 * v563;
-        vals[21] = c24 * v569;
-        vals[22] = c53;
+        vals[16] = v180 * v501 / v185 - v188 * v506 / v193;
+        vals[17] = c50;
+        vals[18] = c20 * v557;
+        vals[19] = c24 * v562;
+        vals[20] = c24 * v569;
+        vals[21] = c24 * v575;
+        vals[22] = c54;
         vals[23] = c3;
         Ok(true)
     }
@@ -1076,10 +1073,10 @@ impl ::bg_runtime::Model for Model {
         let v224: f64 = t * c22;
         let v232: f64 = s2 * c21
             + p6 * (p1 + p2 * v224.sin() - p34 * (s3 * c6 - s4 * c8));
-        let v578: f64 = if c23 <= v232 { v224.cos() * (p6 * (p2 * c22)) } else { 0.0 };
-        let v579: f64 = if p21 <= v232.max(c23) { 0.0 } else { v578 };
+        let v584: f64 = if c23 <= v232 { v224.cos() * (p6 * (p2 * c22)) } else { 0.0 };
+        let v585: f64 = if p21 <= v232.max(c23) { 0.0 } else { v584 };
         dfdt.fill(0.0);
-        dfdt[6] = c24 * v579;
+        dfdt[6] = c24 * v585;
         Ok(true)
     }
     fn outputs(

@@ -8,7 +8,11 @@
 //! reciprocal in the DAG), distributing one level over a sum
 //! factor; terms with the same factors are added, terms that cancel are
 //! dropped, and `sin²(x)` and `cos²(x)` terms with otherwise equal factors
-//! merge. A sum in which nothing combines is returned unchanged (the same
+//! merge. Terms whose other factors are the same but whose parameter
+//! factors differ share one coefficient: `x b₁/m + x b₂/m = x (b₁ + b₂)/m`,
+//! the factors common to all of them outside, the rest one parameter-only
+//! sum (computed once per parameter set, as every parameter-only node is).
+//! A sum in which nothing combines is returned unchanged (the same
 //! node, so sharing is kept); otherwise the terms that did not take part keep
 //! their nodes and the others are rebuilt. Bounded: sums of more than
 //! [`MAX_TERMS`] terms are left alone.
@@ -16,7 +20,9 @@
 //! The derivation applies it to the derivative-causality system M(x) ẋ_U =
 //! b(x), where the modulated transformers of a pendulum produce such terms:
 //! the nozzle mass's centripetal terms cancel, and its two inertia terms
-//! merge into m_N l_C².
+//! merge into m_N l_C²; and where H1's load rod moves with the actuator,
+//! their viscous and Coulomb frictions add, as a hand derivation writes
+//! them.
 
 use bg_lang::fxhash::FxHashMap as HashMap;
 
@@ -216,6 +222,71 @@ impl Collector {
                 }
             }
         }
+        // c₁·x + c₂·x = (c₁ + c₂)·x for parameter-only c₁ and c₂ (the
+        // damping and friction coefficients of two bodies that move as one):
+        // the parameter factors common to the terms stay outside, the rest
+        // become one parameter-only sum, computed once with the parameters
+        let mut by_dyn: HashMap<Vec<ExprId>, Vec<usize>> = HashMap::default();
+        for (k, (t, _)) in merged.iter().enumerate() {
+            if t.coef != 0.0 && !t.dynf.is_empty() {
+                by_dyn.entry(t.dynf.clone()).or_default().push(k);
+            }
+        }
+        let mut groups: Vec<Vec<usize>> = by_dyn.into_values().filter(|g| g.len() > 1).collect();
+        groups.sort_unstable();
+        for g in groups {
+            let first = g[0];
+            // each term's parameter factors, products and quotients opened
+            // (`b₁ / m` and `b₂ / m` share 1 / m), with their signs
+            let flat: Vec<(f64, Vec<ExprId>)> = g
+                .iter()
+                .map(|&k| {
+                    let (mut c, mut fs) = (merged[k].0.coef, Vec::new());
+                    for &f in &merged[k].0.stat {
+                        static_factors(a, f, &mut c, &mut fs);
+                    }
+                    fs.sort_unstable();
+                    (c, fs)
+                })
+                .collect();
+            let mut common = flat[0].1.clone();
+            for (_, fs) in &flat[1..] {
+                common = intersect(&common, fs);
+            }
+            let lead = flat[0].0;
+            let mut sum: Option<ExprId> = None;
+            for (coef, fs) in &flat {
+                let p = product_of(a, &minus(fs, &common));
+                let c = coef / lead;
+                let term = if c == 1.0 {
+                    p
+                } else {
+                    let c = a.num(c);
+                    a.mul(c, p)
+                };
+                sum = Some(match sum {
+                    None => term,
+                    Some(s) => a.add(s, term),
+                });
+            }
+            let mut origins = Vec::new();
+            for &k in &g {
+                origins.extend_from_slice(&merged[k].1);
+            }
+            for &o in &origins {
+                touched[o] = true;
+            }
+            for &k in &g[1..] {
+                merged[k].0.coef = 0.0;
+            }
+            common.extend(sum);
+            common.sort_unstable();
+            // the constants opened out of the first term's factors are in
+            // `lead`, the others' in the sum
+            merged[first].0.coef = lead;
+            merged[first].0.stat = common;
+            merged[first].1 = origins;
+        }
         for (t, origins) in &merged {
             if t.coef == 0.0 {
                 for &o in origins {
@@ -286,6 +357,63 @@ impl Collector {
     }
 }
 
+/// The factors of the parameter-only product `e` (through products,
+/// negation, and quotients as products with the divisor's reciprocal) into
+/// `out`, constants into `coef`.
+fn static_factors(a: &mut Arena, e: ExprId, coef: &mut f64, out: &mut Vec<ExprId>) {
+    if let Some(c) = a.as_const(e) {
+        *coef *= c;
+        return;
+    }
+    match a.node(e) {
+        Node::F2(F2::Mul, x, y) => {
+            static_factors(a, x, coef, out);
+            static_factors(a, y, coef, out);
+        }
+        Node::F1(F1::Neg, x) => {
+            *coef = -*coef;
+            static_factors(a, x, coef, out);
+        }
+        Node::F2(F2::Div, x, y) if a.as_const(x) != Some(1.0) => {
+            static_factors(a, x, coef, out);
+            let one = a.num(1.0);
+            out.push(a.div(one, y));
+        }
+        _ => out.push(e),
+    }
+}
+
+/// The factors that the sorted lists `x` and `y` share (with multiplicity).
+fn intersect(x: &[ExprId], y: &[ExprId]) -> Vec<ExprId> {
+    let (mut i, mut j, mut out) = (0, 0, Vec::new());
+    while i < x.len() && j < y.len() {
+        match x[i].cmp(&y[j]) {
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+            std::cmp::Ordering::Equal => {
+                out.push(x[i]);
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    out
+}
+
+/// The factors of the sorted list `x` without those of `y` (a sub-multiset
+/// of `x`, sorted).
+fn minus(x: &[ExprId], y: &[ExprId]) -> Vec<ExprId> {
+    let (mut j, mut out) = (0, Vec::new());
+    for &f in x {
+        if j < y.len() && y[j] == f {
+            j += 1;
+        } else {
+            out.push(f);
+        }
+    }
+    out
+}
+
 fn product_of(a: &mut Arena, fs: &[ExprId]) -> ExprId {
     let mut p = a.num(1.0);
     for &f in fs {
@@ -354,6 +482,55 @@ mod tests {
         let r = collect_terms(&mut a, d);
         assert!(a.symbols(&[r]).iter().all(|s| matches!(s, Sym::Param(_))));
         assert!((a.eval(r, &env) - (1.0 + 0.4 * 2.5)).abs() <= 1e-15);
+    }
+
+    /// H1's momentum balance: two bodies that move as one, each with its
+    /// viscous and Coulomb friction, −x 2b₁/m − F₁ tanh(x) − (x b₂/m + F₂
+    /// tanh(x)) = −x (2b₁ + b₂)/m − (F₁ + F₂) tanh(x): two terms, each with
+    /// one parameter-only coefficient.
+    #[test]
+    fn terms_with_the_same_variables_share_one_coefficient() {
+        let mut a = Arena::new();
+        let x = a.sym(Sym::State(0));
+        let (b1, b2) = (a.sym(Sym::Param(0)), a.sym(Sym::Param(1)));
+        let (f1, f2, m) = (
+            a.sym(Sym::Param(2)),
+            a.sym(Sym::Param(3)),
+            a.sym(Sym::Param(4)),
+        );
+        let th = a.f1(F1::Tanh, x);
+        let term = |a: &mut Arena, b: ExprId, f: ExprId| {
+            let bm = a.div(b, m);
+            let v = a.mul(x, bm);
+            let c = a.mul(f, th);
+            (v, c)
+        };
+        // a constant among the first term's parameter factors: 2 b₁
+        let two = a.num(2.0);
+        let b1x2 = a.mul(two, b1);
+        let (v1, c1) = term(&mut a, b1x2, f1);
+        let (v2, c2) = term(&mut a, b2, f2);
+        let nv1 = a.neg(v1);
+        let s1 = a.sub(nv1, c1);
+        let s2 = a.add(v2, c2);
+        let e = a.sub(s1, s2);
+        let r = collect_terms(&mut a, e);
+        assert_ne!(r, e);
+        let mut top = Vec::new();
+        assert!(Collector::sum_terms(&a, r, 1.0, &mut top));
+        assert_eq!(top.len(), 2, "{top:?}");
+        let env = |s: Sym| match s {
+            Sym::State(0) => 0.37,
+            Sym::Param(i) => [1500.0, 500.0, 150.0, 100.0, 5.0][i as usize],
+            _ => f64::NAN,
+        };
+        let want = -0.37 * (2.0 * 1500.0 + 500.0) / 5.0 - (150.0 + 100.0) * 0.37f64.tanh();
+        let got = a.eval(r, &env);
+        assert!((got - want).abs() <= 1e-13 * want.abs(), "{got} vs {want}");
+        // the coefficients are parameter-only: each term has x in one factor
+        for (_, t) in top {
+            assert!(a.symbols(&[t]).contains(&Sym::State(0)));
+        }
     }
 
     #[test]
