@@ -249,6 +249,10 @@ impl Collector {
                     (c, fs)
                 })
                 .collect();
+            // (a zero or non-finite constant among the factors: leave them)
+            if flat.iter().any(|(c, _)| *c == 0.0 || !c.is_finite()) {
+                continue;
+            }
             let mut common = flat[0].1.clone();
             for (_, fs) in &flat[1..] {
                 common = intersect(&common, fs);
