@@ -776,6 +776,11 @@ impl<'a> Elab<'a> {
         id
     }
 
+    /// The entity that `name` names in scope `scope`, if any.
+    fn ent(&self, scope: usize, name: &str) -> Option<Ent> {
+        self.scopes.get(scope)?.names.get(name).map(|x| x.0)
+    }
+
     fn new_node(
         &mut self,
         scope: usize,
@@ -1191,11 +1196,7 @@ impl<'a> Elab<'a> {
                 continue;
             }
             seen.insert(&a.name.name, a.name.span);
-            let ent = self
-                .scopes
-                .get(child)
-                .and_then(|s| s.names.get(a.name.name.as_str()))
-                .map(|x| x.0);
+            let ent = self.ent(child, a.name.name.as_str());
             match ent {
                 Some(Ent::Param(p)) => {
                     let declared = match self.psrc.get(p.idx()) {
@@ -1936,11 +1937,7 @@ impl<'a> Elab<'a> {
         let mut cur = cx.scope;
         for (i, part) in p.parts.iter().enumerate() {
             let last = i + 1 == p.parts.len();
-            let ent = self
-                .scopes
-                .get(cur)
-                .and_then(|s| s.names.get(part.name.as_str()))
-                .map(|x| x.0);
+            let ent = self.ent(cur, part.name.as_str());
             let Some(ent) = ent else {
                 if i == 0 && part.name == "t" && p.parts.len() == 1 {
                     cx.mark(part.span);
@@ -2209,12 +2206,7 @@ impl<'a> Elab<'a> {
             };
             let tid = match &first.kind {
                 ExprKind::Name(p) if p.parts.len() == 1 => {
-                    match self
-                        .scopes
-                        .get(cx.scope)
-                        .and_then(|s| s.names.get(p.text().as_str()))
-                        .map(|x| x.0)
-                    {
+                    match self.ent(cx.scope, p.text().as_str()) {
                         Some(Ent::Table(t)) => Some(t),
                         _ => None,
                     }
@@ -2340,13 +2332,7 @@ impl<'a> Elab<'a> {
             .and_then(|s| s.fns.get(f.name.as_str()).copied())
             .or_else(|| self.gfns.get(f.name.as_str()).copied());
         let Some(def) = def else {
-            let is_table = matches!(
-                self.scopes
-                    .get(cx.scope)
-                    .and_then(|s| s.names.get(f.name.as_str()))
-                    .map(|x| x.0),
-                Some(Ent::Table(_))
-            );
+            let is_table = matches!(self.ent(cx.scope, f.name.as_str()), Some(Ent::Table(_)));
             let mut cands: Vec<String> =
                 Builtin::ALL.iter().map(|b| b.name().to_string()).collect();
             if let Some(s) = self.scopes.get(cx.scope) {
@@ -2780,11 +2766,7 @@ impl<'a> Elab<'a> {
                 let n = p.parts.len();
                 for (i, part) in p.parts.iter().enumerate() {
                     let last = i + 1 == n;
-                    let ent = self
-                        .scopes
-                        .get(cur)
-                        .and_then(|s| s.names.get(part.name.as_str()))
-                        .map(|x| x.0);
+                    let ent = self.ent(cur, part.name.as_str());
                     match ent {
                         Some(Ent::Inst(c)) if !last => cur = c,
                         Some(Ent::Param(id)) if last => {
@@ -3479,11 +3461,7 @@ impl<'a> Elab<'a> {
     }
 
     fn der(&mut self, s: usize, name: &ast::Ident, value: &'a ast::Expr) {
-        let ent = self
-            .scopes
-            .get(s)
-            .and_then(|x| x.names.get(name.name.as_str()))
-            .map(|x| x.0);
+        let ent = self.ent(s, name.name.as_str());
         let id = match ent {
             Some(Ent::Signal(id))
                 if matches!(self.ssrc.get(id.idx()), Some(SSrc::State { .. })) =>
@@ -3570,12 +3548,7 @@ impl<'a> Elab<'a> {
     }
 
     fn table(&mut self, s: usize, name: &ast::Ident, src: &'a ast::TableSrc) {
-        let Some(Ent::Table(tid)) = self
-            .scopes
-            .get(s)
-            .and_then(|x| x.names.get(name.name.as_str()))
-            .map(|x| x.0)
-        else {
+        let Some(Ent::Table(tid)) = self.ent(s, name.name.as_str()) else {
             return;
         };
         let mut pts = Vec::new();
