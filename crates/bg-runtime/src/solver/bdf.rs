@@ -18,7 +18,7 @@
 //! SIAM J. Sci. Comput. 18 (1997); E. Hairer, G. Wanner, *Solving Ordinary
 //! Differential Equations II*, §III.5 and §VI.
 
-use super::{surely_finite, Attempt, Work};
+use super::work::{surely_finite, Attempt, Work};
 use crate::model::{Model, RhsError};
 
 /// Highest order.

@@ -1,0 +1,365 @@
+//! The explicit Runge–Kutta steps: RK4 (cubic Hermite output), DOPRI5 and Tsit5 (their own dense
+//! output), each with Hairer's stiffness test on the steps that run it.
+
+use super::stiffness::stability_bound;
+use super::tableau::*;
+use super::work::{Attempt, Work};
+use crate::model::{Model, RhsError};
+
+/// `out = base + h·Σ_j c_j k_j` (or `h·Σ_j c_j k_j` without a base) over
+/// the first `n` entries, summed left to right. The vectors are arguments
+/// of their own function so the compiler knows they do not overlap and
+/// vectorises the loop, and the sums are kept in a local array, which the
+/// compiler holds in registers: one block of `N` entries (then `n = N`),
+/// or with `N = 0` blocks of 16.
+#[inline(always)]
+pub(super) fn lin_comb<const N: usize, const J: usize>(
+    n: usize,
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    h: f64,
+    c: [f64; J],
+    k: [&[f64]; J],
+) {
+    if N > 0 {
+        lin_comb_block::<N, J>(0, N, out, base, h, &c, &k);
+        return;
+    }
+    let mut start = 0;
+    while start < n {
+        let len = (n - start).min(16);
+        lin_comb_block::<16, J>(start, len, out, base, h, &c, &k);
+        start += len;
+    }
+}
+
+/// [`lin_comb`] over the entries `start .. start + len`, `len ≤ W`.
+#[inline(always)]
+pub(super) fn lin_comb_block<const W: usize, const J: usize>(
+    start: usize,
+    len: usize,
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    h: f64,
+    c: &[f64; J],
+    k: &[&[f64]; J],
+) {
+    let r = start..start + len;
+    let mut acc = [0.0; W];
+    let acc = &mut acc[..len];
+    let k0 = &k[0][r.clone()];
+    for i in 0..len {
+        acc[i] = c[0] * k0[i];
+    }
+    for j in 1..J {
+        let (cj, kj) = (c[j], &k[j][r.clone()]);
+        for i in 0..len {
+            acc[i] += cj * kj[i];
+        }
+    }
+    let out = &mut out[r.clone()];
+    match base {
+        Some(y) => {
+            let y = &y[r];
+            for i in 0..len {
+                out[i] = y[i] + h * acc[i];
+            }
+        }
+        None => {
+            for i in 0..len {
+                out[i] = h * acc[i];
+            }
+        }
+    }
+}
+
+impl<M: Model + ?Sized> Work<'_, M> {
+    /// One RK4 step (stages in `k[1..4]`, no error estimate).
+    pub(super) fn rk4_attempt(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+    ) -> Result<Attempt, RhsError> {
+        let n = self.n;
+        let mut k = std::mem::take(&mut self.k);
+        let mut yt = std::mem::take(&mut self.ytmp);
+        let r = (|| {
+            for i in 0..n {
+                yt[i] = y[i] + 0.5 * h * f0[i];
+            }
+            self.eval(t + 0.5 * h, &yt, &mut k[1])?;
+            for i in 0..n {
+                yt[i] = y[i] + 0.5 * h * k[1][i];
+            }
+            self.eval(t + 0.5 * h, &yt, &mut k[2])?;
+            for i in 0..n {
+                yt[i] = y[i] + h * k[2][i];
+            }
+            self.eval(t + h, &yt, &mut k[3])?;
+            for i in 0..n {
+                ynew[i] = y[i] + h / 6.0 * (f0[i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+            }
+            self.eval(t + h, ynew, fnew)?;
+            Ok(())
+        })();
+        self.k = k;
+        self.ytmp = yt;
+        r?;
+        let bad = self.non_finite(ynew, fnew);
+        Ok(if bad.is_empty() {
+            Attempt::Done(0.0)
+        } else {
+            Attempt::NonFinite(bad)
+        })
+    }
+
+    /// One DOPRI5 step: stages in `k[1..6]`, `fnew` = f(t + h, ynew)
+    /// (FSAL), the error estimate in `ytmp`.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn dopri_attempt(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+    ) -> Result<Attempt, RhsError> {
+        let n = self.n;
+        let mut k = std::mem::take(&mut self.k);
+        let mut yt = std::mem::take(&mut self.ytmp);
+        let r = (|| {
+            for i in 0..n {
+                yt[i] = y[i] + h * DP_A21 * f0[i];
+            }
+            self.eval(t + DP_C2 * h, &yt, &mut k[1])?;
+            for i in 0..n {
+                yt[i] = y[i] + h * (DP_A31 * f0[i] + DP_A32 * k[1][i]);
+            }
+            self.eval(t + DP_C3 * h, &yt, &mut k[2])?;
+            for i in 0..n {
+                yt[i] = y[i] + h * (DP_A41 * f0[i] + DP_A42 * k[1][i] + DP_A43 * k[2][i]);
+            }
+            self.eval(t + DP_C4 * h, &yt, &mut k[3])?;
+            for i in 0..n {
+                yt[i] = y[i]
+                    + h * (DP_A51 * f0[i] + DP_A52 * k[1][i] + DP_A53 * k[2][i] + DP_A54 * k[3][i]);
+            }
+            self.eval(t + DP_C5 * h, &yt, &mut k[4])?;
+            for i in 0..n {
+                yt[i] = y[i]
+                    + h * (DP_A61 * f0[i]
+                        + DP_A62 * k[1][i]
+                        + DP_A63 * k[2][i]
+                        + DP_A64 * k[3][i]
+                        + DP_A65 * k[4][i]);
+            }
+            self.eval(t + h, &yt, &mut k[5])?;
+            for i in 0..n {
+                ynew[i] = y[i]
+                    + h * (DP_A71 * f0[i]
+                        + DP_A73 * k[2][i]
+                        + DP_A74 * k[3][i]
+                        + DP_A75 * k[4][i]
+                        + DP_A76 * k[5][i]);
+            }
+            self.eval(t + h, ynew, fnew)?;
+            // stages 6 and 7 are both at t + h
+            if self.test_stiff {
+                self.stiff = stability_bound(
+                    h,
+                    &fnew[..n],
+                    &k[5][..n],
+                    &ynew[..n],
+                    &yt[..n],
+                    &self.atol,
+                    self.rtol,
+                );
+            }
+            // error estimate into yt
+            for i in 0..n {
+                yt[i] = h
+                    * (DP_E1 * f0[i]
+                        + DP_E3 * k[2][i]
+                        + DP_E4 * k[3][i]
+                        + DP_E5 * k[4][i]
+                        + DP_E6 * k[5][i]
+                        + DP_E7 * fnew[i]);
+            }
+            Ok(())
+        })();
+        self.k = k;
+        self.ytmp = yt;
+        r?;
+        let mut bad = self.non_finite(ynew, fnew);
+        let err = self.err_norm(&self.ytmp, y, ynew);
+        if bad.is_empty() && !err.is_finite() {
+            bad = self.non_finite(&self.ytmp, &self.ytmp);
+        }
+        Ok(if bad.is_empty() {
+            Attempt::Done(err)
+        } else {
+            Attempt::NonFinite(bad)
+        })
+    }
+
+    /// One Tsit5 step: stages in `k[1..6]`, `fnew` = f(t + h, ynew) (FSAL),
+    /// the error estimate in `ytmp`. Models of up to 16 states get a copy
+    /// of the step with their size a constant ([`Self::tsit5_core`]):
+    /// the compiler unrolls its loops, which were a quarter of a step's
+    /// instructions besides the rhs at the paper's sizes.
+    pub(super) fn tsit5_attempt(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+    ) -> Result<Attempt, RhsError> {
+        with_size!(self.n, N => self.tsit5_core::<N>(t, h, y, f0, ynew, fnew))
+    }
+
+    /// [`Self::tsit5_attempt`] for `N = self.n` states, or any number
+    /// with `N = 0`.
+    pub(super) fn tsit5_core<const N: usize>(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &mut [f64],
+        fnew: &mut [f64],
+    ) -> Result<Attempt, RhsError> {
+        let n = if N == 0 { self.n } else { N };
+        let mut k = std::mem::take(&mut self.k);
+        let mut yt = std::mem::take(&mut self.ytmp);
+        // The stages written out, on slices of length n (no bounds checks
+        // in the loops); the sums in the order of the tableau's rows.
+        let r = (|| {
+            // a literal again: the closure does not see the outer `n` as one
+            let n = if N == 0 { self.n } else { N };
+            let [_, k1, k2, k3, k4, k5] = &mut k[..] else {
+                unreachable!("tsit5 has six stage vectors")
+            };
+            let a = &TS_A;
+            let y = Some(&y[..n]);
+            lin_comb::<N, _>(n, &mut yt, y, h, [a[1][0]], [f0]);
+            self.eval(t + TS_C[1] * h, &yt[..n], &mut k1[..n])?;
+            lin_comb::<N, _>(n, &mut yt, y, h, [a[2][0], a[2][1]], [f0, k1]);
+            self.eval(t + TS_C[2] * h, &yt[..n], &mut k2[..n])?;
+            let r3 = [a[3][0], a[3][1], a[3][2]];
+            lin_comb::<N, _>(n, &mut yt, y, h, r3, [f0, k1, k2]);
+            self.eval(t + TS_C[3] * h, &yt[..n], &mut k3[..n])?;
+            let r4 = [a[4][0], a[4][1], a[4][2], a[4][3]];
+            lin_comb::<N, _>(n, &mut yt, y, h, r4, [f0, k1, k2, k3]);
+            self.eval(t + TS_C[4] * h, &yt[..n], &mut k4[..n])?;
+            let r5 = [a[5][0], a[5][1], a[5][2], a[5][3], a[5][4]];
+            lin_comb::<N, _>(n, &mut yt, y, h, r5, [f0, k1, k2, k3, k4]);
+            self.eval(t + TS_C[5] * h, &yt[..n], &mut k5[..n])?;
+            let b = &a[6];
+            let r6 = [b[0], b[1], b[2], b[3], b[4], b[5]];
+            lin_comb::<N, _>(n, ynew, y, h, r6, [f0, k1, k2, k3, k4, k5]);
+            self.eval(t + h, &ynew[..n], &mut fnew[..n])?;
+            // stages 6 and 7 are both at t + h
+            if self.test_stiff {
+                self.stiff = stability_bound(
+                    h,
+                    &fnew[..n],
+                    &k5[..n],
+                    &ynew[..n],
+                    &yt[..n],
+                    &self.atol,
+                    self.rtol,
+                );
+            }
+            let e = &TS_E;
+            let re = [e[0], e[6], e[1], e[2], e[3], e[4], e[5]];
+            lin_comb::<N, _>(n, &mut yt, None, h, re, [f0, fnew, k1, k2, k3, k4, k5]);
+            Ok(())
+        })();
+        self.k = k;
+        self.ytmp = yt;
+        r?;
+        let mut bad = self.non_finite_n(n, ynew, fnew);
+        let err = self.err_norm_n(n, &self.ytmp, y, ynew);
+        if bad.is_empty() && !err.is_finite() {
+            bad = self.non_finite_n(n, &self.ytmp, &self.ytmp);
+        }
+        Ok(if bad.is_empty() {
+            Attempt::Done(err)
+        } else {
+            Attempt::NonFinite(bad)
+        })
+    }
+
+    /// Tsit5's dense output at `theta ∈ [0, 1]` of the step just taken
+    /// (`y`, `f0` at its start, `fnew` at its end, the stages in `k`):
+    /// `y + h·Σ_j b_j(θ) k_j`, straight from the stages, which are still
+    /// in place when the samples inside the step are taken.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn tsit5_dense(
+        &self,
+        theta: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        fnew: &[f64],
+        out: &mut [f64],
+    ) {
+        let b = ts_dense(theta);
+        let [_, k1, k2, k3, k4, k5] = &self.k[..] else {
+            unreachable!("tsit5 has six stage vectors")
+        };
+        let k = [f0, k1, k2, k3, k4, k5, fnew];
+        with_size!(self.n, N => lin_comb::<N, 7>(self.n, out, Some(y), h, b, k))
+    }
+
+    /// DOPRI5's dense output coefficients of the step just taken (CONTD5).
+    pub(super) fn dopri_dense_prepare(
+        &mut self,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &[f64],
+        fnew: &[f64],
+    ) {
+        let k = &self.k;
+        for i in 0..self.n {
+            let ydiff = ynew[i] - y[i];
+            let bspl = h * f0[i] - ydiff;
+            self.cont[0][i] = y[i];
+            self.cont[1][i] = ydiff;
+            self.cont[2][i] = bspl;
+            self.cont[3][i] = ydiff - h * fnew[i] - bspl;
+            self.cont[4][i] = h
+                * (DP_D1 * f0[i]
+                    + DP_D3 * k[2][i]
+                    + DP_D4 * k[3][i]
+                    + DP_D5 * k[4][i]
+                    + DP_D6 * k[5][i]
+                    + DP_D7 * fnew[i]);
+        }
+    }
+
+    /// RK4's cubic Hermite output of the step just taken, from its ends.
+    pub(super) fn hermite_prepare(
+        &mut self,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        ynew: &[f64],
+        fnew: &[f64],
+    ) {
+        for i in 0..self.n {
+            self.cont[0][i] = y[i];
+            self.cont[1][i] = ynew[i];
+            self.cont[2][i] = h * f0[i];
+            self.cont[3][i] = h * fnew[i];
+        }
+    }
+}
