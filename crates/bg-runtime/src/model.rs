@@ -1,4 +1,5 @@
-//! The model interface: what generated code and the direct evaluator implement.
+//! The model interface: what generated code and the direct evaluator implement ([`Model`]), and
+//! what they report ([`RhsError`], [`Energy`]).
 
 use std::fmt;
 
@@ -37,6 +38,63 @@ pub struct Energy {
 /// An explicit ODE model `dy/dt = f(t, y)` with named states and outputs.
 ///
 /// Implementations must be deterministic and must not allocate in `rhs`.
+/// Only the first five methods are required; the others let the stiff
+/// integrators, the output writers and `bgc` do more (an analytic or
+/// sparse Jacobian, outputs, discontinuities, energy).
+///
+/// # Example
+///
+/// Exponential decay `dy/dt = −k·y`, `y(0) = 1`, written by hand (the
+/// code generator writes the same trait for a bond graph), with its
+/// Jacobian and one output, then simulated:
+///
+/// ```
+/// use bg_runtime::{simulate, Method, Model, RhsError, SolverOptions};
+///
+/// struct Decay {
+///     k: f64,
+/// }
+///
+/// impl Model for Decay {
+///     fn name(&self) -> &str {
+///         "decay"
+///     }
+///     fn n_states(&self) -> usize {
+///         1
+///     }
+///     fn state_names(&self) -> Vec<String> {
+///         vec!["y".into()]
+///     }
+///     fn initial_state(&self, y: &mut [f64]) {
+///         y[0] = 1.0;
+///     }
+///     fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
+///         dy[0] = -self.k * y[0];
+///         Ok(())
+///     }
+///     // optional: the analytic Jacobian (else finite differences)
+///     fn jacobian(&self, _t: f64, _y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
+///         jac[0] = -self.k;
+///         Ok(true)
+///     }
+///     // optional: outputs, recorded beside the states
+///     fn output_names(&self) -> Vec<String> {
+///         vec!["half_y".into()]
+///     }
+///     fn outputs(&self, _t: f64, y: &[f64], out: &mut [f64]) -> Result<(), RhsError> {
+///         out[0] = 0.5 * y[0];
+///         Ok(())
+///     }
+/// }
+///
+/// let model = Decay { k: 2.0 };
+/// let opts = SolverOptions::new(Method::Dopri5, 0.0, 1.0).tol(1e-8, 1e-10);
+/// let res = simulate(&model, &opts);
+/// assert!(res.is_ok());
+/// let y_end = res.traj.last_state().unwrap()[0];
+/// assert!((y_end - (-2.0f64).exp()).abs() < 1e-7);
+/// assert_eq!(res.traj.column_names(), ["t", "y", "half_y"]);
+/// ```
 pub trait Model {
     /// Model name (for results and messages).
     fn name(&self) -> &str;
