@@ -22,6 +22,11 @@
 //!
 //! Architecture invariant: this crate does not depend on the compiler.
 
+// Every public item documented; every declared dependency used (optional
+// ones are passed to the compiler only with their feature, so none fires).
+#![warn(missing_docs)]
+#![warn(unused_crate_dependencies)]
+
 pub mod linalg;
 pub mod model;
 pub mod output;
