@@ -13,15 +13,15 @@
 //! * [`Method::Rodas`]: the stiffly accurate Rosenbrock method RODAS4 of
 //!   Hairer & Wanner (order 4, embedded order 3, six stages, one LU per
 //!   step), with Gustafsson's predictive step-size controller and RODAS's
-//!   3rd-order dense output. Uses [`Model::jacobian`] when it returns
+//!   3rd-order dense output. Uses [`Model::jacobian`](crate::Model::jacobian) when it returns
 //!   `Ok(true)`, else forward finite differences; `∂f/∂t` from
-//!   [`Model::time_derivative`] when it returns `Ok(true)` (the generated
+//!   [`Model::time_derivative`](crate::Model::time_derivative) when it returns `Ok(true)` (the generated
 //!   models do), else by a forward (or, at the end of a segment, backward)
 //!   difference, one more rhs per Jacobian.
 //!
 //!   When the model gives its Jacobian's sparsity pattern
-//!   ([`Model::jacobian_pattern`]), the Jacobian is kept as values in
-//!   pattern order ([`Model::jacobian_values`], else finite differences
+//!   ([`Model::jacobian_pattern`](crate::Model::jacobian_pattern)), the Jacobian is kept as values in
+//!   pattern order ([`Model::jacobian_values`](crate::Model::jacobian_values), else finite differences
 //!   with one rhs per group of columns sharing no row), the states are
 //!   renumbered by reverse Cuthill–McKee, and when the resulting band is
 //!   narrow (`4·(2·kl + ku + 1) ≤ n`, `n ≥` [`BANDED_MIN_STATES`]) the
@@ -42,7 +42,7 @@
 //!   Newton's iteration stalls or after 50 steps. Dense output by the
 //!   interpolating polynomial.
 //!
-//! The driver splits `[t_start, t_end]` at [`Model::discontinuities`] and
+//! The driver splits `[t_start, t_end]` at [`Model::discontinuities`](crate::Model::discontinuities) and
 //! restarts the method at each (fresh initial step, fresh `f(t, y)`), so no
 //! step straddles a jump. Output times are interpolated with each method's
 //! dense output, never stepped to.

@@ -173,7 +173,7 @@ impl Switching {
 
     /// Hand over to BDF (`f0` is `f(t, y)`, Tsit5's last stage): it starts
     /// from Tsit5's points at its last step size `h`.
-    pub(super) fn to_bdf(&mut self, bdf: &mut Bdf, h: f64) {
+    pub(super) fn hand_to_bdf(&mut self, bdf: &mut Bdf, h: f64) {
         self.clear_runs();
         let mut pts = [(0.0, &[][..]); AUTO_HIST];
         for (k, p) in pts.iter_mut().enumerate().take(self.hist.len()) {
@@ -186,7 +186,7 @@ impl Switching {
     }
 
     /// Hand back to Tsit5 at `(t, y)`.
-    pub(super) fn to_tsit5(&mut self, t: f64, y: &[f64]) {
+    pub(super) fn hand_back_to_tsit5(&mut self, t: f64, y: &[f64]) {
         self.clear_runs();
         self.hist.clear();
         self.hist.push_front(t, y);

@@ -49,7 +49,7 @@ pub fn simulate<M: Model + ?Sized>(model: &M, opts: &SolverOptions) -> SimResult
 }
 
 /// Like [`simulate`] but starting from the state `y0` instead of
-/// [`Model::initial_state`].
+/// [`Model::initial_state`](crate::Model::initial_state).
 pub fn simulate_from<M: Model + ?Sized>(model: &M, y0: &[f64], opts: &SolverOptions) -> SimResult {
     let output_names = model.output_names();
     let n_out = output_names.len();
@@ -575,7 +575,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
             if let Some(m) = switch {
                 wk.stats.switches += 1;
                 if m == Method::Bdf {
-                    switching.to_bdf(&mut bdf, h);
+                    switching.hand_to_bdf(&mut bdf, h);
                 } else {
                     // after BDF, f0 is Newton's last evaluation: f(t, y) anew
                     if let Err(e) = wk.eval(t, &y, &mut f0) {
@@ -591,7 +591,7 @@ fn drive<M: Model + ?Sized, S: Sink>(
                         );
                     }
                     control.reset_pi();
-                    switching.to_tsit5(t, &y);
+                    switching.hand_back_to_tsit5(t, &y);
                 }
                 method = m;
                 h = h.min(hmax);

@@ -20,7 +20,7 @@ pub enum SimErrorKind {
     TooManySteps,
     /// The options are inconsistent (message says which).
     InvalidOptions(String),
-    /// Stopped by [`SolverOptions::cancel`] (e.g. Ctrl-C).
+    /// Stopped by [`SolverOptions::cancel`](super::SolverOptions::cancel) (e.g. Ctrl-C).
     Cancelled,
 }
 

@@ -108,7 +108,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
         Ok(Attempt::Done(0.0))
     }
 
-    /// The Jacobian in pattern order: [`Model::jacobian_values`], else
+    /// The Jacobian in pattern order: [`Model::jacobian_values`](crate::Model::jacobian_values), else
     /// forward differences with one rhs per column group. Scattered into
     /// the dense `jac` when the linear solver is dense.
     pub(super) fn sparse_jacobian(
@@ -180,7 +180,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
         Ok(Attempt::Done(0.0))
     }
 
-    /// `∂f/∂t` into `self.ft`: the model's own ([`Model::time_derivative`])
+    /// `∂f/∂t` into `self.ft`: the model's own ([`Model::time_derivative`](crate::Model::time_derivative))
     /// where it has one, else a one-sided difference that stays inside
     /// `[t, seg_end]`.
     pub(super) fn time_derivative(

@@ -39,7 +39,7 @@ pub enum LinearSolver {
 /// Largest model RODAS takes with the dense LU: it stores two dense n×n
 /// matrices (the Jacobian and the iteration matrix) and factorises one per
 /// step. Models with a narrow-banded sparsity pattern
-/// ([`Model::jacobian_pattern`]) take the banded LU, and patterns of little
+/// ([`Model::jacobian_pattern`](crate::Model::jacobian_pattern)) take the banded LU, and patterns of little
 /// fill the sparse LU; those have no such limit.
 pub const RODAS_MAX_STATES: usize = 5000;
 /// Smallest model for which RODAS considers the banded LU.

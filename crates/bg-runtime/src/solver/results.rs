@@ -92,12 +92,12 @@ pub struct Stats {
     /// the step size is set by stability rather than by the tolerance.
     #[serde(default)]
     pub stiff_steps: usize,
-    /// [`Method::Auto`]: switches between Tsit5 and BDF.
+    /// [`Method::Auto`](super::Method::Auto): switches between Tsit5 and BDF.
     #[serde(default)]
     pub switches: usize,
 }
 
-/// Result of [`simulate`]: the trajectory (up to the failure, if any), the
+/// Result of [`simulate`](super::simulate): the trajectory (up to the failure, if any), the
 /// statistics and the error.
 ///
 /// On failure the trajectory holds every requested output time before the

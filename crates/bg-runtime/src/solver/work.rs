@@ -65,7 +65,7 @@ pub(super) struct Work<'m, M: Model + ?Sized> {
     pub(super) rhsv: Vec<f64>,
     pub(super) jac_current: bool,
     pub(super) analytic_jac: Option<bool>,
-    /// Whether the model gives `∂f/∂t` ([`Model::time_derivative`]);
+    /// Whether the model gives `∂f/∂t` ([`Model::time_derivative`](crate::Model::time_derivative));
     /// `None` until first asked.
     pub(super) analytic_dfdt: Option<bool>,
     /// Largest time the rhs may see in the current segment.
