@@ -126,7 +126,8 @@ impl fmt::Display for PlotError {
 
 impl std::error::Error for PlotError {}
 
-fn perr<E: fmt::Display>(e: E) -> PlotError {
+/// Any error of plotters, the PNG encoder or the file system, as a [`PlotError`].
+fn plot_error<E: fmt::Display>(e: E) -> PlotError {
     PlotError(e.to_string())
 }
 
@@ -199,7 +200,7 @@ pub fn plot_runs(
         PlotFormat::Png => "png",
         PlotFormat::Svg => "svg",
     };
-    let tmp = temp_path(path, ext).map_err(perr)?;
+    let tmp = temp_path(path, ext).map_err(plot_error)?;
     let res = match format {
         PlotFormat::Png => {
             let mut rgb = vec![0u8; w as usize * h as usize * 3];
@@ -217,8 +218,8 @@ pub fn plot_runs(
     let res = res.and_then(|()| {
         std::fs::File::open(&tmp)
             .and_then(|f| f.sync_all())
-            .map_err(perr)?;
-        std::fs::rename(&tmp, path).map_err(perr)
+            .map_err(plot_error)?;
+        std::fs::rename(&tmp, path).map_err(plot_error)
     });
     if res.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -230,15 +231,15 @@ pub fn plot_runs(
 
 /// Encode an RGB buffer as PNG into `path`.
 fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), PlotError> {
-    let file = std::fs::File::create(path).map_err(perr)?;
+    let file = std::fs::File::create(path).map_err(plot_error)?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
     enc.set_compression(png::Compression::Best);
-    let mut writer = enc.write_header().map_err(perr)?;
-    writer.write_image_data(rgb).map_err(perr)?;
-    writer.finish().map_err(perr)
+    let mut writer = enc.write_header().map_err(plot_error)?;
+    writer.write_image_data(rgb).map_err(plot_error)?;
+    writer.finish().map_err(plot_error)
 }
 
 fn range(values: &[&[f64]]) -> (f64, f64) {
@@ -283,7 +284,7 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(perr)?;
+    root.fill(&WHITE).map_err(plot_error)?;
     // the horizontal range from the data (times, or another column with --x)
     let (t0, t1) = runs
         .iter()
@@ -316,7 +317,9 @@ where
         if p == 0 && !spec.title.is_empty() {
             builder.caption(&spec.title, (FONT, 24));
         }
-        let mut chart = builder.build_cartesian_2d(t0..t1, y0..y1).map_err(perr)?;
+        let mut chart = builder
+            .build_cartesian_2d(t0..t1, y0..y1)
+            .map_err(plot_error)?;
         let y_label = if members.len() == 1 {
             let s = &spec.series[members[0]];
             axis_label(Some(&s.name), &s.unit)
@@ -339,7 +342,7 @@ where
             .axis_desc_style((FONT, 17))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
-            .map_err(perr)?;
+            .map_err(plot_error)?;
         for (r, (label, traj)) in runs.iter().enumerate() {
             for &i in members {
                 let color = pick_color(if many { r } else { i });
@@ -358,7 +361,7 @@ where
                 };
                 chart
                     .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                    .map_err(perr)?
+                    .map_err(plot_error)?
                     .label(legend)
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
@@ -372,9 +375,9 @@ where
             .border_style(BLACK)
             .label_font((FONT, 16))
             .draw()
-            .map_err(perr)?;
+            .map_err(plot_error)?;
     }
-    root.present().map_err(perr)?;
+    root.present().map_err(plot_error)?;
     Ok(())
 }
 
