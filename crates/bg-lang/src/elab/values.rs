@@ -1,0 +1,225 @@
+//! Parameter values: constant evaluation of IR expressions and the
+//! recomputation of derived parameters in dependency order.
+
+use super::*;
+
+/// Made of numbers and the time only (no parameter, signal, node or
+/// table): an element value such as `step(0.1, 10)` or `5 * sin(2 * pi * t)`
+/// is then in the SI unit of the element's law, as a plain number is.
+pub(super) fn numbers_and_time_only(e: &Expr) -> bool {
+    let mut ok = true;
+    e.walk(&mut |x| {
+        if matches!(
+            x,
+            Expr::Param(_) | Expr::Signal(_) | Expr::NodeVar(..) | Expr::Table(..)
+        ) {
+            ok = false
+        }
+    });
+    ok
+}
+
+/// Is the expression built from literals only?
+pub(super) fn literal_only(e: &Expr) -> bool {
+    let mut ok = true;
+    e.walk(&mut |x| {
+        if matches!(
+            x,
+            Expr::Param(_) | Expr::Signal(_) | Expr::Time | Expr::NodeVar(..) | Expr::Table(..)
+        ) {
+            ok = false
+        }
+        if let Expr::Call(b, _) = x {
+            if b.reads_time() {
+                ok = false
+            }
+        }
+    });
+    ok
+}
+
+/// Evaluate with parameter values from `params` (None for dynamic parts).
+pub(crate) fn eval(e: &Expr, params: &[Param], tables: &[Table]) -> Option<f64> {
+    Some(match e {
+        Expr::Num(v) => *v,
+        Expr::Param(p) => params.get(p.idx())?.value,
+        Expr::Signal(_) | Expr::Time | Expr::NodeVar(..) => return None,
+        Expr::Neg(a) => -eval(a, params, tables)?,
+        Expr::Not(a) => {
+            if eval(a, params, tables)? != 0.0 {
+                0.0
+            } else {
+                1.0
+            }
+        }
+        Expr::Bin(op, a, b) => {
+            let x = eval(a, params, tables)?;
+            let y = eval(b, params, tables)?;
+            let t = |c: bool| if c { 1.0 } else { 0.0 };
+            match op {
+                BinOp::Add => x + y,
+                BinOp::Sub => x - y,
+                BinOp::Mul => x * y,
+                BinOp::Div => x / y,
+                BinOp::Pow => x.powf(y),
+                BinOp::Lt => t(x < y),
+                BinOp::Le => t(x <= y),
+                BinOp::Gt => t(x > y),
+                BinOp::Ge => t(x >= y),
+                BinOp::Eq => t(x == y),
+                BinOp::Ne => t(x != y),
+                BinOp::And => t(x != 0.0 && y != 0.0),
+                BinOp::Or => t(x != 0.0 || y != 0.0),
+            }
+        }
+        Expr::Call(b, args) => {
+            if b.reads_time() {
+                return None;
+            }
+            let mut v = Vec::with_capacity(args.len());
+            for a in args {
+                v.push(eval(a, params, tables)?);
+            }
+            let a = |i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+            match b {
+                Builtin::Abs => a(0).abs(),
+                Builtin::Sign => {
+                    if a(0) > 0.0 {
+                        1.0
+                    } else if a(0) < 0.0 {
+                        -1.0
+                    } else {
+                        0.0
+                    }
+                }
+                Builtin::Min => a(0).min(a(1)),
+                Builtin::Max => a(0).max(a(1)),
+                Builtin::Clamp => a(0).max(a(1)).min(a(2)),
+                Builtin::Sat => a(0).max(-a(1)).min(a(1)),
+                Builtin::Deadzone => {
+                    let (x, d) = (a(0), a(1));
+                    if x > d {
+                        x - d
+                    } else if x < -d {
+                        x + d
+                    } else {
+                        0.0
+                    }
+                }
+                Builtin::Tanh => a(0).tanh(),
+                Builtin::Sqrt => a(0).sqrt(),
+                Builtin::Exp => a(0).exp(),
+                Builtin::Ln => a(0).ln(),
+                Builtin::Sin => a(0).sin(),
+                Builtin::Cos => a(0).cos(),
+                Builtin::Tan => a(0).tan(),
+                Builtin::Atan => a(0).atan(),
+                Builtin::Atan2 => a(0).atan2(a(1)),
+                Builtin::Pow => a(0).powf(a(1)),
+                Builtin::Step | Builtin::Ramp | Builtin::Pulse => return None,
+            }
+        }
+        Expr::If(c, a, b) => {
+            if eval(c, params, tables)? != 0.0 {
+                eval(a, params, tables)?
+            } else {
+                eval(b, params, tables)?
+            }
+        }
+        Expr::Table(t, x) => {
+            let x = eval(x, params, tables)?;
+            let t = tables.get(t.idx())?;
+            interp(&t.xs, &t.ys, x)
+        }
+    })
+}
+
+pub(crate) fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let n = xs.len().min(ys.len());
+    if n == 0 {
+        return 0.0;
+    }
+    if x <= xs[0] {
+        return ys[0];
+    }
+    if x >= xs[n - 1] {
+        return ys[n - 1];
+    }
+    for i in 1..n {
+        if x <= xs[i] {
+            let (x0, x1, y0, y1) = (xs[i - 1], xs[i], ys[i - 1], ys[i]);
+            return y0 + (y1 - y0) * (x - x0) / (x1 - x0);
+        }
+    }
+    ys[n - 1]
+}
+
+pub(super) fn param_deps(e: &Expr, out: &mut Vec<ParamId>) {
+    e.walk(&mut |x| {
+        if let Expr::Param(p) = x {
+            out.push(*p)
+        }
+    });
+}
+
+/// Evaluate every derived parameter in dependency order. Returns the cycle,
+/// if any (as a list of parameter ids).
+pub(crate) fn recompute(params: &mut [Param], tables: &[Table]) -> Result<(), Vec<ParamId>> {
+    let n = params.len();
+    let mut state = vec![0u8; n];
+    let mut order = Vec::new();
+    for start in 0..n {
+        if state[start] != 0 {
+            continue;
+        }
+        // iterative DFS
+        let mut stack: Vec<(usize, Vec<ParamId>, usize)> = Vec::new();
+        let mut deps = Vec::new();
+        if let Some(e) = &params[start].expr {
+            param_deps(e, &mut deps);
+        }
+        state[start] = 1;
+        stack.push((start, deps, 0));
+        while let Some(top) = stack.last_mut() {
+            let (node, deps, i) = (top.0, &top.1, top.2);
+            if i < deps.len() {
+                top.2 += 1;
+                let d = deps[i].idx();
+                if d >= n {
+                    continue;
+                }
+                match state[d] {
+                    0 => {
+                        let mut dd = Vec::new();
+                        if let Some(e) = &params[d].expr {
+                            param_deps(e, &mut dd);
+                        }
+                        state[d] = 1;
+                        stack.push((d, dd, 0));
+                    }
+                    1 => {
+                        let mut cyc: Vec<ParamId> = Vec::new();
+                        let pos = stack.iter().position(|s| s.0 == d).unwrap_or(0);
+                        for s in &stack[pos..] {
+                            cyc.push(ParamId::from(s.0));
+                        }
+                        return Err(cyc);
+                    }
+                    _ => {}
+                }
+            } else {
+                state[node] = 2;
+                order.push(node);
+                stack.pop();
+            }
+        }
+    }
+    for i in order {
+        if let Some(e) = params[i].expr.clone() {
+            if let Some(v) = eval(&e, params, tables) {
+                params[i].value = v;
+            }
+        }
+    }
+    Ok(())
+}
