@@ -14,7 +14,7 @@
 //! assert_eq!(model.bonds.len(), 2);
 //! ```
 
-use bg_lang::fxhash::FxHashMap as HashMap;
+use rustc_hash::FxHashMap;
 
 use bg_lang::ir::{
     Bond, BondId, Expr, FlatModel, Law, Node, NodeId, NodeKind, PortVar, Span, Stroke,
@@ -25,7 +25,7 @@ use bg_lang::ir::{
 #[derive(Default)]
 pub struct Builder {
     model: FlatModel,
-    names: HashMap<String, NodeId>,
+    names: FxHashMap<String, NodeId>,
     instance: String,
 }
 

@@ -492,7 +492,7 @@ fn name_parts_and_list_read_as_str_and_slices() {
         assert_eq!(format!("{n:?}"), format!("{s:?}"));
         let std_b = std::collections::hash_map::RandomState::new();
         assert_eq!(h(&std_b, &n), h(&std_b, s));
-        let fx = std::hash::BuildHasherDefault::<fxhash::FxHasher>::default();
+        let fx = std::hash::BuildHasherDefault::<rustc_hash::FxHasher>::default();
         assert_eq!(h(&fx, &n), h(&fx, s));
         let mut m: std::collections::HashMap<ast::Name, u32> = Default::default();
         m.insert(n.clone(), 1);

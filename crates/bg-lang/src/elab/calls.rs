@@ -293,7 +293,7 @@ impl<'a> Elab<'a> {
             self.err(d);
             return zero;
         }
-        let mut amap = HashMap::default();
+        let mut amap = FxHashMap::default();
         for (p, a) in def.params.iter().zip(args) {
             let r = self.resolve(a, cx);
             amap.insert(p.name.as_str().to_owned(), r);

@@ -167,7 +167,7 @@ impl<'a> Elab<'a> {
                 ));
             }
         }
-        let mut seen = HashSet::default();
+        let mut seen = FxHashSet::default();
         for (d, sp, what, d0, sp0, what0) in conflicts {
             if !seen.insert((sp.start, sp.file)) {
                 continue;

@@ -266,7 +266,7 @@ impl<'a> Elab<'a> {
         let lib = self.standalone;
         self.check_two_ports(lib);
         // Dedupe (inlined functions may repeat the same problem).
-        let mut seen = HashSet::default();
+        let mut seen = FxHashSet::default();
         let diags: Vec<Diagnostic> = std::mem::take(&mut self.diags)
             .into_iter()
             .filter(|d| seen.insert((d.code, d.message.clone(), d.span, d.label.clone())))

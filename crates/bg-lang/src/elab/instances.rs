@@ -71,7 +71,7 @@ impl<'a> Elab<'a> {
             comp_name: comp.name.as_str().to_owned(),
             names: Names::default(),
             ports: Vec::new(),
-            fns: HashMap::default(),
+            fns: FxHashMap::default(),
             stmts: &c.body,
             is_top: false,
             early: Vec::new(),
@@ -82,7 +82,7 @@ impl<'a> Elab<'a> {
         self.declare_body(child, &c.body, stack);
         stack.pop();
         // Bind arguments.
-        let mut seen: HashMap<&str, Span> = HashMap::default();
+        let mut seen: FxHashMap<&str, Span> = FxHashMap::default();
         for a in args {
             if let Some(prev) = seen.get(a.name.name.as_str()) {
                 let d = Diagnostic::error(

@@ -17,11 +17,11 @@ mod values;
 
 use crate::ast::{self, ExprKind, LawItem, StmtKind, UnOp};
 use crate::diag::Diagnostic;
-use crate::fxhash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use crate::ir::*;
 use crate::load::{normalize, LoadedFile};
 use crate::names::did_you_mean;
 use crate::units::{self, dim, parse_unit};
+use rustc_hash::{FxHashMap, FxHashSet};
 
 use calls::{is_reserved_fn, reserved_fn};
 use domains::{domain_dims, kind_dim, parse_domain, var_dim};
@@ -75,7 +75,7 @@ struct Scope<'a> {
     /// Names borrow the AST's identifiers (no allocation per declaration).
     names: Names<'a>,
     ports: Vec<PortDecl<'a>>,
-    fns: HashMap<String, FnDef<'a>>,
+    fns: FxHashMap<String, FnDef<'a>>,
     stmts: &'a [ast::Stmt],
     is_top: bool,
     /// The ends of this scope's bond statements, in order, that were already
@@ -150,7 +150,7 @@ struct ElementSource<'a> {
 struct ResolveCtx<'c> {
     scope: usize,
     law: Option<(NodeId, NodeKind)>,
-    args: Option<&'c HashMap<String, (Expr, MaybeDim)>>,
+    args: Option<&'c FxHashMap<String, (Expr, MaybeDim)>>,
     in_fn: Option<&'c str>,
     fn_stack: Vec<String>,
     dynamic: Option<Span>,
@@ -180,8 +180,8 @@ impl ResolveCtx<'_> {
 /// built and the sources of its parameters, signals and elements.
 pub(crate) struct Elab<'a> {
     files: &'a [LoadedFile],
-    components: HashMap<String, (usize, &'a ast::Component)>,
-    global_fns: HashMap<String, FnDef<'a>>,
+    components: FxHashMap<String, (usize, &'a ast::Component)>,
+    global_fns: FxHashMap<String, FnDef<'a>>,
     pub model: FlatModel,
     pub diags: Vec<Diagnostic>,
     scopes: Vec<Scope<'a>>,
@@ -198,8 +198,8 @@ pub(crate) struct Elab<'a> {
     domain_from: Vec<u32>,
     /// The ports and element values that set domains: span and words.
     domain_origins: Vec<(Span, String)>,
-    port_nodes: HashSet<NodeId>,
-    ders: HashMap<SignalId, (Expr, Span)>,
+    port_nodes: FxHashSet<NodeId>,
+    ders: FxHashMap<SignalId, (Expr, Span)>,
     table_points: Vec<Vec<(Expr, Expr, Span)>>,
     lazy_depth: usize,
     standalone: bool,
@@ -208,10 +208,10 @@ pub(crate) struct Elab<'a> {
     sim_exprs: Vec<(String, Expr, Span)>,
     /// Names whose declaration failed (e.g. an instance of an unknown
     /// component): references to them are not reported again.
-    poisoned: HashSet<(usize, String)>,
+    poisoned: FxHashSet<(usize, String)>,
     /// Nodes whose bond count is not checked because one of their bonds
     /// failed to resolve.
-    excused: HashSet<NodeId>,
+    excused: FxHashSet<NodeId>,
 }
 
 /// The result of elaboration: the flat model, the diagnostics, and the
@@ -226,8 +226,8 @@ impl<'a> Elab<'a> {
     pub(crate) fn new(files: &'a [LoadedFile], standalone: bool) -> Self {
         let mut e = Elab {
             files,
-            components: HashMap::default(),
-            global_fns: HashMap::default(),
+            components: FxHashMap::default(),
+            global_fns: FxHashMap::default(),
             model: FlatModel::default(),
             diags: Vec::new(),
             scopes: Vec::new(),
@@ -241,16 +241,16 @@ impl<'a> Elab<'a> {
             node_domains: Vec::new(),
             domain_from: Vec::new(),
             domain_origins: Vec::new(),
-            port_nodes: HashSet::default(),
-            ders: HashMap::default(),
+            port_nodes: FxHashSet::default(),
+            ders: FxHashMap::default(),
             table_points: Vec::new(),
             lazy_depth: 0,
             standalone,
             inst_count: 0,
             sim_seen: None,
             sim_exprs: Vec::new(),
-            poisoned: HashSet::default(),
-            excused: HashSet::default(),
+            poisoned: FxHashSet::default(),
+            excused: FxHashSet::default(),
         };
         e.collect_globals();
         e
@@ -269,7 +269,7 @@ impl<'a> Elab<'a> {
             comp_name: String::new(),
             names: Names::default(),
             ports: Vec::new(),
-            fns: HashMap::default(),
+            fns: FxHashMap::default(),
             stmts,
             is_top: true,
             early: Vec::new(),
@@ -286,7 +286,7 @@ impl<'a> Elab<'a> {
             comp_name: c.name.name.as_str().to_owned(),
             names: Names::default(),
             ports: Vec::new(),
-            fns: HashMap::default(),
+            fns: FxHashMap::default(),
             stmts: &c.body,
             is_top: false,
             early: Vec::new(),

@@ -8,7 +8,7 @@ use super::*;
 /// index + 1; linear probing, at most half full). At 100,000 cells the top
 /// scope holds 500,000 names: the slots take 8 MB, probed at random, the
 /// names and entities are written in order and read mostly near the last
-/// declarations (a `HashMap` of the same put 49 MB of 48-byte buckets under
+/// declarations (a `FxHashMap` of the same put 49 MB of 48-byte buckets under
 /// random access).
 #[derive(Default)]
 pub(super) struct Names<'a> {
@@ -20,7 +20,7 @@ pub(super) struct Names<'a> {
 impl<'a> Names<'a> {
     fn hash(key: &str) -> u32 {
         use std::hash::Hasher;
-        let mut h = crate::fxhash::FxHasher::default();
+        let mut h = rustc_hash::FxHasher::default();
         h.write(key.as_bytes());
         h.finish() as u32
     }

@@ -268,7 +268,7 @@ impl<'a> Elab<'a> {
         const KEYS: [&str; 7] = [
             "t_start", "t_end", "dt_out", "solver", "rtol", "atol", "max_step",
         ];
-        let mut seen: HashMap<String, Span> = HashMap::default();
+        let mut seen: FxHashMap<String, Span> = FxHashMap::default();
         for (k, v) in entries {
             if !KEYS.contains(&k.name.as_str()) {
                 let mut d = Diagnostic::error(
