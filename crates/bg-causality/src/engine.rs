@@ -12,7 +12,7 @@
 //! full propagation is O(bonds × junction degree) at worst, O(bonds) typically.
 //! An undo log lets a tentative choice be rolled back.
 
-use bg_lang::diag::Diagnostic;
+use bg_lang::diag::{Code, Diagnostic};
 use bg_lang::ir::{BondId, FlatModel, NodeId, NodeKind, Stroke};
 
 use crate::graph::Adjacency;
@@ -236,7 +236,7 @@ impl<'a> Engine<'a> {
 
     /// Turn a conflict into a diagnostic, while the engine still holds the
     /// strokes that led to it (call before rolling back).
-    pub fn diagnose(&self, c: &Conflict, code: &'static str, context: &str) -> Diagnostic {
+    pub fn diagnose(&self, c: &Conflict, code: Code, context: &str) -> Diagnostic {
         let m = self.m;
         match *c {
             Conflict::Bond { bond, by } => {
@@ -316,7 +316,7 @@ impl<'a> Engine<'a> {
         node: NodeId,
         too_many: bool,
         all: Vec<NodeId>,
-        code: &'static str,
+        code: Code,
         context: &str,
     ) -> Diagnostic {
         let m = self.m;

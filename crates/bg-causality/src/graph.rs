@@ -1,6 +1,6 @@
 //! The bond graph on petgraph, and its structural validation.
 
-use bg_lang::diag::Diagnostic;
+use bg_lang::diag::{codes, Diagnostic};
 use bg_lang::ir::{BondId, FlatModel, NodeId, NodeKind};
 use petgraph::graph::DiGraph;
 
@@ -135,7 +135,7 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
         if b.from.idx() >= n || b.to.idx() >= n {
             errors.push(
                 Diagnostic::error(
-                    "E0600",
+                    codes::BOND_TO_MISSING_NODE,
                     format!("bond #{j} refers to a node that does not exist"),
                     b.span,
                 )
@@ -146,9 +146,13 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
         if b.from == b.to {
             let name = model.node_name(b.from);
             errors.push(
-                Diagnostic::error("E0604", format!("bond from `{name}` to itself"), b.span)
-                    .with_label("both ends are the same node")
-                    .with_help("a bond connects two different nodes; remove it"),
+                Diagnostic::error(
+                    codes::CAUSALITY_SELF_BOND,
+                    format!("bond from `{name}` to itself"),
+                    b.span,
+                )
+                .with_label("both ends are the same node")
+                .with_help("a bond connects two different nodes; remove it"),
             );
             continue;
         }
@@ -170,7 +174,7 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
         if deg == 0 {
             errors.push(
                 Diagnostic::error(
-                    "E0602",
+                    codes::ELEMENT_WITHOUT_BOND,
                     format!(
                         "{} `{}` has no bond",
                         kind_desc(kind),
@@ -187,7 +191,7 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
             Some(k) if deg != k => {
                 let what = if k == 1 { "a one-port" } else { "a two-port" };
                 let mut d = Diagnostic::error(
-                    "E0601",
+                    codes::WRONG_BOND_COUNT,
                     format!(
                         "{} `{}` has {deg} bonds, but {what} element needs exactly {k}",
                         kind_desc(kind),
@@ -214,7 +218,7 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
                 };
                 warnings.push(
                     Diagnostic::warning(
-                        "W0601",
+                        codes::SINGLE_BOND_JUNCTION,
                         format!(
                             "{} `{}` has a single bond",
                             kind_desc(kind),
@@ -240,7 +244,7 @@ pub fn build(model: &FlatModel) -> Result<BondGraph, Vec<Diagnostic>> {
                     "point out of"
                 };
                 let mut d = Diagnostic::error(
-                    "E0603",
+                    codes::TWO_PORT_SAME_DIRECTION,
                     format!(
                         "both bonds {dir} {} `{}`",
                         kind_desc(kind),
@@ -323,7 +327,7 @@ fn component_warnings(model: &FlatModel, adj: &Adjacency, warnings: &mut Vec<Dia
             let more = if members.len() > 6 { ", ..." } else { "" };
             warnings.push(
                 Diagnostic::warning(
-                    "W0602",
+                    codes::NO_STORAGE_NO_SOURCE,
                     format!(
                         "part of the bond graph has no storage element and no source: {}{more}",
                         names.join(", ")

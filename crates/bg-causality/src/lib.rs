@@ -127,7 +127,7 @@ pub use graph::{build, BondGraph};
 pub use report::{explain, table, to_json};
 pub use types::*;
 
-use bg_lang::diag::Diagnostic;
+use bg_lang::diag::{codes, Diagnostic};
 use bg_lang::ir::{BondId, FlatModel, NodeId, Stroke};
 
 use optimal::Matching;
@@ -195,7 +195,7 @@ fn optimal_strokes(
                 "this bond".to_string()
             };
             return Err(vec![Diagnostic::error(
-                "E0613",
+                codes::NO_CAUSAL_ASSIGNMENT,
                 format!("no causal assignment exists: the constraint at {what} cannot be met"),
                 span,
             )

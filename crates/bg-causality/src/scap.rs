@@ -2,7 +2,7 @@
 //! SCAP itself (choices by preference, no look-ahead) and to replay an
 //! optimal assignment (choices read from it) so that its trace reads the same.
 
-use bg_lang::diag::Diagnostic;
+use bg_lang::diag::{codes, Diagnostic};
 use bg_lang::ir::{BondId, FlatModel, NodeId, NodeKind, Stroke};
 
 use crate::engine::{flip, stroke_for, Engine};
@@ -76,7 +76,7 @@ pub(crate) fn run(
         let s = source_stroke(m, adj, b, n);
         let mark = e.mark();
         if let Err(c) = e.decide(b, s, Rule::Source, n) {
-            diags.push(e.diagnose(&c, "E0610", ""));
+            diags.push(e.diagnose(&c, codes::CAUSAL_CONFLICT, ""));
             e.rollback(mark);
         }
     }
@@ -87,7 +87,11 @@ pub(crate) fn run(
         let mark = e.mark();
         if let Err(c) = e.decide(b, s, Rule::UserForced, n) {
             let d = e
-                .diagnose(&c, "E0611", " (with the stroke forced on this bond)")
+                .diagnose(
+                    &c,
+                    codes::FORCED_STROKE_CONFLICT,
+                    " (with the stroke forced on this bond)",
+                )
                 .with_secondary(bond.span, "stroke forced here");
             diags.push(d);
             e.rollback(mark);
@@ -114,7 +118,7 @@ pub(crate) fn run(
                     Ok(()) => Ok(()),
                     Err(c) => {
                         let d = e
-                            .diagnose(&c, "E0614", "")
+                            .diagnose(&c, codes::CAUSALITY_DEAD_END, "")
                             .with_note(format!(
                                 "SCAP reached a dead end choosing the causality of {}: both strokes lead to a conflict",
                                 what()
@@ -132,7 +136,11 @@ pub(crate) fn run(
                 match e.decide(b, s, rule, n) {
                     Ok(()) => Ok(()),
                     Err(c) => {
-                        let d = e.diagnose(&c, "E0614", " (internal: inconsistent replay)");
+                        let d = e.diagnose(
+                            &c,
+                            codes::CAUSALITY_DEAD_END,
+                            " (internal: inconsistent replay)",
+                        );
                         e.rollback(mark);
                         Err(StagedErr::DeadEnd(Box::new(d)))
                     }

@@ -31,7 +31,7 @@ pub mod names;
 pub mod parser;
 pub mod units;
 
-use diag::Diagnostic;
+use diag::{codes, Diagnostic};
 use ir::{FlatModel, SourceMap};
 use std::path::{Path, PathBuf};
 
@@ -72,7 +72,7 @@ fn big_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> Optio
 
 fn internal_error() -> Diagnostic {
     Diagnostic::global(
-        "E0999",
+        codes::INTERNAL_ERROR,
         "internal error in the bgc front end (please report this with the model)",
     )
 }
@@ -116,7 +116,7 @@ fn load_impl(path: PathBuf, text: Option<String>, base: Option<PathBuf>) -> Load
         let span = load::file_start(0);
         let comps = elab::Elab::root_components(&files);
         let mut d = Diagnostic::error(
-            "E0105",
+            codes::NO_MODEL,
             "this file is a library (only components and functions): there is no model to run",
             span,
         )
@@ -221,7 +221,10 @@ fn check_impl(path: PathBuf) -> Result<CheckSummary, (SourceMap, Vec<Diagnostic>
             let mut ds = out.diags;
             if !first {
                 // collect_globals diagnostics repeat for every component.
-                ds.retain(|d| d.code != "E0201" && d.code != "E0104");
+                ds.retain(|d| {
+                    d.code != codes::DUPLICATE_COMPONENT_OR_FUNCTION.id
+                        && d.code != codes::IMPORTED_FILE_NOT_LIBRARY.id
+                });
             }
             first = false;
             diags.extend(ds);
@@ -263,7 +266,7 @@ pub fn format_source(text: &str) -> Result<String, Vec<Diagnostic>> {
     }
     fmt::format_checked(text).ok_or_else(|| {
         vec![Diagnostic::global(
-            "E0999",
+            codes::INTERNAL_ERROR,
             "internal error: formatting would change more than whitespace; the file is left as it is (please report this with the file)",
         )]
     })

@@ -1,7 +1,7 @@
 //! Reading files and following imports.
 
 use crate::ast;
-use crate::diag::Diagnostic;
+use crate::diag::{codes, Diagnostic};
 use crate::ir::{FileId, SourceMap, Span};
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
@@ -59,7 +59,7 @@ pub(crate) fn load(path: &Path, text: Option<String>, base_dir: Option<&Path>) -
             Ok(t) => t,
             Err(e) => {
                 l.diags.push(Diagnostic::global(
-                    "E0100",
+                    codes::UNREADABLE_FILE,
                     format!("cannot read `{}`: {e}", path.display()),
                 ));
                 return l;
@@ -112,7 +112,7 @@ fn load_rec(
             chain.push(target.display().to_string());
             l.diags.push(
                 Diagnostic::error(
-                    "E0102",
+                    codes::IMPORT_CYCLE,
                     format!("import cycle: {}", chain.join(" → ")),
                     *path_span,
                 )
@@ -127,7 +127,7 @@ fn load_rec(
         if stack.len() >= MAX_IMPORT_DEPTH {
             l.diags.push(
                 Diagnostic::error(
-                    "E0103",
+                    codes::IMPORTS_TOO_DEEP,
                     format!("imports nested too deeply (the limit is {MAX_IMPORT_DEPTH} files)"),
                     *path_span,
                 )
@@ -139,7 +139,7 @@ fn load_rec(
             Ok(t) => t,
             Err(_) => {
                 let mut d = Diagnostic::error(
-                    "E0101",
+                    codes::IMPORT_NOT_FOUND,
                     format!("cannot find imported file `{path}`"),
                     *path_span,
                 )

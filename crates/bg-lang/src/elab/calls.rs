@@ -8,7 +8,7 @@ pub(super) fn is_reserved_fn(n: &str) -> bool {
 }
 
 pub(super) fn reserved_fn(name: &ast::Ident) -> Diagnostic {
-    Diagnostic::error("E0204", format!("`{}` cannot be a function name", name.name), name.span)
+    Diagnostic::error(codes::RESERVED_FUNCTION_NAME, format!("`{}` cannot be a function name", name.name), name.span)
         .with_label("reserved")
         .with_help("`e`, `f`, `q`, `p` are sensors, `der` and `table` are built in, and so are the built-in functions; choose another name")
 }
@@ -70,7 +70,7 @@ impl<'a> Elab<'a> {
             return self.sensor(e, v, args, cx);
         }
         if f.name == "der" {
-            let d = Diagnostic::error("E0370", "`der()` can only start a state equation", e.span)
+            let d = Diagnostic::error(codes::DER_OF_NON_STATE, "`der()` can only start a state equation", e.span)
                 .with_label("not allowed in an expression")
                 .with_help("write `der(x) = ...` as its own statement, with `state x = ...`; read the derivative through a signal");
             self.err(d);
@@ -79,7 +79,7 @@ impl<'a> Elab<'a> {
         if f.name == "table" {
             let (Some(first), Some(x), 2) = (args.first(), args.get(1), args.len()) else {
                 let d = Diagnostic::error(
-                    "E0305",
+                    codes::BUILTIN_ARITY,
                     format!("`table` expects 2 arguments, got {}", args.len()),
                     e.span,
                 )
@@ -112,7 +112,7 @@ impl<'a> Elab<'a> {
                             .collect()
                     })
                     .unwrap_or_default();
-                let mut d = Diagnostic::error("E0300", "unknown table", first.span)
+                let mut d = Diagnostic::error(codes::UNKNOWN_NAME, "unknown table", first.span)
                     .with_label("not a table of this component");
                 if let ExprKind::Name(p) = &first.kind {
                     if let Some(s) = did_you_mean(&p.text(), tables.iter().map(|s| s.as_str())) {
@@ -128,7 +128,7 @@ impl<'a> Elab<'a> {
         if let Some(b) = Builtin::from_name(&f.name) {
             if args.len() != b.arity() {
                 let d = Diagnostic::error(
-                    "E0305",
+                    codes::BUILTIN_ARITY,
                     format!(
                         "`{}` expects {} argument{}, got {}",
                         b.name(),
@@ -187,7 +187,7 @@ impl<'a> Elab<'a> {
                         if d != Dim::ONE {
                             let sp = args.first().map_or(e.span, |a| a.span);
                             let dg = Diagnostic::error(
-                                "E0402",
+                                codes::TRANSCENDENTAL_NOT_DIMENSIONLESS,
                                 format!("the argument of `{}` must be dimensionless", b.name()),
                                 sp,
                             )
@@ -226,9 +226,12 @@ impl<'a> Elab<'a> {
             }
             cands.extend(self.global_fns.keys().cloned());
             cands.sort();
-            let mut d =
-                Diagnostic::error("E0301", format!("unknown function `{}`", f.name), f.span)
-                    .with_label("not a built-in or user function");
+            let mut d = Diagnostic::error(
+                codes::UNKNOWN_FUNCTION,
+                format!("unknown function `{}`", f.name),
+                f.span,
+            )
+            .with_label("not a built-in or user function");
             if is_table {
                 d = d.with_help(format!(
                     "`{0}` is a table: read it with `table({0}, x)`",
@@ -244,7 +247,7 @@ impl<'a> Elab<'a> {
         };
         if args.len() != def.params.len() {
             let d = Diagnostic::error(
-                "E0308",
+                codes::FUNCTION_ARITY,
                 format!(
                     "function `{}` expects {} argument{}, got {}",
                     f.name,
@@ -274,7 +277,7 @@ impl<'a> Elab<'a> {
             let mut chain = cx.fn_stack.clone();
             chain.push(f.name.as_str().to_owned());
             let d = Diagnostic::error(
-                "E0309",
+                codes::RECURSIVE_FUNCTION,
                 format!("recursive function: {}", chain.join(" → ")),
                 f.span,
             )
@@ -286,7 +289,7 @@ impl<'a> Elab<'a> {
         }
         if cx.fn_stack.len() >= MAX_CALL_DEPTH {
             let d = Diagnostic::error(
-                "E0005",
+                codes::NESTING_LIMIT,
                 format!("function calls nested too deeply (the limit is {MAX_CALL_DEPTH})"),
                 f.span,
             );

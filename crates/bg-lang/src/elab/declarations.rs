@@ -12,7 +12,7 @@ impl<'a> Elab<'a> {
                     StmtKind::Component(c) => {
                         if let Some((_, prev)) = self.components.get(c.name.name.as_str()) {
                             let d = Diagnostic::error(
-                                "E0201",
+                                codes::DUPLICATE_COMPONENT_OR_FUNCTION,
                                 format!("component `{}` is declared twice", c.name.name),
                                 c.name.span,
                             )
@@ -30,7 +30,7 @@ impl<'a> Elab<'a> {
                     StmtKind::Fn { name, params, body } => {
                         if let Some(prev) = self.global_fns.get(name.name.as_str()) {
                             let d = Diagnostic::error(
-                                "E0201",
+                                codes::DUPLICATE_COMPONENT_OR_FUNCTION,
                                 format!("function `{}` is declared twice", name.name),
                                 name.span,
                             )
@@ -54,7 +54,7 @@ impl<'a> Elab<'a> {
                     StmtKind::Import { .. } => {}
                     _ if fi != 0 => {
                         let d = Diagnostic::error(
-                            "E0104",
+                            codes::IMPORTED_FILE_NOT_LIBRARY,
                             "an imported file may only declare components and functions",
                             st.span,
                         )
@@ -165,7 +165,7 @@ impl<'a> Elab<'a> {
                 StmtKind::Input { name, unit } => {
                     if is_top {
                         let d = Diagnostic::error(
-                            "E0352",
+                            codes::MISPLACED_STATEMENT,
                             "`input` is only allowed inside a component",
                             st.span,
                         )
@@ -191,7 +191,7 @@ impl<'a> Elab<'a> {
                 } => {
                     if is_top {
                         let d = Diagnostic::error(
-                            "E0352",
+                            codes::MISPLACED_STATEMENT,
                             "`port` is only allowed inside a component",
                             st.span,
                         )
@@ -202,7 +202,7 @@ impl<'a> Elab<'a> {
                     let dom = parse_domain(&domain.name);
                     if dom.is_none() {
                         let mut d = Diagnostic::error(
-                            "E0350",
+                            codes::UNKNOWN_DOMAIN,
                             format!("unknown port domain `{}`", domain.name),
                             domain.span,
                         )
@@ -245,7 +245,7 @@ impl<'a> Elab<'a> {
                         if let Some(prev) = sc.fns.get(name.name.as_str()) {
                             let prev = prev.name.span;
                             let d = Diagnostic::error(
-                                "E0201",
+                                codes::DUPLICATE_COMPONENT_OR_FUNCTION,
                                 format!("function `{}` is declared twice", name.name),
                                 name.span,
                             )

@@ -7,7 +7,7 @@ impl<'a> Elab<'a> {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn dim_mismatch(
         &mut self,
-        code: &'static str,
+        code: Code,
         what: &str,
         span: Span,
         a: Dim,
@@ -24,7 +24,15 @@ impl<'a> Elab<'a> {
     pub(super) fn agree(&mut self, what: &str, span: Span, a: MaybeDim, b: MaybeDim) -> MaybeDim {
         match (a, b) {
             (Some(x), Some(y)) if x != y => {
-                self.dim_mismatch("E0401", what, span, x, y, "left side", "right side");
+                self.dim_mismatch(
+                    codes::UNIT_MISMATCH,
+                    what,
+                    span,
+                    x,
+                    y,
+                    "left side",
+                    "right side",
+                );
                 Some(x)
             }
             (Some(x), _) => Some(x),

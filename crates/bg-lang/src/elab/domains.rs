@@ -173,7 +173,7 @@ impl<'a> Elab<'a> {
                 continue;
             }
             let e = Diagnostic::error(
-                "E0342",
+                codes::DOMAIN_CONFLICT,
                 format!(
                     "{what} is {} but it is connected to {what0}, which is {}",
                     d.name(),

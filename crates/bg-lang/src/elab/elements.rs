@@ -119,12 +119,14 @@ impl<'a> Elab<'a> {
         );
         let set_law = |this: &mut Self, l: Law, sp: Span, law: &mut Option<(Law, Span)>| {
             if let Some((_, prev)) = law {
-                let d = Diagnostic::error("E0333", format!("element `{nname}` has two laws"), sp)
-                    .with_label("second law")
-                    .with_secondary(*prev, "first law")
-                    .with_help(
-                        "give an element one law: either `= value` or one equation in braces",
-                    );
+                let d = Diagnostic::error(
+                    codes::DUPLICATE_LAW,
+                    format!("element `{nname}` has two laws"),
+                    sp,
+                )
+                .with_label("second law")
+                .with_secondary(*prev, "first law")
+                .with_help("give an element one law: either `= value` or one equation in braces");
                 this.err(d);
             } else {
                 *law = Some((l, sp));
@@ -152,7 +154,7 @@ impl<'a> Elab<'a> {
             if !modulated {
                 if let Some(s) = cx.dynamic {
                     let dg = Diagnostic::error(
-                        "E0330",
+                        codes::SIGNAL_IN_NON_MODULATED,
                         format!("`{kind} {nname}` is not modulated, so its value must be constant"),
                         s,
                     )
@@ -178,7 +180,7 @@ impl<'a> Elab<'a> {
                     };
                     if !allowed.contains(&v) {
                         let d = Diagnostic::error(
-                            "E0331",
+                            codes::LAW_VARIABLE_NOT_OF_KIND,
                             format!("{} law cannot give `{v}`", article(kind)),
                             var.span,
                         )
@@ -209,7 +211,7 @@ impl<'a> Elab<'a> {
                         if !modulated {
                             if let Some(s) = cx.dynamic {
                                 let dg = Diagnostic::error(
-                                    "E0330",
+                                    codes::SIGNAL_IN_NON_MODULATED,
                                     format!("`{kind} {nname}` is not modulated, so its value must be constant"),
                                     s,
                                 )
@@ -246,7 +248,7 @@ impl<'a> Elab<'a> {
                     });
                     if let Some(w) = bad {
                         let d = Diagnostic::error(
-                            "E0332",
+                            codes::LAW_WRONG_OWN_VARIABLE,
                             format!("the law `{v} = ...` of `{nname}` may only use `{}` of the element, but it uses `{}`", input.letter(), w.letter()),
                             value.span,
                         )
@@ -262,7 +264,7 @@ impl<'a> Elab<'a> {
                     if let (Some(l), Some(r)) = (var_dim(dom, pv), d) {
                         if l != r {
                             let dg = Diagnostic::error(
-                                "E0404",
+                                codes::LAW_UNIT_MISMATCH,
                                 format!("unit mismatch in the law of `{nname}`"),
                                 value.span,
                             )
@@ -312,7 +314,7 @@ impl<'a> Elab<'a> {
                             ),
                         };
                         let d = Diagnostic::error(
-                            "E0334",
+                            codes::INIT_NOT_ALLOWED,
                             format!("`init {v}` is not allowed for {}", article(kind)),
                             var.span,
                         )
@@ -336,7 +338,7 @@ impl<'a> Elab<'a> {
                     if let (Some(l), Some(r)) = (var_dim(dom, pv), d) {
                         if l != r {
                             let dg = Diagnostic::error(
-                                "E0404",
+                                codes::LAW_UNIT_MISMATCH,
                                 format!("unit mismatch in the initial value of `{nname}`"),
                                 value.span,
                             )
@@ -350,7 +352,7 @@ impl<'a> Elab<'a> {
                     }
                     if init.is_some() {
                         let d = Diagnostic::error(
-                            "E0333",
+                            codes::DUPLICATE_LAW,
                             format!("element `{nname}` has two initial values"),
                             var.span,
                         )
@@ -376,7 +378,7 @@ impl<'a> Elab<'a> {
                     _ => format!("`{kind} {nname} = value`"),
                 };
                 let d = Diagnostic::error(
-                    "E0335",
+                    codes::MISSING_LAW,
                     format!("element `{nname}` has no law"),
                     el.name.span,
                 )
@@ -415,7 +417,7 @@ impl<'a> Elab<'a> {
                     .flatten()
                     .map_or("", |x| x.name());
                 let dg = Diagnostic::error(
-                    "E0404",
+                    codes::LAW_UNIT_MISMATCH,
                     format!("unit mismatch in the law of `{}`", el.name.name),
                     span,
                 )
@@ -502,7 +504,7 @@ impl<'a> Elab<'a> {
                             bonds.len()
                         )
                     };
-                    let mut d = Diagnostic::error("E0341", msg, node.span)
+                    let mut d = Diagnostic::error(codes::TWO_PORT_BOND_COUNT, msg, node.span)
                         .with_label("two-port element")
                         .with_help("a two-port sits in a chain: `a -> TF -> b` (power in from `a`, out to `b`)");
                     for b in &bonds {
@@ -531,9 +533,9 @@ impl<'a> Elab<'a> {
                                     let inverted = got == units::inv(want);
                                     let (code, mut d) = if inverted {
                                         (
-                                            "W0001",
+                                            codes::RATIO_LOOKS_INVERTED,
                                             Diagnostic::warning(
-                                                "W0001",
+                                                codes::RATIO_LOOKS_INVERTED,
                                                 format!(
                                                     "the ratio of {} `{}` looks inverted",
                                                     node.kind,
@@ -544,9 +546,9 @@ impl<'a> Elab<'a> {
                                         )
                                     } else {
                                         (
-                                            "E0405",
+                                            codes::RATIO_UNIT_MISMATCH,
                                             Diagnostic::error(
-                                                "E0405",
+                                                codes::RATIO_UNIT_MISMATCH,
                                                 format!(
                                                     "unit mismatch in the ratio of {} `{}`",
                                                     node.kind, nname
@@ -596,8 +598,8 @@ impl<'a> Elab<'a> {
                             bonds.len()
                         )
                     };
-                    let mut d =
-                        Diagnostic::error("E0340", msg, node.span).with_label("one-port element");
+                    let mut d = Diagnostic::error(codes::ONE_PORT_BOND_COUNT, msg, node.span)
+                        .with_label("one-port element");
                     for b in &bonds {
                         d = d.with_secondary(b.span, "bond");
                     }
@@ -617,7 +619,7 @@ impl<'a> Elab<'a> {
             {
                 ds.push(
                     Diagnostic::warning(
-                        "W0002",
+                        codes::JUNCTION_WITHOUT_BONDS,
                         format!("junction `{}` has no bonds", nname),
                         node.span,
                     )

@@ -12,8 +12,12 @@ impl<'a> Elab<'a> {
             };
             let positive = k != "t_start" && k != "t_end";
             if (positive && v <= 0.0) || !v.is_finite() {
-                let d = Diagnostic::error("E0392", format!("`{k}` must be positive, got {v}"), sp)
-                    .with_label("must be > 0");
+                let d = Diagnostic::error(
+                    codes::INVALID_SIM_VALUE,
+                    format!("`{k}` must be positive, got {v}"),
+                    sp,
+                )
+                .with_label("must be > 0");
                 self.err(d);
                 continue;
             }
@@ -31,7 +35,7 @@ impl<'a> Elab<'a> {
             if b <= a {
                 if let Some(sp) = self.sim_seen {
                     let d = Diagnostic::error(
-                        "E0392",
+                        codes::INVALID_SIM_VALUE,
                         format!("`t_end` ({b}) must be after `t_start` ({a})"),
                         sp,
                     )
@@ -64,7 +68,7 @@ impl<'a> Elab<'a> {
                             .map(|t| t.name.clone())
                             .unwrap_or_default();
                         let d = Diagnostic::error(
-                            "E0395",
+                            codes::TABLE_NOT_INCREASING,
                             format!("the x values of table `{name}` must increase strictly"),
                             *sp,
                         )
@@ -111,10 +115,13 @@ impl<'a> Elab<'a> {
                         .map(|s| (s.name.clone(), s.span))
                         .unwrap_or_default();
                     let short = name.rsplit('.').next().unwrap_or(&name).to_string();
-                    let d =
-                        Diagnostic::error("E0372", format!("state `{name}` has no equation"), span)
-                            .with_label("declared as a state")
-                            .with_help(format!("add `der({short}) = ...`, or make it a `signal`"));
+                    let d = Diagnostic::error(
+                        codes::STATE_WITHOUT_DER,
+                        format!("state `{name}` has no equation"),
+                        span,
+                    )
+                    .with_label("declared as a state")
+                    .with_help(format!("add `der({short}) = ...`, or make it a `signal`"));
                     self.err(d);
                 }
             }
@@ -182,7 +189,7 @@ impl<'a> Elab<'a> {
                             .map(|s| s.span)
                             .unwrap_or_default();
                         let mut dg = Diagnostic::error(
-                            "E0380",
+                            codes::SIGNAL_CYCLE,
                             format!("signals depend on each other in a cycle: {}", names.join(" → ")),
                             first,
                         )
@@ -237,7 +244,7 @@ impl<'a> Elab<'a> {
                     .map(|p| p.span)
                     .unwrap_or_default();
                 let d = Diagnostic::error(
-                    "E0321",
+                    codes::PARAMETER_CYCLE,
                     format!("parameters defined in a cycle: {}", names.join(" → ")),
                     span,
                 )
@@ -248,7 +255,7 @@ impl<'a> Elab<'a> {
         for p in &self.model.params {
             if !p.value.is_finite() {
                 let d = Diagnostic::warning(
-                    "W0003",
+                    codes::NON_FINITE_PARAMETER,
                     format!(
                         "parameter `{}` is not a finite number ({})",
                         p.name, p.value

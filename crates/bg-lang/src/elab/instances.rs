@@ -18,7 +18,7 @@ impl<'a> Elab<'a> {
                 .insert((parent, name.name.as_str().to_owned()));
             let names: Vec<&str> = self.components.keys().map(|s| s.as_str()).collect();
             let mut d = Diagnostic::error(
-                "E0302",
+                codes::UNKNOWN_COMPONENT,
                 format!("unknown component `{}`", comp.name),
                 comp.span,
             )
@@ -36,7 +36,7 @@ impl<'a> Elab<'a> {
             let mut chain = stack.clone();
             chain.push(comp.name.as_str().to_owned());
             let d = Diagnostic::error(
-                "E0306",
+                codes::RECURSIVE_COMPONENT,
                 format!(
                     "component `{}` contains itself: {}",
                     comp.name,
@@ -50,7 +50,7 @@ impl<'a> Elab<'a> {
         }
         if stack.len() >= MAX_INSTANCE_DEPTH {
             let d = Diagnostic::error(
-                "E0307",
+                codes::INSTANCES_TOO_DEEP,
                 format!("instances nested too deeply (the limit is {MAX_INSTANCE_DEPTH} levels)"),
                 name.span,
             );
@@ -86,7 +86,7 @@ impl<'a> Elab<'a> {
         for a in args {
             if let Some(prev) = seen.get(a.name.name.as_str()) {
                 let d = Diagnostic::error(
-                    "E0202",
+                    codes::DUPLICATE_NAME,
                     format!("argument `{}` is given twice", a.name.name),
                     a.name.span,
                 )
@@ -127,7 +127,7 @@ impl<'a> Elab<'a> {
                 _ => {
                     let cands = self.bindable(child);
                     let mut d = Diagnostic::error(
-                        "E0303",
+                        codes::UNKNOWN_INSTANCE_ARGUMENT,
                         format!(
                             "component `{}` has no parameter or input `{}`",
                             comp.name, a.name.name
@@ -171,7 +171,7 @@ impl<'a> Elab<'a> {
                 self.signal_sources.get(s.idx())
             {
                 let d = Diagnostic::error(
-                    "E0304",
+                    codes::UNBOUND_INPUT,
                     format!(
                         "input `{n}` of `{}` is not bound in instance `{}`",
                         comp.name, name.name

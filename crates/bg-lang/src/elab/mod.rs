@@ -16,7 +16,7 @@ mod statements;
 mod values;
 
 use crate::ast::{self, ExprKind, LawItem, StmtKind, UnOp};
-use crate::diag::Diagnostic;
+use crate::diag::{codes, Code, Diagnostic};
 use crate::ir::*;
 use crate::load::{normalize, LoadedFile};
 use crate::names::did_you_mean;

@@ -18,7 +18,8 @@ impl<'a> Elab<'a> {
                     end: s.end.min(u.span.end.max(u.span.start + 1)),
                     ..s
                 };
-                let mut d = Diagnostic::error("E0410", ue.message, s).with_label("in this unit");
+                let mut d = Diagnostic::error(codes::UNKNOWN_UNIT, ue.message, s)
+                    .with_label("in this unit");
                 if let Some(h) = ue.help {
                     d = d.with_help(h);
                 }
@@ -59,9 +60,12 @@ impl<'a> Elab<'a> {
         }
         if let Some(d) = d {
             if d != ud {
-                let mut dg =
-                    Diagnostic::error("E0403", format!("unit mismatch in {what} `{name}`"), espan)
-                        .with_label(format!("the value is {}", units::show(d)));
+                let mut dg = Diagnostic::error(
+                    codes::DECLARED_UNIT_MISMATCH,
+                    format!("unit mismatch in {what} `{name}`"),
+                    espan,
+                )
+                .with_label(format!("the value is {}", units::show(d)));
                 if let Some(us) = uspan {
                     dg = dg.with_secondary(us, format!("declared as {}", units::show(ud)));
                 }
@@ -107,7 +111,7 @@ impl<'a> Elab<'a> {
                     (Some(a), Some(dd)) if a.1 != dd.1 => {
                         if let Some(us) = unit {
                             let dg = Diagnostic::error(
-                                "E0403",
+                                codes::DECLARED_UNIT_MISMATCH,
                                 format!("unit mismatch in parameter `{name}`"),
                                 us.span,
                             )
@@ -169,7 +173,7 @@ impl<'a> Elab<'a> {
     pub(super) fn const_only(&mut self, cx: &ResolveCtx, what: &str, name: &str, help: &str) {
         if let Some(s) = cx.dynamic {
             let d = Diagnostic::error(
-                "E0320",
+                codes::CONSTANT_READS_DYNAMIC,
                 format!(
                     "{what} `{name}` must be constant, but it reads a signal, a node or the time"
                 ),
@@ -261,7 +265,7 @@ impl<'a> Elab<'a> {
                                 if let (Some(uu), Some(dd)) = (u, d) {
                                     if uu.1 != dd {
                                         let mut dg = Diagnostic::error(
-                                            "E0403",
+                                            codes::DECLARED_UNIT_MISMATCH,
                                             format!("unit mismatch in input `{name}`"),
                                             expr.span,
                                         )

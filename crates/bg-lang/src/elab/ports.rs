@@ -27,7 +27,7 @@ impl<'a> Elab<'a> {
             if let Some(node) = self.model.nodes.get(n.idx()) {
                 if node.kind.is_two_port() {
                     let d = Diagnostic::error(
-                        "E0351",
+                        codes::PORT_ON_TWO_PORT,
                         format!("port must name a junction or a one-port element, `{}` is a {}", target.text(), node.kind),
                         target.span,
                     )
@@ -88,7 +88,7 @@ impl<'a> Elab<'a> {
                         .unwrap_or_default();
                     let ports = self.port_list(c);
                     let d = Diagnostic::error(
-                        "E0346",
+                        codes::BOND_TO_INSTANCE,
                         format!("`{}` is an instance of `{comp}`, not a node", path.text()),
                         path.span,
                     )
@@ -117,7 +117,7 @@ impl<'a> Elab<'a> {
                             .unwrap_or_default();
                         let ports = self.port_list(cur);
                         let mut d = Diagnostic::error(
-                            "E0344",
+                            codes::BOND_TO_MISSING_PORT,
                             format!("`{}` is not a port of `{comp}`", part.name),
                             part.span,
                         )
@@ -145,7 +145,7 @@ impl<'a> Elab<'a> {
                         Entity::Instance(_) => "an instance",
                     };
                     let d = Diagnostic::error(
-                        "E0345",
+                        codes::BOND_TO_NON_NODE,
                         format!("`{}` is {what}, not a node", part.name),
                         part.span,
                     )
@@ -195,7 +195,7 @@ impl<'a> Elab<'a> {
         if inside && bond {
             let ports = self.port_list(scope);
             d = Diagnostic::error(
-                "E0344",
+                codes::BOND_TO_MISSING_PORT,
                 format!("`{comp}` has no port `{}`", part.name),
                 part.span,
             )
@@ -225,7 +225,7 @@ impl<'a> Elab<'a> {
                 String::new()
             };
             d = Diagnostic::error(
-                "E0300",
+                codes::UNKNOWN_NAME,
                 format!("unknown node `{}`{whose}", part.name),
                 part.span,
             )
@@ -299,7 +299,7 @@ impl<'a> Elab<'a> {
                     };
                     if a == b {
                         let d = Diagnostic::error(
-                            "E0347",
+                            codes::SELF_BOND,
                             format!("bond from `{}` to itself", pa.text()),
                             span,
                         )
@@ -314,7 +314,7 @@ impl<'a> Elab<'a> {
                         if x != y {
                             mismatch = true;
                             let d = Diagnostic::error(
-                                "E0343",
+                                codes::PORT_DOMAIN_MISMATCH,
                                 format!("{dy} expects {}, got {}", y.name(), x.name()),
                                 pb.span,
                             )

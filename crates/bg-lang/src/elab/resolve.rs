@@ -119,7 +119,7 @@ impl<'a> Elab<'a> {
                 if let Some(fname) = cx.in_fn {
                     if !matches!(ent, Entity::Param(_)) {
                         let d = Diagnostic::error(
-                            "E0310",
+                            codes::FUNCTION_READS_OUTSIDE,
                             format!("function `{fname}` cannot read `{}`", part.name),
                             part.span,
                         )
@@ -166,7 +166,7 @@ impl<'a> Elab<'a> {
                     };
                     let sp = if last { p.span } else { part.span };
                     let d = Diagnostic::error(
-                        "E0311",
+                        codes::NOT_A_VALUE,
                         format!(
                             "`{}` is {what}, not a value",
                             if last {
@@ -243,7 +243,8 @@ impl<'a> Elab<'a> {
         } else {
             format!("unknown name `{}`", part.name)
         };
-        let mut d = Diagnostic::error("E0300", msg, part.span).with_label("not declared");
+        let mut d =
+            Diagnostic::error(codes::UNKNOWN_NAME, msg, part.span).with_label("not declared");
         if let Some(s) = did_you_mean(&part.name, cands.iter().map(|s| s.as_str())) {
             d = d.with_help(format!("did you mean `{s}`?"));
         } else if !inside && cx.law.is_some() && matches!(part.name.as_str(), "q" | "p") {
@@ -266,7 +267,7 @@ impl<'a> Elab<'a> {
                 ExprKind::Name(p) => p,
                 _ => {
                     let d = Diagnostic::error(
-                        "E0360",
+                        codes::SENSOR_NOT_NODE,
                         format!("`{letter}()` reads a node: its argument must be a node name"),
                         a.span,
                     )
@@ -277,7 +278,7 @@ impl<'a> Elab<'a> {
             },
             _ => {
                 let d = Diagnostic::error(
-                    "E0305",
+                    codes::BUILTIN_ARITY,
                     format!("sensor `{letter}` expects 1 argument, got {}", args.len()),
                     e.span,
                 )
@@ -288,7 +289,7 @@ impl<'a> Elab<'a> {
         };
         if let Some(f) = cx.in_fn {
             let d = Diagnostic::error(
-                "E0310",
+                codes::FUNCTION_READS_OUTSIDE,
                 format!("function `{f}` cannot read a sensor"),
                 e.span,
             )
@@ -308,7 +309,7 @@ impl<'a> Elab<'a> {
         let nname = path.text();
         if kind.is_two_port() {
             let d = Diagnostic::error(
-                "E0361",
+                codes::SENSOR_ON_TWO_PORT,
                 format!("`{letter}({nname})` cannot read a {kind}: a two-port element has a different {} on each side", if matches!(v, PortVar::E | PortVar::P) { "effort" } else { "flow" }),
                 e.span,
             )
@@ -326,7 +327,7 @@ impl<'a> Elab<'a> {
                 ("1-junction", "flow", "effort")
             };
             let d = Diagnostic::error(
-                "E0362",
+                codes::AMBIGUOUS_SENSOR,
                 format!("`{letter}({nname})` is ambiguous: `{nname}` is a {jk}, which has one {common} but a different {other} on each bond"),
                 e.span,
             )

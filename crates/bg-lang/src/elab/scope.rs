@@ -100,13 +100,17 @@ pub(super) fn join(path: &str, name: &str) -> String {
 impl<'a> Elab<'a> {
     pub(super) fn declare(&mut self, scope: usize, name: &'a ast::Ident, ent: Entity) {
         if name.name == "t" || name.name == "pi" {
-            let d = Diagnostic::error("E0203", format!("`{}` is reserved", name.name), name.span)
-                .with_label(if name.name == "t" {
-                    "`t` is the simulation time"
-                } else {
-                    "`pi` is the constant 3.14159..."
-                })
-                .with_help("choose another name");
+            let d = Diagnostic::error(
+                codes::RESERVED_NAME,
+                format!("`{}` is reserved", name.name),
+                name.span,
+            )
+            .with_label(if name.name == "t" {
+                "`t` is the simulation time"
+            } else {
+                "`pi` is the constant 3.14159..."
+            })
+            .with_help("choose another name");
             self.err(d);
             return;
         }
@@ -117,7 +121,7 @@ impl<'a> Elab<'a> {
         let key: &'a str = &name.name;
         if let Some(prev) = sc.names.insert_new(key, ent, name.span) {
             let d = Diagnostic::error(
-                "E0202",
+                codes::DUPLICATE_NAME,
                 format!("`{}` is declared twice", name.name),
                 name.span,
             )

@@ -27,7 +27,7 @@ impl<'a> Elab<'a> {
                         if let Some(prev) = self.model.outputs.iter().find(|o| o.name == name.name)
                         {
                             let d = Diagnostic::error(
-                                "E0202",
+                                codes::DUPLICATE_NAME,
                                 format!("output `{}` is declared twice", name.name),
                                 name.span,
                             )
@@ -45,7 +45,7 @@ impl<'a> Elab<'a> {
                     StmtKind::Sim { entries } => {
                         if !is_top {
                             let d = Diagnostic::error(
-                                "E0352",
+                                codes::MISPLACED_STATEMENT,
                                 "`sim` is only allowed at the top level of a model",
                                 st.span,
                             )
@@ -74,7 +74,7 @@ impl<'a> Elab<'a> {
             }
             Some(_) => {
                 let d = Diagnostic::error(
-                    "E0370",
+                    codes::DER_OF_NON_STATE,
                     format!("`der({})`: `{}` is not a state", name.name, name.name),
                     name.span,
                 )
@@ -105,7 +105,7 @@ impl<'a> Elab<'a> {
                     })
                     .unwrap_or_default();
                 let mut d = Diagnostic::error(
-                    "E0370",
+                    codes::DER_OF_NON_STATE,
                     format!("`der({})`: there is no state `{}`", name.name, name.name),
                     name.span,
                 )
@@ -123,7 +123,7 @@ impl<'a> Elab<'a> {
         };
         if let Some((_, prev)) = self.ders.get(&id) {
             let d = Diagnostic::error(
-                "E0371",
+                codes::DUPLICATE_DER,
                 format!("state `{}` has two equations", name.name),
                 name.span,
             )
@@ -139,7 +139,7 @@ impl<'a> Elab<'a> {
             let want = units::div(sd, dim(0, 0, 1, 0));
             if want != d {
                 let dg = Diagnostic::error(
-                    "E0406",
+                    codes::DER_UNIT_MISMATCH,
                     format!("unit mismatch in `der({})`", name.name),
                     value.span,
                 )
@@ -185,7 +185,7 @@ impl<'a> Elab<'a> {
                 match std::fs::read_to_string(&full) {
                     Err(_) => {
                         let d = Diagnostic::error(
-                            "E0396",
+                            codes::TABLE_FILE_NOT_FOUND,
                             format!("cannot read table file `{path}`"),
                             *span,
                         )
@@ -213,7 +213,7 @@ impl<'a> Elab<'a> {
                                 _ if pts.is_empty() && ln == 0 => {} // header
                                 _ => {
                                     let d = Diagnostic::error(
-                                        "E0397",
+                                        codes::TABLE_FILE_BAD_LINE,
                                         format!("table file `{path}`, line {}: expected two numbers, found `{line}`", ln + 1),
                                         *span,
                                     )
@@ -226,7 +226,7 @@ impl<'a> Elab<'a> {
                         }
                         if pts.is_empty() {
                             let d = Diagnostic::error(
-                                "E0398",
+                                codes::EMPTY_TABLE,
                                 format!("table file `{path}` has no points"),
                                 *span,
                             )
@@ -240,7 +240,7 @@ impl<'a> Elab<'a> {
         if pts.is_empty() && matches!(src, ast::TableSrc::Points(_)) {
             {
                 let d = Diagnostic::error(
-                    "E0398",
+                    codes::EMPTY_TABLE,
                     format!("table `{}` has no points", name.name),
                     name.span,
                 )
@@ -257,7 +257,8 @@ impl<'a> Elab<'a> {
     pub(super) fn sim(&mut self, s: usize, entries: &'a [(ast::Ident, ast::Expr)], span: Span) {
         if !self.model.sim.eq(&SimSettings::default()) || self.sim_seen.is_some() {
             let mut d =
-                Diagnostic::error("E0391", "a second `sim` block", span).with_label("second `sim`");
+                Diagnostic::error(codes::DUPLICATE_SIM_SETTING, "a second `sim` block", span)
+                    .with_label("second `sim`");
             if let Some(p) = self.sim_seen {
                 d = d.with_secondary(p, "first `sim`");
             }
@@ -272,7 +273,7 @@ impl<'a> Elab<'a> {
         for (k, v) in entries {
             if !KEYS.contains(&k.name.as_str()) {
                 let mut d = Diagnostic::error(
-                    "E0390",
+                    codes::UNKNOWN_SIM_SETTING,
                     format!("unknown `sim` setting `{}`", k.name),
                     k.span,
                 )
@@ -285,9 +286,13 @@ impl<'a> Elab<'a> {
                 continue;
             }
             if let Some(p) = seen.get(k.name.as_str()) {
-                let d = Diagnostic::error("E0391", format!("`{}` is set twice", k.name), k.span)
-                    .with_label("second value")
-                    .with_secondary(*p, "first value");
+                let d = Diagnostic::error(
+                    codes::DUPLICATE_SIM_SETTING,
+                    format!("`{}` is set twice", k.name),
+                    k.span,
+                )
+                .with_label("second value")
+                .with_secondary(*p, "first value");
                 self.err(d);
                 continue;
             }
@@ -300,7 +305,7 @@ impl<'a> Elab<'a> {
                             self.model.sim.solver = Some(name);
                         } else {
                             let d = Diagnostic::error(
-                                "E0392",
+                                codes::INVALID_SIM_VALUE,
                                 format!("unknown solver `{name}`"),
                                 v.span,
                             )
@@ -317,10 +322,13 @@ impl<'a> Elab<'a> {
                         }
                     }
                     _ => {
-                        let d =
-                            Diagnostic::error("E0392", "`solver` must be a solver name", v.span)
-                                .with_label("not a name")
-                                .with_help("e.g. `solver = rodas`");
+                        let d = Diagnostic::error(
+                            codes::INVALID_SIM_VALUE,
+                            "`solver` must be a solver name",
+                            v.span,
+                        )
+                        .with_label("not a name")
+                        .with_help("e.g. `solver = rodas`");
                         self.err(d);
                     }
                 }

@@ -47,24 +47,27 @@ impl Driver<'_> {
             }
         }
         words.sort_by_key(|w| word_rank(w));
-        let mut d =
-            if statement_start || words.is_empty() {
-                Diagnostic::error("E0001", format!("expected a statement, found {found}"), span)
-                .with_label("not the start of a statement")
-                .with_help(
-                    "a statement starts with `param`, `signal`, `state`, `der`, `input`, `output`, \
+        let mut d = if statement_start || words.is_empty() {
+            Diagnostic::error(
+                codes::SYNTAX_ERROR,
+                format!("expected a statement, found {found}"),
+                span,
+            )
+            .with_label("not the start of a statement")
+            .with_help(
+                "a statement starts with `param`, `signal`, `state`, `der`, `input`, `output`, \
                      `port`, `fn`, `table`, `sim`, `import`, `component`, an element kind \
                      (`C`, `R`, `MTF`, ...), a junction `0`/`1`, a bond `a -> b` or an instance \
                      `Component name(...)`",
-                )
-            } else {
-                Diagnostic::error(
-                    "E0001",
-                    format!("expected {}, found {found}", join_or(&words)),
-                    span,
-                )
-                .with_label(format!("expected {}", join_or(&words)))
-            };
+            )
+        } else {
+            Diagnostic::error(
+                codes::SYNTAX_ERROR,
+                format!("expected {}, found {found}", join_or(&words)),
+                span,
+            )
+            .with_label(format!("expected {}", join_or(&words)))
+        };
         if !statement_start {
             let rest = &self.text[at..];
             if words.contains(&"`->`")

@@ -6,7 +6,7 @@ impl Builder<'_> {
     pub(super) fn too_deep(&mut self, span: Span) -> Expr {
         self.diags.push(
             Diagnostic::error(
-                "E0005",
+                codes::NESTING_LIMIT,
                 format!("expression nested too deeply (the limit is {MAX_NESTING} levels)"),
                 span,
             )
@@ -169,7 +169,7 @@ impl Builder<'_> {
                 _ => {
                     self.diags.push(
                         Diagnostic::error(
-                            "E0003",
+                            codes::INVALID_NUMBER,
                             format!("invalid number `{}`", p.as_str()),
                             span,
                         )
@@ -180,7 +180,7 @@ impl Builder<'_> {
             },
             Rule::bad_number => {
                 self.diags.push(
-                    Diagnostic::error("E0003", format!("invalid number `{}`", p.as_str()), span)
+                    Diagnostic::error(codes::INVALID_NUMBER, format!("invalid number `{}`", p.as_str()), span)
                         .with_label("not a number")
                         .with_help("numbers are written like `12`, `0.5`, `1.4e9` or `5e-4`; names cannot start with a digit"),
                 );

@@ -10,7 +10,7 @@ mod lexical;
 mod stmt;
 
 use crate::ast::*;
-use crate::diag::Diagnostic;
+use crate::diag::{codes, Diagnostic};
 use crate::ir::{BinOp, FileId, NodeKind, Span, Stroke};
 use pest::iterators::Pair;
 use pest::Parser as _;
@@ -45,7 +45,7 @@ pub(crate) fn parse_file_with(text: &str, file: FileId, fast: bool) -> (File, Ve
     if let Some(pos) = too_deep(text) {
         p.diags.push(
             Diagnostic::error(
-                "E0005",
+                codes::NESTING_LIMIT,
                 format!("expression nested too deeply (the limit is {MAX_NESTING} levels)"),
                 Span::new(file, pos, pos + 1),
             )
@@ -133,7 +133,7 @@ impl<'t> Driver<'t> {
                 if let Some((brace, name)) = &open {
                     self.diags.push(
                         Diagnostic::error(
-                            "E0004",
+                            codes::UNCLOSED_COMPONENT,
                             format!("unclosed `{{`: component `{name}` has no closing `}}`"),
                             *brace,
                         )
@@ -149,8 +149,12 @@ impl<'t> Driver<'t> {
                     return (stmts, pos + 1);
                 }
                 self.diags.push(
-                    Diagnostic::error("E0006", "unexpected `}`", self.span(pos, pos + 1))
-                        .with_label("no `{` is open here"),
+                    Diagnostic::error(
+                        codes::UNEXPECTED_CLOSE_BRACE,
+                        "unexpected `}`",
+                        self.span(pos, pos + 1),
+                    )
+                    .with_label("no `{` is open here"),
                 );
                 pos += 1;
                 continue;
@@ -276,7 +280,7 @@ impl<'t> Driver<'t> {
                 if nested {
                     self.diags.push(
                         Diagnostic::error(
-                            "E0007",
+                            codes::NESTED_COMPONENT,
                             format!(
                                 "component `{}` is declared inside another component",
                                 name.name

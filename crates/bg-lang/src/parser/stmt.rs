@@ -57,7 +57,7 @@ impl Builder<'_> {
             }
             _ => {
                 self.diags.push(
-                    Diagnostic::error("E0002", "unterminated string", span)
+                    Diagnostic::error(codes::UNTERMINATED_STRING, "unterminated string", span)
                         .with_label("this string has no closing `\"`")
                         .with_help("close the string with `\"` on the same line"),
                 );

@@ -4,6 +4,10 @@
 //! the proc macro) renders them, through [`render`] (codespan-reporting), into
 //! the `file:line:column` + caret form users see.
 
+pub mod codes;
+
+pub use codes::Code;
+
 use crate::ir::{SourceMap, Span};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -23,7 +27,8 @@ pub struct Label {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Diagnostic {
     pub severity: Severity,
-    /// Stable short code, e.g. `E0102`, listed in `docs/language.md`.
+    /// Stable short code, e.g. `E0102`: the id of a [`Code`] of the
+    /// registry ([`codes`]), listed in `docs/language.md`.
     pub code: &'static str,
     /// What is wrong, one line.
     pub message: String,
@@ -39,10 +44,12 @@ pub struct Diagnostic {
 }
 
 impl Diagnostic {
-    pub fn error(code: &'static str, message: impl Into<String>, span: Span) -> Self {
+    /// An error with code `code`, one of the registry's constants (a string id
+    /// is accepted during the transition and looked up, see [`Code`]).
+    pub fn error(code: impl Into<Code>, message: impl Into<String>, span: Span) -> Self {
         Diagnostic {
             severity: Severity::Error,
-            code,
+            code: code.into().id,
             message: message.into(),
             span: Some(span),
             label: String::new(),
@@ -51,14 +58,15 @@ impl Diagnostic {
             help: None,
         }
     }
-    pub fn warning(code: &'static str, message: impl Into<String>, span: Span) -> Self {
+    /// A warning with code `code` (see [`Diagnostic::error`]).
+    pub fn warning(code: impl Into<Code>, message: impl Into<String>, span: Span) -> Self {
         Diagnostic {
             severity: Severity::Warning,
             ..Diagnostic::error(code, message, span)
         }
     }
     /// An error with no source location (for example a file that cannot be read).
-    pub fn global(code: &'static str, message: impl Into<String>) -> Self {
+    pub fn global(code: impl Into<Code>, message: impl Into<String>) -> Self {
         Diagnostic {
             span: None,
             ..Diagnostic::error(code, message, Span::default())
@@ -85,6 +93,10 @@ impl Diagnostic {
     }
     pub fn is_error(&self) -> bool {
         self.severity == Severity::Error
+    }
+    /// The registry entry of this diagnostic's code.
+    pub fn code_info(&self) -> Option<Code> {
+        Code::from_id(self.code)
     }
 }
 
