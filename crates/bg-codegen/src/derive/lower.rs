@@ -1,0 +1,197 @@
+//! Lowering of the model's parameter, signal and law expressions into the DAG.
+
+use super::*;
+
+impl Deriver<'_> {
+    pub(super) fn param(&mut self, i: u32, span: Span) -> ExprId {
+        if let Some(&e) = self.param_memo.get(&i) {
+            return e;
+        }
+        let p = &self.m.params[i as usize];
+        let e = match &p.expr {
+            Some(expr) => {
+                let expr = expr.clone();
+                // guard against cyclic derived params (front end rejects them)
+                let placeholder = self.a.sym(Sym::Param(i));
+                self.param_memo.insert(i, placeholder);
+                self.lower(&expr, None, span)
+            }
+            None => self.a.sym(Sym::Param(i)),
+        };
+        self.param_memo.insert(i, e);
+        e
+    }
+
+    pub(super) fn lower_param_expr(&mut self, e: &Expr, span: Span) -> ExprId {
+        self.lower(e, None, span)
+    }
+
+    pub(super) fn signal(&mut self, s: SignalId, span: Span) -> ExprId {
+        if let Some(&st) = self.signal_state.get(&s) {
+            return self.state_sym(st);
+        }
+        if let Some(&e) = self.signal_memo.get(&s) {
+            return e;
+        }
+        if self.signal_busy.contains_key(&s) {
+            let name = self.m.signal(s).name.clone();
+            return self.err(
+                "E0503",
+                format!("signal `{name}` depends on itself (an algebraic loop through signals)"),
+                span,
+            );
+        }
+        self.signal_busy.insert(s, ());
+        let m = self.m;
+        let sig = m.signal(s);
+        let e = match &sig.kind {
+            SignalKind::Algebraic(expr) => self.lower(expr, None, sig.span),
+            SignalKind::State { .. } => unreachable_state(&mut self.a),
+        };
+        self.signal_busy.remove(&s);
+        self.signal_memo.insert(s, e);
+        self.named.push(&sig.name, e, sig.span);
+        e
+    }
+
+    /// Lower a flat expression. `own` maps the element's own port variables
+    /// when lowering its law.
+    pub(super) fn lower(
+        &mut self,
+        e: &Expr,
+        own: Option<(NodeId, &[(PortVar, ExprId)])>,
+        span: Span,
+    ) -> ExprId {
+        match e {
+            Expr::Num(v) => self.a.num(*v),
+            Expr::Param(p) => self.param(p.0, span),
+            Expr::Signal(s) => self.signal(*s, span),
+            Expr::Time => self.a.sym(Sym::Time),
+            Expr::NodeVar(n, v) => {
+                if let Some((self_node, vars)) = own {
+                    if *n == self_node {
+                        if let Some((_, x)) = vars.iter().find(|(pv, _)| pv == v) {
+                            return *x;
+                        }
+                        let name = self.m.node_name(*n).to_string();
+                        return self.err(
+                            "E0504",
+                            format!(
+                                "the law of `{name}` uses `{}`, which is not an input of this law",
+                                v.letter()
+                            ),
+                            span,
+                        );
+                    }
+                }
+                self.sensor(*n, *v, span)
+            }
+            Expr::Neg(x) => {
+                let x = self.lower(x, own, span);
+                self.a.neg(x)
+            }
+            Expr::Not(x) => {
+                let x = self.lower(x, own, span);
+                self.a.f1(F1::Not, x)
+            }
+            Expr::Bin(op, x, y) => {
+                let x = self.lower(x, own, span);
+                let y = self.lower(y, own, span);
+                match op {
+                    BinOp::Add => self.a.add(x, y),
+                    BinOp::Sub => self.a.sub(x, y),
+                    BinOp::Mul => self.a.mul(x, y),
+                    BinOp::Div => self.a.div(x, y),
+                    BinOp::Pow => self.a.f2(F2::Pow, x, y),
+                    BinOp::Lt => self.a.f2(F2::Lt, x, y),
+                    BinOp::Le => self.a.f2(F2::Le, x, y),
+                    BinOp::Gt => self.a.f2(F2::Lt, y, x),
+                    BinOp::Ge => self.a.f2(F2::Le, y, x),
+                    BinOp::Eq => self.a.f2(F2::Eq, x, y),
+                    BinOp::Ne => self.a.f2(F2::Ne, x, y),
+                    BinOp::And => self.a.f2(F2::And, x, y),
+                    BinOp::Or => self.a.f2(F2::Or, x, y),
+                }
+            }
+            Expr::If(c, x, y) => {
+                let c = self.lower(c, own, span);
+                let x = self.lower(x, own, span);
+                let y = self.lower(y, own, span);
+                self.a.select(c, x, y)
+            }
+            Expr::Table(t, x) => {
+                let x = self.lower(x, own, span);
+                self.a.table(t.0, x)
+            }
+            Expr::Call(f, args) => {
+                let args: Vec<ExprId> = args.iter().map(|x| self.lower(x, own, span)).collect();
+                self.builtin(*f, &args, span)
+            }
+        }
+    }
+
+    pub(super) fn builtin(&mut self, f: Builtin, args: &[ExprId], span: Span) -> ExprId {
+        if args.len() != f.arity() {
+            return self.err(
+                "E0505",
+                format!("`{}` expects {} arguments", f.name(), f.arity()),
+                span,
+            );
+        }
+        let a = &mut self.a;
+        let t = a.sym(Sym::Time);
+        let zero = a.num(0.0);
+        match f {
+            Builtin::Abs => a.f1(F1::Abs, args[0]),
+            Builtin::Sign => a.f1(F1::Sign, args[0]),
+            Builtin::Tanh => a.f1(F1::Tanh, args[0]),
+            Builtin::Sqrt => a.f1(F1::Sqrt, args[0]),
+            Builtin::Exp => a.f1(F1::Exp, args[0]),
+            Builtin::Ln => a.f1(F1::Ln, args[0]),
+            Builtin::Sin => a.f1(F1::Sin, args[0]),
+            Builtin::Cos => a.f1(F1::Cos, args[0]),
+            Builtin::Tan => a.f1(F1::Tan, args[0]),
+            Builtin::Atan => a.f1(F1::Atan, args[0]),
+            Builtin::Min => a.f2(F2::Min, args[0], args[1]),
+            Builtin::Max => a.f2(F2::Max, args[0], args[1]),
+            Builtin::Atan2 => a.f2(F2::Atan2, args[0], args[1]),
+            Builtin::Pow => a.f2(F2::Pow, args[0], args[1]),
+            Builtin::Clamp => {
+                let lo = a.f2(F2::Max, args[0], args[1]);
+                a.f2(F2::Min, lo, args[2])
+            }
+            Builtin::Sat => {
+                let m = args[1];
+                let nm = a.neg(m);
+                let lo = a.f2(F2::Max, args[0], nm);
+                a.f2(F2::Min, lo, m)
+            }
+            Builtin::Deadzone => {
+                let (x, d) = (args[0], args[1]);
+                let nd = a.neg(d);
+                let above = a.f2(F2::Lt, d, x);
+                let below = a.f2(F2::Lt, x, nd);
+                let xm = a.sub(x, d);
+                let xp = a.add(x, d);
+                let inner = a.select(below, xp, zero);
+                a.select(above, xm, inner)
+            }
+            Builtin::Step => {
+                let c = a.f2(F2::Le, args[0], t);
+                a.select(c, args[1], zero)
+            }
+            Builtin::Ramp => {
+                let dt = a.sub(t, args[0]);
+                let pos = a.f2(F2::Max, dt, zero);
+                a.mul(args[1], pos)
+            }
+            Builtin::Pulse => {
+                let on = a.f2(F2::Le, args[0], t);
+                let end = a.add(args[0], args[1]);
+                let before_end = a.f2(F2::Lt, t, end);
+                let c = a.f2(F2::And, on, before_end);
+                a.select(c, args[2], zero)
+            }
+        }
+    }
+}
