@@ -24,7 +24,7 @@
 //! their viscous and Coulomb frictions add, as a hand derivation writes
 //! them.
 
-use bg_lang::fxhash::FxHashMap as HashMap;
+use rustc_hash::FxHashMap;
 
 use crate::expr::{Arena, ExprId, Node, F1, F2};
 
@@ -158,7 +158,7 @@ impl Collector {
         let mut touched = vec![false; top.len()];
         // merged terms, each with the origins it draws on
         let mut merged: Vec<(Term, Vec<usize>)> = Vec::new();
-        let mut index: HashMap<(Vec<ExprId>, Vec<ExprId>), usize> = HashMap::default();
+        let mut index: FxHashMap<(Vec<ExprId>, Vec<ExprId>), usize> = FxHashMap::default();
         for t in terms {
             let key = (t.stat.clone(), t.dynf.clone());
             match index.get(&key) {
@@ -226,7 +226,7 @@ impl Collector {
         // damping and friction coefficients of two bodies that move as one):
         // the parameter factors common to the terms stay outside, the rest
         // become one parameter-only sum, computed once with the parameters
-        let mut by_dyn: HashMap<Vec<ExprId>, Vec<usize>> = HashMap::default();
+        let mut by_dyn: FxHashMap<Vec<ExprId>, Vec<usize>> = FxHashMap::default();
         for (k, (t, _)) in merged.iter().enumerate() {
             if t.coef != 0.0 && !t.dynf.is_empty() {
                 by_dyn.entry(t.dynf.clone()).or_default().push(k);

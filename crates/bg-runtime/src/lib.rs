@@ -24,6 +24,7 @@
 
 pub mod linalg;
 pub mod model;
+pub mod newton;
 pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;

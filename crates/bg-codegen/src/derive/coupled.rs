@@ -14,7 +14,7 @@ impl Deriver<'_> {
     /// reads unknown j". Indices into `remaining`, ascending.
     pub(super) fn coupled_group(&self, remaining: &[(u32, ExprId, String, Span)]) -> Vec<usize> {
         let r = remaining.len();
-        let pos: HashMap<u32, usize> = remaining
+        let pos: FxHashMap<u32, usize> = remaining
             .iter()
             .enumerate()
             .map(|(i, x)| (x.0, i))
@@ -103,8 +103,8 @@ impl Deriver<'_> {
         coupled: &[CoupledBlock],
     ) -> Vec<(usize, usize)> {
         // the states each unknown depends on, sorted
-        let mut reads: HashMap<u32, Vec<u32>> = HashMap::default();
-        let states_of = |syms: &[Sym], reads: &HashMap<u32, Vec<u32>>, out: &mut Vec<u32>| {
+        let mut reads: FxHashMap<u32, Vec<u32>> = FxHashMap::default();
+        let states_of = |syms: &[Sym], reads: &FxHashMap<u32, Vec<u32>>, out: &mut Vec<u32>| {
             for s in syms {
                 match s {
                     Sym::State(j) => out.push(*j),
@@ -155,7 +155,7 @@ impl Deriver<'_> {
         &mut self,
         blk: &CoupledBlock,
         solved_u: &mut Vec<u32>,
-        solved_at: &HashMap<u32, usize>,
+        solved_at: &FxHashMap<u32, usize>,
         dz: &mut Vec<Vec<(u32, ExprId)>>,
         dzdt: &mut Vec<ExprId>,
     ) -> bool {

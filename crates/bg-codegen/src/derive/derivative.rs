@@ -83,7 +83,7 @@ impl Deriver<'_> {
                     }
                     lam_expr.push(acc);
                 }
-                let mut lmap = HashMap::default();
+                let mut lmap = FxHashMap::default();
                 for (k, l) in self.lambdas.iter().enumerate() {
                     lmap.insert(Sym::Unknown(l.unknown), lam_expr[k]);
                 }
@@ -91,7 +91,7 @@ impl Deriver<'_> {
                 let mut amat = Vec::new();
                 let mut bvec = Vec::new();
                 let wids: Vec<u32> = wsym.iter().map(|w| w.0).collect();
-                let mut zero_w = HashMap::default();
+                let mut zero_w = FxHashMap::default();
                 for &(k, _) in &wsym {
                     zero_w.insert(Sym::Unknown(k), zero);
                 }
@@ -135,11 +135,11 @@ impl Deriver<'_> {
                             *x = crate::collect::collect_terms(&mut self.a, *x);
                         }
                         let sol = solve_small(&mut self.a, &amat, &bvec, u.len());
-                        let mut wmap = HashMap::default();
+                        let mut wmap = FxHashMap::default();
                         for (i, &(k, _)) in wsym.iter().enumerate() {
                             wmap.insert(Sym::Unknown(k), sol[i]);
                         }
-                        let mut lfinal = HashMap::default();
+                        let mut lfinal = FxHashMap::default();
                         for (k, l) in self.lambdas.iter().enumerate() {
                             let e = self.a.subst(lam_expr[k], &wmap);
                             lfinal.insert(Sym::Unknown(l.unknown), e);

@@ -35,7 +35,7 @@ impl Deriver<'_> {
         let mut dz: Vec<Vec<(u32, ExprId)>> = Vec::new(); // (j, dz_k/dx_j), j increasing
         let mut dzdt: Vec<ExprId> = Vec::new();
         // position in solved_u of each unknown solved so far
-        let mut solved_at: HashMap<u32, usize> = HashMap::default();
+        let mut solved_at: FxHashMap<u32, usize> = FxHashMap::default();
         let mut has_jacobian = true;
         let before: Vec<usize> = coupled.iter().map(|c| c.before).collect();
         let zero = self.a.num(0.0);
@@ -177,7 +177,10 @@ pub(super) fn chain_rule(
 
 /// The states of `syms` (in its order) and the positions, increasing, of
 /// its unknowns solved so far (`solved_at`).
-pub(super) fn split_syms(syms: &[Sym], solved_at: &HashMap<u32, usize>) -> (Vec<u32>, Vec<usize>) {
+pub(super) fn split_syms(
+    syms: &[Sym],
+    solved_at: &FxHashMap<u32, usize>,
+) -> (Vec<u32>, Vec<usize>) {
     let mut states = Vec::new();
     let mut earlier = Vec::new();
     for s in syms {

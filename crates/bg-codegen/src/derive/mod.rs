@@ -53,7 +53,7 @@ use derivative::solve_small;
 use energy::unreachable_state;
 use jacobian::{chain_rule, entry, sensitivity_columns, split_syms};
 
-use bg_lang::fxhash::FxHashMap as HashMap;
+use rustc_hash::FxHashMap;
 
 use bg_causality::{CausalModel, StorageCausality};
 use bg_lang::diag::Diagnostic;
@@ -151,8 +151,8 @@ struct Deriver<'a> {
     /// the (node, state) pairs of `node_state`, in state order
     node_states: Vec<(NodeId, u32)>,
     /// per (node, var) sensor integrator state
-    sensor_state: HashMap<(NodeId, PortVar), u32>,
-    signal_state: HashMap<SignalId, u32>,
+    sensor_state: FxHashMap<(NodeId, PortVar), u32>,
+    signal_state: FxHashMap<SignalId, u32>,
     states: Vec<StateInfo>,
     /// derivative expression per state (filled in `run`)
     derivs: Vec<Option<ExprId>>,
@@ -160,10 +160,10 @@ struct Deriver<'a> {
     memo: Vec<Option<ExprId>>,
     /// bond variables being built, indexed by [`Var::idx`]
     in_progress: Vec<bool>,
-    torn: HashMap<Var, u32>,
-    signal_memo: HashMap<SignalId, ExprId>,
-    signal_busy: HashMap<SignalId, ()>,
-    param_memo: HashMap<u32, ExprId>,
+    torn: FxHashMap<Var, u32>,
+    signal_memo: FxHashMap<SignalId, ExprId>,
+    signal_busy: FxHashMap<SignalId, ()>,
+    param_memo: FxHashMap<u32, ExprId>,
     next_unknown: u32,
     residuals: Vec<Residual>,
     lambdas: Vec<Lambda>,
@@ -254,16 +254,16 @@ impl<'a> Deriver<'a> {
             adj,
             node_state: vec![u32::MAX; m.nodes.len()],
             node_states: Vec::new(),
-            sensor_state: HashMap::default(),
-            signal_state: HashMap::default(),
+            sensor_state: FxHashMap::default(),
+            signal_state: FxHashMap::default(),
             states: Vec::new(),
             derivs: Vec::new(),
             memo: vec![None; 2 * m.bonds.len()],
             in_progress: vec![false; 2 * m.bonds.len()],
-            torn: HashMap::default(),
-            signal_memo: HashMap::default(),
-            signal_busy: HashMap::default(),
-            param_memo: HashMap::default(),
+            torn: FxHashMap::default(),
+            signal_memo: FxHashMap::default(),
+            signal_busy: FxHashMap::default(),
+            param_memo: FxHashMap::default(),
             next_unknown: 0,
             residuals: Vec::new(),
             lambdas: Vec::new(),

@@ -13,7 +13,7 @@ impl Deriver<'_> {
         lam_ids: &[u32],
         roots: &mut Roots,
     ) -> (Vec<PendingResidual>, Vec<ExprId>) {
-        let mut solved: HashMap<Sym, ExprId> = HashMap::default();
+        let mut solved: FxHashMap<Sym, ExprId> = FxHashMap::default();
         let mut newton_raw: Vec<PendingResidual> = Vec::new();
         let residuals = std::mem::take(&mut self.residuals);
         for r in residuals {
@@ -48,12 +48,12 @@ impl Deriver<'_> {
             }
             if affine {
                 let zero = self.a.num(0.0);
-                let mut m0 = HashMap::default();
+                let mut m0 = FxHashMap::default();
                 m0.insert(z, zero);
                 let r0 = self.a.subst(rr, &m0);
                 let nr0 = self.a.neg(r0);
                 let sol = self.a.div(nr0, dr);
-                let mut one = HashMap::default();
+                let mut one = FxHashMap::default();
                 one.insert(z, sol);
                 let mut keys: Vec<Sym> = solved.keys().copied().collect();
                 keys.sort();
@@ -110,7 +110,7 @@ impl Deriver<'_> {
         let mut newton: Vec<NewtonBlock> = Vec::new();
         let mut coupled: Vec<CoupledBlock> = Vec::new();
         use std::collections::BTreeSet;
-        let at: HashMap<u32, usize> = newton_ids
+        let at: FxHashMap<u32, usize> = newton_ids
             .iter()
             .enumerate()
             .map(|(i, &k)| (k, i))

@@ -82,7 +82,7 @@ impl<'a> Builder<'a> {
             .collect();
         // looked up per unknown node: a map (a search of the list per node
         // was quadratic in the number of Newton blocks)
-        let mut unknown_reg: HashMap<u32, u32> = HashMap::default();
+        let mut unknown_reg: FxHashMap<u32, u32> = FxHashMap::default();
         for &(u, r) in &unknown_regs {
             unknown_reg.entry(u).or_insert(r);
         }

@@ -8,7 +8,7 @@ impl Builder<'_> {
     pub(super) fn coupled_prog(
         &mut self,
         b: &crate::system::CoupledBlock,
-        unknown_reg: &HashMap<u32, u32>,
+        unknown_reg: &FxHashMap<u32, u32>,
     ) -> CoupledProg {
         let roots: Vec<ExprId> = b
             .guesses

@@ -25,8 +25,8 @@
 //!   guess that do not depend on the block's own unknown, run once) and an
 //!   *iter* segment (the nodes that do, run at every Newton step); a coupled
 //!   block likewise, over its residuals, ∂R/∂z and all of its unknowns,
-//!   iterated by `bg_newton_vec` (`newton_vec.rs`, the source the Rust
-//!   emitter writes into generated code);
+//!   iterated by [`bg_runtime::newton::coupled`] (which the code the Rust
+//!   emitter writes calls too);
 //! - the right-hand side, the outputs, the Jacobian and the energy each get a
 //!   segment that reuses the Newton registers and computes everything else it
 //!   needs itself (so no work is spent on nodes it does not use); the energy
@@ -41,9 +41,9 @@
 
 use std::cell::RefCell;
 
-use bg_lang::fxhash::FxHashMap as HashMap;
+use rustc_hash::FxHashMap;
 
-use bg_runtime::{Energy, Model, RhsError};
+use bg_runtime::{newton, Energy, Model, RhsError};
 
 use crate::expr::{f1_eval, f2_eval, pow_eval, ExprId, Node, Sym, TableData, F1, F2};
 use crate::system::{BlockRef, EquationSystem};
@@ -56,15 +56,6 @@ mod model;
 mod solve;
 
 use instr::*;
-
-include!("../newton_vec.rs");
-
-/// Maximum number of Newton steps per block and evaluation.
-const NEWTON_MAX_ITER: usize = 60;
-/// Step halvings tried when the residual grows.
-const NEWTON_MAX_HALVINGS: usize = 4;
-/// Relative step tolerance of the Newton iteration.
-const NEWTON_TOL: f64 = 1e-12;
 
 /// A Newton block, compiled.
 #[derive(Clone, Debug)]
@@ -121,9 +112,13 @@ pub struct ProgramStats {
     pub newton_pre: usize,
     /// Instructions run at every Newton step.
     pub newton_iter: usize,
+    /// Instructions of the right-hand side.
     pub rhs: usize,
+    /// Instructions of the outputs.
     pub outputs: usize,
+    /// Instructions of the analytic Jacobian.
     pub jacobian: usize,
+    /// Instructions of the energy terms.
     pub energy: usize,
 }
 

@@ -25,7 +25,7 @@ impl Compiled {
         Ok(())
     }
 
-    /// One coupled block by `bg_newton_vec`, as the generated code solves it.
+    /// One coupled block by [`newton::coupled`], as the generated code solves it.
     pub(super) fn solve_coupled(
         &self,
         b: &CoupledProg,
@@ -49,7 +49,7 @@ impl Compiled {
         for (zi, &g) in z.iter_mut().zip(&b.guess) {
             *zi = r[g as usize];
         }
-        let result = bg_newton_vec(z, work, |z, res, jac| {
+        let result = newton::coupled(z, work, |z, res, jac| {
             for (&zr, &v) in b.z.iter().zip(z) {
                 r[zr as usize] = v;
             }
@@ -71,64 +71,28 @@ impl Compiled {
         })
     }
 
+    /// One scalar block by [`newton::scalar`], as the generated code solves
+    /// it: the iterate and the values depending on it are left in `r`.
     pub(super) fn solve_scalar(
         &self,
         b: &NewtonProg,
         r: &mut [f64],
         t: f64,
     ) -> Result<(), RhsError> {
-        {
-            run(&b.pre, r, &self.tables);
-            let (zr, rr, dr) = (b.z as usize, b.res as usize, b.dres as usize);
-            let eval = |r: &mut [f64], z: f64| {
-                r[zr] = z;
-                run(&b.iter, r, &self.tables);
-                (r[rr], r[dr])
-            };
-            let mut z = r[b.guess as usize];
-            let (mut res, mut dres) = eval(r, z);
-            let mut converged = false;
-            for _ in 0..NEWTON_MAX_ITER {
-                if !res.is_finite() || !z.is_finite() {
-                    break;
-                }
-                if res == 0.0 {
-                    converged = true;
-                    break;
-                }
-                let step = res / dres;
-                if !step.is_finite() {
-                    break;
-                }
-                let mut lambda = 1.0;
-                let mut halvings = 0;
-                let (zn, rn, dn) = loop {
-                    let zn = z - lambda * step;
-                    let (rn, dn) = eval(r, zn);
-                    if (rn.is_finite() && rn.abs() <= res.abs()) || halvings == NEWTON_MAX_HALVINGS
-                    {
-                        break (zn, rn, dn);
-                    }
-                    lambda *= 0.5;
-                    halvings += 1;
-                };
-                let dz = (zn - z).abs();
-                z = zn;
-                res = rn;
-                dres = dn;
-                if dz <= NEWTON_TOL * (1.0 + z.abs()) && res.is_finite() && z.is_finite() {
-                    converged = true;
-                    break;
-                }
-            }
-            if !converged {
-                return Err(RhsError::Recoverable(format!(
-                    "Newton iteration for {} did not converge at t = {t}: |R| = {:e} at z = {z:e}, dR/dz = {dres:e}",
-                    b.name,
-                    res.abs()
-                )));
-            }
+        run(&b.pre, r, &self.tables);
+        let (zr, rr, dr) = (b.z as usize, b.res as usize, b.dres as usize);
+        let guess = r[b.guess as usize];
+        let solved = newton::scalar(guess, |z| {
+            r[zr] = z;
+            run(&b.iter, r, &self.tables);
+            (r[rr], r[dr])
+        });
+        match solved {
+            Ok(_) => Ok(()),
+            Err([z, res, dres]) => Err(RhsError::Recoverable(format!(
+                "Newton iteration for {} did not converge at t = {t}: |R| = {res:e} at z = {z:e}, dR/dz = {dres:e}",
+                b.name
+            ))),
         }
-        Ok(())
     }
 }

@@ -19,7 +19,7 @@ pub(super) const EMPTY: u32 = u32::MAX;
 impl InternTable {
     fn hash(n: &Node) -> u64 {
         use std::hash::{Hash, Hasher};
-        let mut h = bg_lang::fxhash::FxHasher::default();
+        let mut h = rustc_hash::FxHasher::default();
         n.hash(&mut h);
         h.finish()
     }

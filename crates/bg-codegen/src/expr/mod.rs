@@ -17,7 +17,7 @@
 //! agree bit for bit. The printer reads `x * (1 / b)` as `x / b`. Differentiation and substitution are memoised
 //! over the DAG, so their cost is linear in its size.
 
-use bg_lang::fxhash::FxHashMap as HashMap;
+use rustc_hash::FxHashMap;
 
 mod build;
 mod diff;
@@ -37,6 +37,7 @@ use walk::*;
 pub struct ExprId(pub u32);
 
 impl ExprId {
+    /// The handle as an index into the arena's nodes.
     pub fn idx(self) -> usize {
         self.0 as usize
     }
@@ -59,16 +60,27 @@ pub enum Sym {
 /// Functions of one argument.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum F1 {
+    /// -a
     Neg,
+    /// |a|
     Abs,
+    /// -1, 0 or 1 by the sign of a.
     Sign,
+    /// Hyperbolic tangent.
     Tanh,
+    /// Square root.
     Sqrt,
+    /// e^a
     Exp,
+    /// Natural logarithm.
     Ln,
+    /// Sine (radians).
     Sin,
+    /// Cosine (radians).
     Cos,
+    /// Tangent (radians).
     Tan,
+    /// Arc tangent.
     Atan,
     /// Logical not: 1 if the argument is 0, else 0.
     Not,
@@ -77,20 +89,33 @@ pub enum F1 {
 /// Functions of two arguments.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum F2 {
+    /// a + b
     Add,
+    /// a - b
     Sub,
+    /// a · b
     Mul,
+    /// a / b
     Div,
+    /// a^b (see [`pow_eval`]).
     Pow,
+    /// The smaller of a and b.
     Min,
+    /// The larger of a and b.
     Max,
+    /// atan2(a, b), the angle of the point (b, a).
     Atan2,
     /// Comparisons give 1.0 or 0.0.
     Lt,
+    /// a <= b
     Le,
+    /// a == b
     Eq,
+    /// a != b
     Ne,
+    /// Both nonzero.
     And,
+    /// Either nonzero.
     Or,
 }
 
@@ -106,9 +131,13 @@ impl F2 {
 /// A DAG node. Constants are stored by bit pattern so nodes can be hashed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Node {
+    /// A constant, by the bits of its `f64`.
     Const(u64),
+    /// A symbol.
     Sym(Sym),
+    /// A function of one argument.
     F1(F1, ExprId),
+    /// A function of two arguments.
     F2(F2, ExprId, ExprId),
     /// `if c != 0 { a } else { b }`.
     Select(ExprId, ExprId, ExprId),
@@ -121,8 +150,11 @@ pub enum Node {
 /// A piecewise-linear table, constant beyond its ends.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TableData {
+    /// Name from the model file.
     pub name: String,
+    /// Breakpoints, increasing.
     pub xs: Vec<f64>,
+    /// Values at the breakpoints.
     pub ys: Vec<f64>,
 }
 
@@ -135,6 +167,7 @@ impl TableData {
         let i = self.xs.partition_point(|&v| v <= x);
         Some(i.saturating_sub(1).min(n - 2))
     }
+    /// Linear interpolation at `x` (the end values beyond the ends; 0 when empty).
     pub fn eval(&self, x: f64) -> f64 {
         let n = self.xs.len();
         if n == 0 {
@@ -149,6 +182,7 @@ impl TableData {
             None => self.ys[n - 1],
         }
     }
+    /// The slope at `x` (0 beyond the ends and at breakpoints outside a segment).
     pub fn slope(&self, x: f64) -> f64 {
         match self.segment(x) {
             Some(i) => (self.ys[i + 1] - self.ys[i]) / (self.xs[i + 1] - self.xs[i]),
@@ -184,18 +218,19 @@ pub struct Arena {
     sym_time: Option<ExprId>,
     /// Const nodes by bit pattern: few distinct values, looked up millions
     /// of times on large models (each time in both interning tables).
-    consts: HashMap<u64, ExprId>,
+    consts: FxHashMap<u64, ExprId>,
+    /// The tables that `Node::Table` and `Node::TableSlope` index.
     pub tables: Vec<TableData>,
     /// ∂n/∂s per symbol s, for the nodes of [`Arena::memoised`]: one small
     /// map per symbol keeps the lookups of one differentiation in cache (a
     /// single map keyed by (n, s) grew to millions of entries on large
     /// models and missed on every probe). A symbol gets its map with its
     /// first entry.
-    diff_memo: Vec<HashMap<ExprId, ExprId>>,
+    diff_memo: Vec<FxHashMap<ExprId, ExprId>>,
     /// Index in `diff_memo` per symbol.
-    diff_slot: HashMap<Sym, u32>,
+    diff_slot: FxHashMap<Sym, u32>,
     /// The map of `diff_memo` for the symbol being differentiated.
-    cur: HashMap<ExprId, ExprId>,
+    cur: FxHashMap<ExprId, ExprId>,
     /// Dense mirror of `cur` for one [`Arena::diff`] call, indexed by node:
     /// `local[n]` is valid when `stamp[n] == generation` ([`PENDING`] when
     /// its derivative is not known yet), so that each node costs at most
@@ -239,6 +274,7 @@ const PENDING: ExprId = ExprId(u32::MAX);
 const FAN_LIST: u8 = 6;
 
 impl Arena {
+    /// An empty arena.
     pub fn new() -> Self {
         Self::default()
     }
@@ -271,15 +307,19 @@ impl Arena {
             .reserve(n.saturating_sub(self.focus_mask.len()));
     }
 
+    /// Number of nodes.
     pub fn len(&self) -> usize {
         self.nodes.len()
     }
+    /// Whether there are no nodes.
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
     }
+    /// The node `id`.
     pub fn node(&self, id: ExprId) -> Node {
         self.nodes[id.idx()]
     }
+    /// Every node, by id (children before parents).
     pub fn nodes(&self) -> &[Node] {
         &self.nodes
     }

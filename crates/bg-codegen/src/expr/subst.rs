@@ -4,8 +4,8 @@ use super::*;
 
 impl Arena {
     /// Replace symbols by expressions (memoised per call).
-    pub fn subst(&mut self, e: ExprId, map: &HashMap<Sym, ExprId>) -> ExprId {
-        let mut memo: HashMap<ExprId, ExprId> = HashMap::default();
+    pub fn subst(&mut self, e: ExprId, map: &FxHashMap<Sym, ExprId>) -> ExprId {
+        let mut memo: FxHashMap<ExprId, ExprId> = FxHashMap::default();
         self.subst_memo(e, map, &mut memo)
     }
 
@@ -13,8 +13,8 @@ impl Arena {
     pub fn subst_memo(
         &mut self,
         e: ExprId,
-        map: &HashMap<Sym, ExprId>,
-        memo: &mut HashMap<ExprId, ExprId>,
+        map: &FxHashMap<Sym, ExprId>,
+        memo: &mut FxHashMap<ExprId, ExprId>,
     ) -> ExprId {
         if map.is_empty() {
             return e;
@@ -65,7 +65,7 @@ impl Arena {
 
     /// Evaluate with a symbol lookup (reference semantics for tests and folding).
     pub fn eval(&self, e: ExprId, env: &dyn Fn(Sym) -> f64) -> f64 {
-        let mut memo: HashMap<ExprId, f64> = HashMap::default();
+        let mut memo: FxHashMap<ExprId, f64> = FxHashMap::default();
         let mut stack = vec![(e, false)];
         while let Some((n, expanded)) = stack.pop() {
             if memo.contains_key(&n) {

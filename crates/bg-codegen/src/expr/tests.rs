@@ -184,7 +184,7 @@ fn substitution_and_eval() {
     let u = a.sym(Sym::Unknown(0));
     let e = a.mul(x, u);
     let three = a.num(3.0);
-    let mut m = HashMap::default();
+    let mut m = FxHashMap::default();
     m.insert(Sym::Unknown(0), three);
     let r = a.subst(e, &m);
     assert_eq!(a.eval(r, &|_| 2.0), 6.0);

@@ -8,7 +8,7 @@ use super::*;
 /// per Newton block (on its residual) or per emitted block, a mark per
 /// node of the arena made the callers quadratic in the model's size.
 pub(super) struct Visited {
-    set: bg_lang::fxhash::FxHashSet<u32>,
+    set: rustc_hash::FxHashSet<u32>,
     marks: Vec<bool>,
     len: usize,
 }

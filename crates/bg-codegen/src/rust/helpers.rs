@@ -20,14 +20,6 @@ impl Emitter<'_> {
                     if b == 2.0 { a * a } else if b == 3.0 { a * a * a } else if b == 0.5 { a.sqrt() } else if b == 0.25 { a.sqrt().sqrt() } \
                     else if b == -1.0 { 1.0 / a } else if b.fract() == 0.0 && b.abs() <= 64.0 { \
                     #[allow(clippy::cast_possible_truncation)] let k = b as i32; a.powi(k) } else { a.powf(b) } }",
-                "bg_newton" => NEWTON_HELPER,
-                "bg_newton_vec" => {
-                    // long: not inlined
-                    o.push_str(ALLOW);
-                    o.push('\n');
-                    o.push_str(NEWTON_VEC_HELPER);
-                    continue;
-                }
                 "bg_table_segment" => "fn bg_table_segment(xs: &[f64], x: f64) -> Option<usize> { \
                     let n = xs.len(); \
                     if n < 2 || x <= xs[0] || x >= xs[n - 1] { return None; } \

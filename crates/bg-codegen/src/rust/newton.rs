@@ -19,7 +19,6 @@ impl Func<'_, '_> {
         let dr = self.expr(b.dresidual, Scope::Loop(j));
         let guess = self.expr(b.guess, Scope::Main);
         let name = fmt_lit_body(&b.name);
-        self.used.helpers.insert("bg_newton");
         let fail = match self.fail {
             Fail::Err => {
                 self.time = true;
@@ -36,12 +35,13 @@ impl Func<'_, '_> {
             "Err(_)"
         };
         format!(
-            "let z{k} = match bg_newton({guess}, |z{k}: f64| {{ {body} ({r}, {dr}) }}) {{ Ok(z) => z, {pat} => {fail}, }};\n"
+            "let z{k} = match {}::newton::scalar({guess}, |z{k}: f64| {{ {body} ({r}, {dr}) }}) {{ Ok(z) => z, {pat} => {fail}, }};\n",
+            self.em.rt
         )
     }
 
     /// The Newton iteration of the coupled block `j` (`sys.coupled[c]`), by
-    /// `bg_newton_vec`, as in `eval::Compiled`.
+    /// `bg_runtime::newton::coupled`, as in `eval::Compiled`.
     pub(super) fn coupled(&mut self, j: usize, c: usize) -> String {
         let b = self.em.sys.coupled[c].clone();
         let m = b.unknowns.len();
@@ -69,7 +69,6 @@ impl Func<'_, '_> {
             .map(|&g| self.expr(g, Scope::Main))
             .collect();
         let names = fmt_lit_body(&b.names.join(", "));
-        self.used.helpers.insert("bg_newton_vec");
         let zb = format!("zb{}", b.unknowns[0]);
         let fail = match self.fail {
             Fail::Err => {
@@ -96,8 +95,9 @@ impl Func<'_, '_> {
         };
         let mut out = format!(
             "let mut {zb}: [f64; {m}] = [{}];\n{work}\n\
-             match bg_newton_vec(&mut {zb}, &mut wb{u0}, |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {{ {body} }}) {{ Ok(()) => {{}} {pat} => {fail}, }}\n",
+             match {rt}::newton::coupled(&mut {zb}, &mut wb{u0}, |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {{ {body} }}) {{ Ok(()) => {{}} {pat} => {fail}, }}\n",
             guesses.join(", "),
+            rt = self.em.rt,
         );
         // the solution, as far as the rest of the function reads it
         for (i, &u) in b.unknowns.iter().enumerate() {

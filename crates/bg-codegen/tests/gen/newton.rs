@@ -295,7 +295,7 @@ impl ::bg_runtime::Model for Model {
         let s0 = y[0];
         let s1 = y[1];
         let p0 = self.params.p;
-        let z0 = match bg_newton(
+        let z0 = match ::bg_runtime::newton::scalar(
             s0,
             |z0: f64| { (z0 + z0 * z0 * z0 - s0, 1.0 + 3.0 * (z0 * z0)) },
         ) {
@@ -311,7 +311,7 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         };
-        let z1 = match bg_newton(
+        let z1 = match ::bg_runtime::newton::scalar(
             0.0,
             |z1: f64| {
                 let v18: f64 = (z0 + z1).tanh();
@@ -364,7 +364,7 @@ impl ::bg_runtime::Model for Model {
         };
         let s0 = y[0];
         let p0 = self.params.p;
-        let z0 = match bg_newton(
+        let z0 = match ::bg_runtime::newton::scalar(
             s0,
             |z0: f64| { (z0 + z0 * z0 * z0 - s0, 1.0 + 3.0 * (z0 * z0)) },
         ) {
@@ -380,7 +380,7 @@ impl ::bg_runtime::Model for Model {
                 );
             }
         };
-        let z1 = match bg_newton(
+        let z1 = match ::bg_runtime::newton::scalar(
             0.0,
             |z1: f64| {
                 let v18: f64 = (z0 + z1).tanh();
@@ -409,58 +409,4 @@ impl ::bg_runtime::Model for Model {
     fn energy(&self, _t: f64, _y: &[f64]) -> Option<::bg_runtime::Energy> {
         None
     }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_newton(guess: f64, eval: impl Fn(f64) -> (f64, f64)) -> Result<f64, [f64; 3]> {
-    let mut z = guess;
-    let (mut res, mut dres) = eval(z);
-    for _ in 0..60 {
-        if !res.is_finite() || !z.is_finite() {
-            break;
-        }
-        if res == 0.0 {
-            return Ok(z);
-        }
-        let step = res / dres;
-        if !step.is_finite() {
-            break;
-        }
-        let mut lambda = 1.0;
-        let mut halvings = 0;
-        let (zn, rn, dn) = loop {
-            let zn = z - lambda * step;
-            let (rn, dn) = eval(zn);
-            if (rn.is_finite() && rn.abs() <= res.abs()) || halvings == 4 {
-                break (zn, rn, dn);
-            }
-            lambda *= 0.5;
-            halvings += 1;
-        };
-        let dz = (zn - z).abs();
-        z = zn;
-        res = rn;
-        dres = dn;
-        if dz <= 1e-12 * (1.0 + z.abs()) && res.is_finite() && z.is_finite() {
-            return Ok(z);
-        }
-    }
-    Err([z, res.abs(), dres])
 }
