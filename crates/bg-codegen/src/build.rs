@@ -29,13 +29,16 @@ use crate::system::EquationSystem;
 pub struct Pipeline {
     /// The elaborated model; `model.sources` holds every file read.
     pub model: FlatModel,
+    /// The causality assignment.
     pub causal: CausalModel,
+    /// The derived equations.
     pub system: EquationSystem,
     /// Warnings from every stage (render them with `model.sources`).
     pub warnings: Vec<Diagnostic>,
 }
 
 impl Pipeline {
+    /// The sources read (the model and all its imports).
     pub fn sources(&self) -> &SourceMap {
         &self.model.sources
     }
@@ -160,6 +163,34 @@ impl std::error::Error for BuildError {}
 /// `CARGO_MANIFEST_DIR`) into `$OUT_DIR/<stem>.rs`, print
 /// `cargo:rerun-if-changed` for it and every import and `cargo:warning` for
 /// each warning; returns the written file.
+///
+/// # Errors
+/// [`BuildError::Env`] outside a cargo build script, [`BuildError::Model`]
+/// with the rendered diagnostics when the model has errors,
+/// [`BuildError::Io`] when the file cannot be written.
+///
+/// # Example
+///
+/// ```no_run
+/// // build.rs
+/// fn main() {
+///     if let Err(e) = bg_codegen::build::compile("models/msd.bg") {
+///         eprintln!("{e}");
+///         std::process::exit(1);
+///     }
+/// }
+/// ```
+///
+/// and in the crate (which depends on `bg-runtime`):
+///
+/// ```ignore
+/// mod msd {
+///     include!(concat!(env!("OUT_DIR"), "/msd.rs"));
+/// }
+/// use bg_runtime::Model as _;
+/// let model = msd::Model::default(); // see `bg_codegen::rust::emit` for its items
+/// assert_eq!(model.n_states(), 2);
+/// ```
 pub fn compile(path: impl AsRef<Path>) -> Result<PathBuf, BuildError> {
     let manifest = std::env::var_os("CARGO_MANIFEST_DIR")
         .map(PathBuf::from)
@@ -171,6 +202,27 @@ pub fn compile(path: impl AsRef<Path>) -> Result<PathBuf, BuildError> {
 }
 
 /// [`compile`] with explicit directories (for tests and custom layouts).
+///
+/// # Errors
+/// As [`compile`], but never [`BuildError::Env`].
+///
+/// # Example
+///
+/// ```
+/// let dir = std::env::temp_dir().join(format!("bg-codegen-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// std::fs::write(
+///     dir.join("msd.bg"),
+///     "param m = 2 [kg]\nparam k = 800 [N/m]\n1 v\nI mass = m\nC spring = 1 / k\n\
+///      v -> mass\nv -> spring\noutput x = q(spring)\n",
+/// )
+/// .unwrap();
+/// let out = bg_codegen::build::compile_into("msd.bg".as_ref(), &dir, &dir).unwrap();
+/// assert_eq!(out, dir.join("msd.rs"));
+/// let code = std::fs::read_to_string(&out).unwrap();
+/// assert!(code.contains("pub const N_STATES: usize = 2;"));
+/// # std::fs::remove_dir_all(&dir).ok();
+/// ```
 pub fn compile_into(path: &Path, manifest: &Path, out_dir: &Path) -> Result<PathBuf, BuildError> {
     let full = manifest.join(path);
     println!("cargo:rerun-if-changed={}", full.display());

@@ -11,6 +11,8 @@
 //! direct evaluation by `bgc run` (module `eval`, the default feature `eval`,
 //! the only part that depends on `bg-runtime`).
 
+#![warn(missing_docs)]
+
 pub mod build;
 pub mod collect;
 pub mod derive;

@@ -11,6 +11,7 @@
 use crate::expr::{Arena, ExprId};
 use bg_lang::ir::{NodeId, SignalId, Span};
 
+/// What a state is the integral of.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StateKind {
     /// Displacement q of a C in integral causality.
@@ -23,26 +24,34 @@ pub enum StateKind {
     SensorIntegral(NodeId, bg_lang::ir::PortVar),
 }
 
+/// One state of the system, in state order.
 #[derive(Clone, Debug)]
 pub struct StateInfo {
     /// Name used in results and generated code docs, e.g. `rig.act.c1.q`.
     pub name: String,
+    /// What the state integrates.
     pub kind: StateKind,
     /// Initial value, an expression over parameters only.
     pub init: ExprId,
+    /// Where the state's element or signal is declared.
     pub span: Span,
 }
 
+/// One parameter (base or derived), indexed like `Sym::Param`.
 #[derive(Clone, Debug)]
 pub struct ParamInfo {
+    /// Dotted name, e.g. `rig.act.m`.
     pub name: String,
     /// Default value (SI) from the model file.
     pub value: f64,
+    /// Unit as written in the model (empty when none).
     pub unit: String,
+    /// Doc comment from the model file.
     pub doc: Option<String>,
     /// Derived parameters are inlined into expressions as functions of base
     /// parameters; they are kept here for display only.
     pub derived: bool,
+    /// Where the parameter is declared.
     pub span: Span,
 }
 
@@ -59,6 +68,7 @@ pub struct NewtonBlock {
     pub guess: ExprId,
     /// What is solved for, e.g. `effort of bond rig.n1 -> rig.j1`.
     pub name: String,
+    /// Where the loop's unknown arises.
     pub span: Span,
 }
 
@@ -78,6 +88,7 @@ pub struct CoupledBlock {
     pub guesses: Vec<ExprId>,
     /// What each unknown is, e.g. `effort of bond rig.n1 -> rig.j1`.
     pub names: Vec<String>,
+    /// Where each unknown arises.
     pub spans: Vec<Span>,
     /// Solved after the scalar blocks `newton[..before]` and before
     /// `newton[before..]` (and after the coupled blocks listed before it).
@@ -113,8 +124,11 @@ pub fn block_order(scalar: usize, before: &[usize]) -> Vec<BlockRef> {
 /// A named intermediate quantity, for readable printing.
 #[derive(Clone, Debug)]
 pub struct Named {
+    /// Display name, e.g. `e[a -> b]` or an output's name.
     pub name: String,
+    /// The quantity's expression.
     pub expr: ExprId,
+    /// Where it is declared or arises.
     pub span: Span,
 }
 
@@ -140,12 +154,16 @@ struct NamedItem {
 /// One entry of a [`NamedList`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NamedRef<'a> {
+    /// Display name.
     pub name: &'a str,
+    /// The quantity's expression.
     pub expr: ExprId,
+    /// Where it is declared or arises.
     pub span: Span,
 }
 
 impl NamedList {
+    /// An empty list.
     pub fn new() -> NamedList {
         NamedList::default()
     }
@@ -157,12 +175,15 @@ impl NamedList {
             items: Vec::with_capacity(items),
         }
     }
+    /// Number of entries.
     pub fn len(&self) -> usize {
         self.items.len()
     }
+    /// Whether there are no entries.
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
+    /// Append an entry.
     pub fn push(&mut self, name: &str, expr: ExprId, span: Span) {
         self.push_with(expr, span, |s| s.push_str(name));
     }
@@ -178,6 +199,7 @@ impl NamedList {
             span,
         });
     }
+    /// Entry `i`, if any.
     pub fn get(&self, i: usize) -> Option<NamedRef<'_>> {
         self.items.get(i).map(|it| self.entry(it))
     }
@@ -188,6 +210,7 @@ impl NamedList {
             span: it.span,
         }
     }
+    /// The entries in order.
     pub fn iter(&self) -> impl Iterator<Item = NamedRef<'_>> + '_ {
         self.items.iter().map(|it| self.entry(it))
     }
@@ -207,6 +230,7 @@ impl From<Vec<Named>> for NamedList {
     }
 }
 
+/// Energy bookkeeping of a model, as expressions over states and parameters.
 #[derive(Clone, Debug)]
 pub struct EnergyExprs {
     /// Energy stored in C and I elements with linear laws (J).
@@ -232,6 +256,7 @@ pub struct DerivativeInfo {
     /// The coupling matrix M (row-major, `coupled_states.len()`²) and right side b,
     /// with M · dx_U/dt = b.
     pub matrix: Vec<ExprId>,
+    /// The right side b, one entry per coupled state.
     pub rhs: Vec<ExprId>,
     /// Solved in closed form (up to 3 coupled derivatives); else the last
     /// of `EquationSystem::coupled` solves M · W = b for them at each
@@ -239,12 +264,19 @@ pub struct DerivativeInfo {
     pub symbolic: bool,
 }
 
+/// An explicit ODE system dx/dt = f(t, x) over one expression DAG, with its
+/// algebraic loops, Jacobian, outputs and energy; see the module docs.
 #[derive(Clone, Debug)]
 pub struct EquationSystem {
+    /// Model name.
     pub name: String,
+    /// Every expression of the system.
     pub arena: Arena,
+    /// The states, indexed like `Sym::State`.
     pub states: Vec<StateInfo>,
+    /// The parameters, indexed like `Sym::Param`.
     pub params: Vec<ParamInfo>,
+    /// Scalar algebraic loops, in solution order.
     pub newton: Vec<NewtonBlock>,
     /// Coupled algebraic loops (their place in the order: `before`).
     pub coupled: Vec<CoupledBlock>,
@@ -264,9 +296,11 @@ pub struct EquationSystem {
     pub jacobian_pattern: Option<Vec<(usize, usize)>>,
     /// ∂f_i/∂t, one per state (empty when `jacobian` is `None`).
     pub dfdt: Vec<ExprId>,
+    /// Stored, supplied and dissipated energy, when the model has storage.
     pub energy: Option<EnergyExprs>,
     /// Times (expressions over parameters) at which inputs jump or kink.
     pub discontinuities: Vec<ExprId>,
+    /// Derivative causality resolved at compile time, if any.
     pub derivative: Option<DerivativeInfo>,
     /// Simulation defaults from the file.
     pub sim: bg_lang::ir::SimSettings,
@@ -288,9 +322,11 @@ impl EquationSystem {
     pub fn param_values(&self) -> Vec<f64> {
         self.params.iter().map(|p| p.value).collect()
     }
+    /// State names, in state order.
     pub fn state_names(&self) -> Vec<String> {
         self.states.iter().map(|s| s.name.clone()).collect()
     }
+    /// Output names, in output order.
     pub fn output_names(&self) -> Vec<String> {
         self.outputs.iter().map(|s| s.name.clone()).collect()
     }

@@ -35,14 +35,17 @@ impl Arena {
 }
 
 impl Arena {
+    /// The constant `v`.
     pub fn num(&mut self, v: f64) -> ExprId {
         // normalise -0.0 to 0.0 so they share a node
         let v = if v == 0.0 { 0.0 } else { v };
         self.intern(Node::Const(v.to_bits()))
     }
+    /// The symbol `s`.
     pub fn sym(&mut self, s: Sym) -> ExprId {
         self.intern(Node::Sym(s))
     }
+    /// The value of `id` if it is a constant.
     pub fn as_const(&self, id: ExprId) -> Option<f64> {
         match self.node(id) {
             Node::Const(b) => Some(f64::from_bits(b)),
@@ -53,6 +56,7 @@ impl Arena {
         self.as_const(id) == Some(v)
     }
 
+    /// `f(a)`, simplified.
     pub fn f1(&mut self, f: F1, a: ExprId) -> ExprId {
         if let Some(x) = self.as_const(a) {
             let r = f1_eval(f, x);
@@ -75,6 +79,7 @@ impl Arena {
         self.intern(Node::F1(f, a))
     }
 
+    /// `f(a, b)`, simplified (see the module docs for the rules).
     pub fn f2(&mut self, f: F2, a: ExprId, b: ExprId) -> ExprId {
         let (ca, cb) = (self.as_const(a), self.as_const(b));
         if let (Some(x), Some(y)) = (ca, cb) {
@@ -217,6 +222,7 @@ impl Arena {
         self.intern(Node::F2(f, a, b))
     }
 
+    /// `if c != 0 { a } else { b }`, simplified.
     pub fn select(&mut self, c: ExprId, a: ExprId, b: ExprId) -> ExprId {
         if let Some(cv) = self.as_const(c) {
             return if cv != 0.0 { a } else { b };
@@ -227,6 +233,7 @@ impl Arena {
         self.intern(Node::Select(c, a, b))
     }
 
+    /// Table `t` at `a`.
     pub fn table(&mut self, t: u32, a: ExprId) -> ExprId {
         if let Some(x) = self.as_const(a) {
             if let Some(tab) = self.tables.get(t as usize) {
@@ -243,21 +250,27 @@ impl Arena {
     }
 
     // Convenience builders.
+    /// a + b
     pub fn add(&mut self, a: ExprId, b: ExprId) -> ExprId {
         self.f2(F2::Add, a, b)
     }
+    /// a - b
     pub fn sub(&mut self, a: ExprId, b: ExprId) -> ExprId {
         self.f2(F2::Sub, a, b)
     }
+    /// a · b
     pub fn mul(&mut self, a: ExprId, b: ExprId) -> ExprId {
         self.f2(F2::Mul, a, b)
     }
+    /// a / b
     pub fn div(&mut self, a: ExprId, b: ExprId) -> ExprId {
         self.f2(F2::Div, a, b)
     }
+    /// -a
     pub fn neg(&mut self, a: ExprId) -> ExprId {
         self.f1(F1::Neg, a)
     }
+    /// The sum of `terms`, left to right (0 when empty).
     pub fn sum(&mut self, terms: &[ExprId]) -> ExprId {
         let mut acc = self.num(0.0);
         for &t in terms {

@@ -2,6 +2,7 @@
 
 use super::*;
 
+/// `f(a)`: the one definition both back ends follow.
 pub fn f1_eval(f: F1, a: f64) -> f64 {
     match f {
         F1::Neg => -a,
@@ -35,6 +36,7 @@ pub(super) fn b2f(b: bool) -> f64 {
     }
 }
 
+/// `f(a, b)`: the one definition both back ends follow.
 pub fn f2_eval(f: F2, a: f64, b: f64) -> f64 {
     match f {
         F2::Add => a + b,
