@@ -20,11 +20,6 @@ pub mod ast;
 pub mod diag;
 pub mod elab;
 mod fmt;
-// removed once bg-codegen imports rustc_hash itself
-#[doc(hidden)]
-pub mod fxhash {
-    pub use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
-}
 pub mod ir;
 pub mod load;
 pub mod names;
