@@ -51,6 +51,10 @@ pub struct CheckSummary {
     pub states_hint: usize,
     pub warnings: Vec<Diagnostic>,
     pub sources: SourceMap,
+    /// For a model: the elaborated model (named as [`load_file`] names it;
+    /// its sources are in `sources`), so that `bgc check` goes on to
+    /// causality without elaborating the file a second time.
+    pub model: Option<FlatModel>,
 }
 
 /// Run `f` on a thread with a large stack (deeply nested input must not
@@ -187,6 +191,11 @@ fn check_impl(path: PathBuf) -> Result<CheckSummary, (SourceMap, Vec<Diagnostic>
         let out = elab::Elab::new(&files, false).run_model();
         diags.extend(out.diags);
         let (e, j, b, s) = count(&out.model);
+        let mut model = out.model;
+        model.name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "model".into());
         CheckSummary {
             kind: "model".into(),
             components: out.instances,
@@ -196,6 +205,7 @@ fn check_impl(path: PathBuf) -> Result<CheckSummary, (SourceMap, Vec<Diagnostic>
             states_hint: s,
             warnings: Vec::new(),
             sources: SourceMap::default(),
+            model: Some(model),
         }
     } else {
         let comps = elab::Elab::root_components(&files);
@@ -209,6 +219,7 @@ fn check_impl(path: PathBuf) -> Result<CheckSummary, (SourceMap, Vec<Diagnostic>
             states_hint: 0,
             warnings: Vec::new(),
             sources: SourceMap::default(),
+            model: None,
         };
         let mut first = true;
         for c in comps {

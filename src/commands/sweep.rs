@@ -2,34 +2,23 @@
 //! in parallel, and write one table with a row per run.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
 
 use rayon::prelude::*;
 
-use crate::pipeline::{self, Failed};
-use crate::run::{self, SimArgs};
-use crate::{EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
+use bg_causality::CausalModel;
+use bg_codegen::EquationSystem;
+use bg_lang::ir::FlatModel;
+use bg_runtime::SolverOptions;
+
+use crate::args::SweepArgs;
+use crate::columns::columns;
+use crate::output::write_out;
+use crate::pipeline::{self, Compilation, Stage};
+use crate::simulation::{interrupt_flag, solver_options};
+use crate::{Failed, EXIT_INTERRUPTED, EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
 
 /// A sweep prints no energy balance: its points are compiled without it.
 const NO_ENERGY: bg_codegen::eval::Options = bg_codegen::eval::Options { energy: false };
-
-#[derive(clap::Args, Clone, Debug)]
-pub struct SweepArgs {
-    #[command(flatten)]
-    pub run: SimArgs,
-    /// Random draws instead of the full grid: ranges `a..b` are sampled uniformly.
-    #[arg(long)]
-    pub samples: Option<usize>,
-    /// Seed of the random draws.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Write each run's trajectory into this folder (run_0001.csv, ...).
-    #[arg(long)]
-    pub traj_dir: Option<PathBuf>,
-    /// Threads (default: all cores).
-    #[arg(long)]
-    pub jobs: Option<usize>,
-}
 
 /// A run's metrics (name, value), or why it failed.
 type RunOutcome = Result<Vec<(String, f64)>, String>;
@@ -141,14 +130,7 @@ pub fn points(axes: &[Axis], samples: Option<usize>, seed: u64) -> Vec<Vec<f64>>
     }
 }
 
-pub fn cmd_sweep(args: &SweepArgs) -> u8 {
-    match sweep(args) {
-        Ok(c) => c,
-        Err(Failed(c)) => c,
-    }
-}
-
-fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
+pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
     let usage = |m: String| {
         eprintln!("error: {m}");
         Failed(EXIT_USAGE)
@@ -175,18 +157,18 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
     }
     let pts = points(&axes, args.samples, args.seed);
     // compile once with the first point to validate names and options
-    let mut model = pipeline::load(&args.run.file)?;
+    let mut first = Compilation::load(&args.run.file)?;
     for a in &axes {
-        if let Err(m) = bg_lang::set_param(&mut model, &a.name, a.values[0]) {
+        if let Err(m) = bg_lang::set_param(&mut first.model, &a.name, a.values[0]) {
             return Err(usage(format!("`--set {}`: {m}", a.name)));
         }
     }
-    let causal = pipeline::causality(&model)?;
-    let sys = pipeline::equations(&model, &causal)?;
-    let mut opts = run::solver_options(&args.run, &sys).map_err(usage)?;
+    let c = first.until(Stage::Equations)?;
+    let sys = c.system();
+    let mut opts = solver_options(&args.run, sys).map_err(usage)?;
     // Ctrl-C stops the runs in progress at their next step, skips the rest,
     // and the table is still written (exit 130)
-    let interrupted = run::interrupt_flag();
+    let interrupted = interrupt_flag();
     opts.cancel = Some(interrupted.clone());
     // base parameters can be changed in the compiled program; derived ones need a re-derivation
     let idx: Vec<Option<usize>> = axes
@@ -207,69 +189,129 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
         .num_threads(args.jobs.unwrap_or(0))
         .build()
         .map_err(|e| usage(format!("cannot start threads: {e}")))?;
+    let sweep = Sweep {
+        args,
+        axes: &axes,
+        model: &c.model,
+        causal: c.causal(),
+        sys,
+        idx: &idx,
+        opts: &opts,
+    };
     let rows: Vec<(Vec<f64>, RunOutcome)> = pool.install(|| {
         pts.par_iter()
             .enumerate()
             .map(|(k, p)| {
-                let r = (|| -> Result<Vec<(String, f64)>, String> {
-                    if interrupted.is_cancelled() {
-                        return Err("not run: interrupted by Ctrl-C".into());
-                    }
-                    let mut m = model.clone();
-                    for (a, ax) in axes.iter().enumerate() {
-                        bg_lang::set_param(&mut m, &ax.name, p[a])?;
-                    }
-                    let compiled = if idx.iter().all(|i| i.is_some()) {
-                        // the values of this point must not make the model
-                        // singular either (zero volume, negative mass, ...)
-                        let bad = bg_codegen::validate::validate(&m, &causal);
-                        if let Some(d) = bad.iter().find(|d| d.is_error()) {
-                            return Err(match &d.help {
-                                Some(h) => format!("{} ({h})", d.message),
-                                None => d.message.clone(),
-                            });
-                        }
-                        let mut values = sys.param_values();
-                        for (a, i) in idx.iter().enumerate() {
-                            values[i.unwrap_or(0)] = p[a];
-                        }
-                        bg_codegen::eval::compile_with(&sys, &values, NO_ENERGY)
-                    } else {
-                        let c = bg_causality::assign(&m).map_err(|d| {
-                            d.first().map(|d| d.message.clone()).unwrap_or_default()
-                        })?;
-                        let s = bg_codegen::derive(&m, &c).map_err(|d| {
-                            d.first().map(|d| d.message.clone()).unwrap_or_default()
-                        })?;
-                        bg_codegen::eval::compile_with(&s, &s.param_values(), NO_ENERGY)
-                    };
-                    let result = bg_runtime::simulate(&compiled, &opts);
-                    let cols = run::columns(&args.run.vars, &result.traj)?;
-                    if let Some(dir) = &args.traj_dir {
-                        let path = dir.join(format!("run_{:04}.csv", k + 1));
-                        bg_runtime::write_csv(&path, &result.traj, &cols)
-                            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-                    }
-                    if let Some(err) = &result.error {
-                        return Err(err.message.clone());
-                    }
-                    let mut metrics = Vec::new();
-                    for c in &cols {
-                        if let Some(v) = result.traj.column(c) {
-                            let last = v.last().copied().unwrap_or(f64::NAN);
-                            let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                            let min = v.iter().copied().fold(f64::INFINITY, f64::min);
-                            metrics.push((format!("{c}_end"), last));
-                            metrics.push((format!("{c}_min"), min));
-                            metrics.push((format!("{c}_max"), max));
-                        }
-                    }
-                    Ok(metrics)
-                })();
+                let r = if interrupted.is_cancelled() {
+                    Err("not run: interrupted by Ctrl-C".into())
+                } else {
+                    sweep.point(k, p)
+                };
                 (p.clone(), r)
             })
             .collect()
     });
+    let (table, failed) = table(&axes, &rows);
+    let out = args.run.output.clone();
+    write_out(out.as_deref(), &table)?;
+    let wrote = out
+        .map(|o| format!("; wrote {}", o.display()))
+        .unwrap_or_default();
+    if interrupted.is_cancelled() {
+        eprintln!(
+            "interrupted by Ctrl-C: {} of {} runs finished, the others stopped or not run{wrote}",
+            rows.len() - failed,
+            rows.len(),
+        );
+    } else if !args.run.quiet {
+        eprintln!("{} runs, {} failed{wrote}", rows.len(), failed);
+    }
+    Ok(if interrupted.is_cancelled() {
+        EXIT_INTERRUPTED
+    } else if failed > 0 {
+        EXIT_SIM
+    } else {
+        EXIT_OK
+    })
+}
+
+/// What every point of a sweep shares: the model compiled at the first
+/// point, and the options.
+struct Sweep<'a> {
+    args: &'a SweepArgs,
+    axes: &'a [Axis],
+    model: &'a FlatModel,
+    causal: &'a CausalModel,
+    sys: &'a EquationSystem,
+    /// Each axis's index among the compiled program's parameters, `None`
+    /// for a derived parameter.
+    idx: &'a [Option<usize>],
+    opts: &'a SolverOptions,
+}
+
+impl Sweep<'_> {
+    /// Simulate point `k` (values `p`, one per axis): its metrics.
+    fn point(&self, k: usize, p: &[f64]) -> RunOutcome {
+        let compiled = self.program(p)?;
+        let result = bg_runtime::simulate(&compiled, self.opts);
+        let cols = columns(&self.args.run.vars, &result.traj)?;
+        if let Some(dir) = &self.args.traj_dir {
+            let path = dir.join(format!("run_{:04}.csv", k + 1));
+            bg_runtime::write_csv(&path, &result.traj, &cols)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        }
+        if let Some(err) = &result.error {
+            return Err(err.message.clone());
+        }
+        let mut metrics = Vec::new();
+        for c in &cols {
+            if let Some(v) = result.traj.column(c) {
+                let last = v.last().copied().unwrap_or(f64::NAN);
+                let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let min = v.iter().copied().fold(f64::INFINITY, f64::min);
+                metrics.push((format!("{c}_end"), last));
+                metrics.push((format!("{c}_min"), min));
+                metrics.push((format!("{c}_max"), max));
+            }
+        }
+        Ok(metrics)
+    }
+
+    /// The program of a point: the first point's with other parameter
+    /// values when only base parameters are swept, else derived again.
+    fn program(&self, p: &[f64]) -> Result<bg_codegen::eval::Compiled, String> {
+        let mut m = self.model.clone();
+        for (a, ax) in self.axes.iter().enumerate() {
+            bg_lang::set_param(&mut m, &ax.name, p[a])?;
+        }
+        if !self.idx.iter().all(|i| i.is_some()) {
+            let s = pipeline::equations_quietly(&m)?;
+            return Ok(bg_codegen::eval::compile_with(
+                &s,
+                &s.param_values(),
+                NO_ENERGY,
+            ));
+        }
+        // the values of this point must not make the model singular either
+        // (zero volume, negative mass, ...)
+        let bad = bg_codegen::validate::validate(&m, self.causal);
+        if let Some(d) = bad.iter().find(|d| d.is_error()) {
+            return Err(match &d.help {
+                Some(h) => format!("{} ({h})", d.message),
+                None => d.message.clone(),
+            });
+        }
+        let mut values = self.sys.param_values();
+        for (a, i) in self.idx.iter().enumerate() {
+            values[i.unwrap_or(0)] = p[a];
+        }
+        Ok(bg_codegen::eval::compile_with(self.sys, &values, NO_ENERGY))
+    }
+}
+
+/// The sweep's table (CSV, a row per run: its values, metrics and status)
+/// and the number of failed runs.
+fn table(axes: &[Axis], rows: &[(Vec<f64>, RunOutcome)]) -> (String, usize) {
     let metric_names: Vec<String> = rows
         .iter()
         .find_map(|(_, r)| r.as_ref().ok())
@@ -298,32 +340,7 @@ fn sweep(args: &SweepArgs) -> Result<u8, Failed> {
         }
         let _ = writeln!(table, "{}", cells.join(","));
     }
-    let out = args.run.output.clone();
-    pipeline::write_out(out.as_deref(), &table)?;
-    if interrupted.is_cancelled() {
-        eprintln!(
-            "interrupted by Ctrl-C: {} of {} runs finished, the others stopped or not run{}",
-            rows.len() - failed,
-            rows.len(),
-            out.map(|o| format!("; wrote {}", o.display()))
-                .unwrap_or_default()
-        );
-    } else if !args.run.quiet {
-        eprintln!(
-            "{} runs, {} failed{}",
-            rows.len(),
-            failed,
-            out.map(|o| format!("; wrote {}", o.display()))
-                .unwrap_or_default()
-        );
-    }
-    Ok(if interrupted.is_cancelled() {
-        crate::EXIT_INTERRUPTED
-    } else if failed > 0 {
-        EXIT_SIM
-    } else {
-        EXIT_OK
-    })
+    (table, failed)
 }
 
 #[cfg(test)]

@@ -1,58 +1,22 @@
 //! `bgc plot`: results files of several runs on shared axes (the paper's
 //! figures compare scenarios so).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use bg_runtime::{PlotLayout, PlotSpec, Series, Trajectory};
-use clap::Args;
 
-use crate::pipeline::{self, Failed};
-use crate::run::column_unit;
-use crate::{EXIT_IO, EXIT_OK, EXIT_USAGE};
-
-#[derive(Args)]
-pub struct PlotArgs {
-    /// CSV results files written by `bgc run -o` (or any CSV with a header,
-    /// time first).
-    #[arg(required = true)]
-    pub files: Vec<PathBuf>,
-    /// Plot file: .png or .svg.
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// Columns to plot, comma-separated: one panel each (default: the
-    /// columns every file has).
-    #[arg(long, value_delimiter = ',')]
-    pub vars: Vec<String>,
-    /// Legend labels of the files, comma-separated (default: the file stems).
-    #[arg(long, value_delimiter = ',')]
-    pub labels: Vec<String>,
-    /// Plot against this column instead of time.
-    #[arg(long, value_name = "COLUMN")]
-    pub x: Option<String>,
-    /// A model whose units label the axes.
-    #[arg(long, value_name = "FILE.bg")]
-    pub model: Option<PathBuf>,
-    /// Title above the first panel.
-    #[arg(long)]
-    pub title: Option<String>,
-    /// All columns in one panel instead of one panel per column.
-    #[arg(long)]
-    pub overlay: bool,
-}
-
-pub fn cmd_plot(args: &PlotArgs) -> u8 {
-    match plot(args) {
-        Ok(()) => EXIT_OK,
-        Err(Failed(c)) => c,
-    }
-}
+use crate::args::PlotArgs;
+use crate::columns::column_unit;
+use crate::output::create_parent_dir;
+use crate::pipeline::{compile, Stage};
+use crate::{Failed, EXIT_IO, EXIT_OK, EXIT_USAGE};
 
 fn stem(p: &Path) -> String {
     p.file_stem()
         .map_or_else(|| p.display().to_string(), |s| s.to_string_lossy().into())
 }
 
-fn plot(args: &PlotArgs) -> Result<(), Failed> {
+pub fn run(args: &PlotArgs) -> Result<u8, Failed> {
     if !args.labels.is_empty() && args.labels.len() != args.files.len() {
         eprintln!(
             "error: {} labels for {} files",
@@ -97,7 +61,7 @@ fn plot(args: &PlotArgs) -> Result<(), Failed> {
         }
     }
     let model = match &args.model {
-        Some(m) => Some(pipeline::load(m)?),
+        Some(m) => Some(compile(m, &[], Stage::Elaborated)?.model),
         None => None,
     };
     let unit = |c: &str| model.as_ref().map_or(String::new(), |m| column_unit(m, c));
@@ -124,12 +88,12 @@ fn plot(args: &PlotArgs) -> Result<(), Failed> {
         spec.x_name = x.clone();
         spec.time_unit = unit(x);
     }
-    pipeline::create_parent_dir(&args.output)?;
+    create_parent_dir(&args.output)?;
     let refs: Vec<(&str, &Trajectory)> = runs.iter().map(|(l, t)| (l.as_str(), t)).collect();
     bg_runtime::plot_runs(&args.output, &refs, &spec).map_err(|e| {
         eprintln!("error: cannot plot to {}: {}", args.output.display(), e.0);
         Failed(EXIT_IO)
     })?;
     eprintln!("wrote {}", args.output.display());
-    Ok(())
+    Ok(EXIT_OK)
 }
