@@ -387,8 +387,8 @@ fn main() {
     // a model whose parameters are set at run time (the generated `Model`).
     let p_rt = black_box(Params::SHEET);
 
-    let sys_p1 = common::load_system("models/scenarios/p1.bg");
-    let sys_h1 = common::load_system("models/scenarios/h1.bg");
+    let sys_p1 = bg_testkit::system_file("models/scenarios/p1.bg");
+    let sys_h1 = bg_testkit::system_file("models/scenarios/h1.bg");
     let s_p1: Samples<5> = samples(&sys_p1, &reference::pendulum::STATE_NAMES, 0.5, k);
     let s_h1: Samples<8> = samples(&sys_h1, &reference::hydraulic::STATE_NAMES, 0.3, k);
     let g_p1 = gen_p1::Model::default();

@@ -457,8 +457,8 @@ fn main() {
     } else {
         Budget::default_for_mode()
     };
-    let sys_p1 = common::load_system("models/scenarios/p1.bg");
-    let sys_h1 = common::load_system("models/scenarios/h1.bg");
+    let sys_p1 = bg_testkit::system_file("models/scenarios/p1.bg");
+    let sys_h1 = bg_testkit::system_file("models/scenarios/h1.bg");
     let (mut rows, mut lines) = bench_model(
         "P1",
         &gen_p1::Model::default(),

@@ -55,13 +55,7 @@ fn chain_text(n: usize, tree: bool) -> String {
 }
 
 fn build(n: usize, tree: bool) -> bg_codegen::eval::Compiled {
-    let (model, _) = match bg_lang::load_str("stiff_chain.bg", &chain_text(n, tree), None) {
-        Ok(m) => m,
-        Err((src, d)) => panic!("{}", bg_lang::diag::render(&src, &d)),
-    };
-    let causal = bg_causality::assign(&model).expect("causality");
-    let sys = bg_codegen::derive(&model, &causal).expect("equations");
-    bg_codegen::eval::compile(&sys)
+    bg_testkit::evaluator_str("stiff_chain.bg", &chain_text(n, tree))
 }
 
 /// The model with its sparsity pattern hidden: RODAS takes the dense LU.

@@ -2,28 +2,14 @@
 //! Newton's method with a dense LU): the expected values are derived by hand
 //! from the circuit laws, never taken from bgc's output.
 
-use std::path::Path;
-
 use bg_runtime::{Method, Model, OutputTimes, SolverOptions};
 
-fn system_of(model: bg_lang::ir::FlatModel) -> bg_codegen::EquationSystem {
-    let causal = bg_causality::assign(&model)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
-    bg_codegen::derive(&model, &causal)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)))
-}
-
 fn system_file(path: &str) -> bg_codegen::EquationSystem {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let (model, _) = bg_lang::load_file(&root.join(path))
-        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
-    system_of(model)
+    bg_testkit::system_file(path)
 }
 
 fn system_str(text: &str) -> bg_codegen::EquationSystem {
-    let (model, _) = bg_lang::load_str("net.bg", text, None)
-        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
-    system_of(model)
+    bg_testkit::system_str("net.bg", text)
 }
 
 /// A two-node resistor network: source E0 through r1 into node a, r2 from

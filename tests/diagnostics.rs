@@ -13,20 +13,7 @@
 
 use std::path::{Path, PathBuf};
 
-fn repo_root() -> PathBuf {
-    let mut dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    loop {
-        if dir.join("tests/diagnostics").is_dir() {
-            return dir;
-        }
-        if !dir.pop() {
-            panic!(
-                "tests/diagnostics not found above {}",
-                env!("CARGO_MANIFEST_DIR")
-            );
-        }
-    }
-}
+use bg_testkit::golden::Golden;
 
 fn render_case(rel: &Path) -> String {
     let (model, mut diags) = match bg_lang::load_file(rel) {
@@ -73,7 +60,7 @@ fn diff(expected: &str, actual: &str) -> String {
 
 #[test]
 fn diagnostics_golden() {
-    let root = repo_root();
+    let root = bg_testkit::repo_root();
     std::env::set_current_dir(&root).expect("cd to the repository root");
     let dir = Path::new("tests/diagnostics");
     let mut cases: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -83,7 +70,6 @@ fn diagnostics_golden() {
         .collect();
     cases.sort();
     assert!(!cases.is_empty(), "no cases in tests/diagnostics");
-    let bless = std::env::var("BLESS").is_ok_and(|v| v == "1");
     let mut failures = Vec::new();
     for case in &cases {
         let actual = render_case(case);
@@ -92,19 +78,15 @@ fn diagnostics_golden() {
             failures.push(format!("{}: produced no diagnostics", case.display()));
             continue;
         }
-        if bless {
-            std::fs::write(&golden, &actual).expect("write golden");
-            continue;
-        }
-        match std::fs::read_to_string(&golden) {
-            Ok(expected) if expected == actual => {}
-            Ok(expected) => failures.push(format!(
+        match bg_testkit::golden::check(&golden, &actual) {
+            Golden::Same | Golden::Blessed => {}
+            Golden::Differs(expected) => failures.push(format!(
                 "{}: diagnostics differ from {} (- expected, + actual):\n{}",
                 case.display(),
                 golden.display(),
                 diff(&expected, &actual)
             )),
-            Err(_) => failures.push(format!(
+            Golden::Missing => failures.push(format!(
                 "{}: missing golden file {} (run with BLESS=1 to create it); actual output:\n{actual}",
                 case.display(),
                 golden.display()

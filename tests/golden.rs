@@ -4,6 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
+use bg_testkit::golden::Golden;
+use bg_testkit::system_file as system;
+
 fn runnable_models() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut out = Vec::new();
@@ -20,25 +23,11 @@ fn runnable_models() -> Vec<PathBuf> {
     out
 }
 
-fn system(path: &Path) -> bg_codegen::EquationSystem {
-    let (model, _) = bg_lang::load_file(path)
-        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
-    let causal = bg_causality::assign(&model)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
-    bg_codegen::derive(&model, &causal)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)))
-}
-
 /// Compare `actual` with the golden file, or write it when `BLESS=1`.
 fn check_golden(golden: &Path, actual: &str, failures: &mut Vec<String>) {
-    let bless = std::env::var("BLESS").is_ok_and(|v| v == "1");
-    if bless {
-        std::fs::write(golden, actual).unwrap();
-        return;
-    }
-    match std::fs::read_to_string(golden) {
-        Ok(expected) if expected == actual => {}
-        Ok(expected) => {
+    match bg_testkit::golden::check(golden, actual) {
+        Golden::Same | Golden::Blessed => {}
+        Golden::Differs(expected) => {
             let line = expected
                 .lines()
                 .zip(actual.lines())
@@ -54,7 +43,7 @@ fn check_golden(golden: &Path, actual: &str, failures: &mut Vec<String>) {
                 actual.lines().nth(line - 1).unwrap_or("<end>"),
             ));
         }
-        Err(_) => failures.push(format!(
+        Golden::Missing => failures.push(format!(
             "{}: missing golden file (create it with BLESS=1)",
             golden.display()
         )),

@@ -4,17 +4,10 @@
 //! model (∂f/∂t too), bit for bit, at states along a simulated run.
 #![deny(warnings)]
 
-use std::path::Path;
-
 use bg_runtime::{Method, Model, OutputTimes, SolverOptions};
 
 fn direct(path: &str) -> bg_codegen::eval::Compiled {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let (model, _) = bg_lang::load_file(&root.join(path))
-        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
-    let causal = bg_causality::assign(&model).unwrap_or_else(|d| panic!("{d:?}"));
-    let sys = bg_codegen::derive(&model, &causal).unwrap_or_else(|d| panic!("{d:?}"));
-    bg_codegen::eval::compile(&sys)
+    bg_testkit::evaluator_file(path)
 }
 
 /// Bit-identical numbers from both, at 20 states sampled along a short run.

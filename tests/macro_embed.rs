@@ -89,11 +89,7 @@ fn generated_coupled_block_of_four_solves_and_has_no_jacobian() {
     let mut jac = [0.0];
     assert!(!model.jacobian(0.0, &[0.0], &mut jac).unwrap());
     // the same iterates as the direct evaluator, bit for bit
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/models/ladder4.bg");
-    let (flat, _) = bg_lang::load_file(&path)
-        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
-    let causal = bg_causality::assign(&flat).unwrap();
-    let direct = bg_codegen::eval::compile(&bg_codegen::derive(&flat, &causal).unwrap());
+    let direct = bg_testkit::evaluator_file("tests/models/ladder4.bg");
     for (t, x) in [(0.0, 0.0), (0.3, 0.25), (0.9, 0.6)] {
         let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
         model.outputs(t, &[x], &mut a).unwrap();

@@ -6,20 +6,11 @@
 #[path = "reference/mod.rs"]
 mod reference;
 
-use std::path::Path;
-
 use bg_runtime::{Method, Model, OutputTimes, SolverOptions, Trajectory};
 use reference::{Params, Scenario};
 
 fn compile(path: &str) -> bg_codegen::eval::Compiled {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let (model, _) = bg_lang::load_file(&root.join(path))
-        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
-    let causal = bg_causality::assign(&model)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
-    let sys = bg_codegen::derive(&model, &causal)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
-    bg_codegen::eval::compile(&sys)
+    bg_testkit::evaluator_file(path)
 }
 
 fn run(

@@ -7,8 +7,6 @@
 #[path = "reference/mod.rs"]
 mod reference;
 
-use std::path::Path;
-
 use bg_runtime::{Method, OutputTimes, SolverOptions};
 use reference::{Case, Scenario};
 
@@ -16,15 +14,7 @@ const DT_OUT: f64 = 1e-3;
 
 /// Compile a scenario file through the whole pipeline.
 fn compile(path: &str) -> bg_codegen::EquationSystem {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let (model, _warnings) = match bg_lang::load_file(&root.join(path)) {
-        Ok(m) => m,
-        Err((sources, diags)) => panic!("{}", bg_lang::diag::render(&sources, &diags)),
-    };
-    let causal = bg_causality::assign(&model)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
-    bg_codegen::derive(&model, &causal)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)))
+    bg_testkit::system_file(path)
 }
 
 fn simulate(

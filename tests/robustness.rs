@@ -4,14 +4,11 @@
 //! evaluator panic; every failure is a diagnostic with a place.
 //!
 //! The generator and mutator are shared with the fuzzers
-//! (`fuzz/src/gen.rs`); seeds are fixed, so a failure names a reproducible
+//! (`bg_testkit::gen`); seeds are fixed, so a failure names a reproducible
 //! case.
 
-#[path = "../fuzz/src/gen.rs"]
-mod gen;
-
 use bg_lang::diag::Diagnostic;
-use gen::Rng;
+use bg_testkit::gen::{self, Rng};
 
 /// Errors must have a place (file-level problems excepted) and never be
 /// internal errors.
@@ -40,23 +37,9 @@ fn check_diags(what: &str, text: &str, diags: &[Diagnostic]) {
 /// Text → equations → evaluator; `Ok(true)` when it compiled.
 fn pipeline(what: &str, text: &str) -> bool {
     let base = std::path::Path::new("/nonexistent");
-    let model = match bg_lang::load_str("gen.bg", text, Some(base)) {
-        Ok((m, _)) => m,
-        Err((_, d)) => {
-            check_diags(what, text, &d);
-            return false;
-        }
-    };
-    let causal = match bg_causality::assign(&model) {
-        Ok(c) => c,
-        Err(d) => {
-            check_diags(what, text, &d);
-            return false;
-        }
-    };
-    let sys = match bg_codegen::derive(&model, &causal) {
+    let sys = match bg_testkit::pipeline::try_compile_str("gen.bg", text, Some(base)) {
         Ok(s) => s,
-        Err(d) => {
+        Err((_, d)) => {
             check_diags(what, text, &d);
             return false;
         }

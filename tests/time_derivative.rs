@@ -20,11 +20,7 @@ output q = q(c)
 ";
 
 fn compiled(text: &str) -> bg_codegen::eval::Compiled {
-    let (model, _) = bg_lang::load_str("rc.bg", text, None)
-        .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
-    let causal = bg_causality::assign(&model).unwrap_or_else(|d| panic!("{d:?}"));
-    let sys = bg_codegen::derive(&model, &causal).unwrap_or_else(|d| panic!("{d:?}"));
-    bg_codegen::eval::compile(&sys)
+    bg_testkit::evaluator_str("rc.bg", text)
 }
 
 /// ∂/∂t [(A sin(w t) − q / C) / R] = A w cos(w t) / R, whatever q.
@@ -79,10 +75,8 @@ fn time_derivative_matches_central_differences_on_paper_models() {
         ("models/scenarios/p1.bg", 0.5),
     ] {
         let text = std::fs::read_to_string(root.join(file)).unwrap();
-        let (model, _) = bg_lang::load_str(file, &text, Some(&root.join("models/scenarios")))
-            .unwrap_or_else(|(s, d)| panic!("{}", bg_lang::diag::render(&s, &d)));
-        let causal = bg_causality::assign(&model).unwrap_or_else(|d| panic!("{d:?}"));
-        let sys = bg_codegen::derive(&model, &causal).unwrap_or_else(|d| panic!("{d:?}"));
+        let (_, _, sys) =
+            bg_testkit::compile_str(file, &text, Some(&root.join("models/scenarios")));
         let m = bg_codegen::eval::compile(&sys);
         let n = m.n_states();
         let disc = m.discontinuities();

@@ -178,19 +178,6 @@ pub fn rss() -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// The pipeline as a library: a model file to its equation system.
-pub fn load_system(path: &str) -> bg_codegen::EquationSystem {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let (model, _) = match bg_lang::load_file(&root.join(path)) {
-        Ok(m) => m,
-        Err((sources, diags)) => panic!("{}", bg_lang::diag::render(&sources, &diags)),
-    };
-    let causal = bg_causality::assign(&model)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)));
-    bg_codegen::derive(&model, &causal)
-        .unwrap_or_else(|d| panic!("{}", bg_lang::diag::render(&model.sources, &d)))
-}
-
 /// Absolute tolerances for a compiled model's states: `rtol` times the
 /// state's typical magnitude `scale[i]` (so that every tool, in its own
 /// state variables, controls the same relative error).

@@ -4,7 +4,8 @@
 //! internal-error diagnostic, an error without a span, a panic caught by the
 //! front end's thread); a diagnostic for bad input is the expected outcome.
 
-pub mod gen;
+/// The seeded model generator and text mutator, shared with `tests/robustness.rs`.
+pub use bg_testkit::gen;
 
 use bg_lang::diag::Diagnostic;
 
@@ -57,24 +58,10 @@ pub fn front_end(text: &str) {
 /// outputs, the Jacobian, and a short simulation with a step limit.
 pub fn pipeline(text: &str) {
     let base = std::path::Path::new("/nonexistent");
-    let model = match bg_lang::load_str("fuzz.bg", text, Some(base)) {
-        Ok((m, _)) => m,
-        Err((_, diags)) => {
-            check_diags("front end", &diags);
-            return;
-        }
-    };
-    let causal = match bg_causality::assign(&model) {
-        Ok(c) => c,
-        Err(diags) => {
-            check_diags("causality", &diags);
-            return;
-        }
-    };
-    let sys = match bg_codegen::derive(&model, &causal) {
+    let sys = match bg_testkit::pipeline::try_compile_str("fuzz.bg", text, Some(base)) {
         Ok(s) => s,
-        Err(diags) => {
-            check_diags("derivation", &diags);
+        Err((stage, diags)) => {
+            check_diags(stage.name(), &diags);
             return;
         }
     };

@@ -1,10 +1,49 @@
-mod common;
+//! Causal assignment on graphs built by hand (`bg_causality::builder`): the
+//! textbook systems and the paper's circuits, algebraic loops, conflicts and
+//! structural errors, the optimal assignment against SCAP, and the reports;
+//! every assignment checked against the invariants of `bg_testkit::causality`.
 
 use bg_causality::builder::Builder;
-use bg_causality::{assign, explain, scap, table, to_json, LawDirection};
+use bg_causality::{
+    assign, explain, scap, table, to_json, CausalModel, LawDirection, StorageCausality,
+};
 use bg_lang::diag::Severity;
-use bg_lang::ir::{FlatModel, NodeKind::*, PortVar, Stroke};
-use common::*;
+use bg_lang::ir::{FlatModel, NodeId, NodeKind::*, PortVar, Stroke};
+use bg_testkit::causality::*;
+
+/// The node a bond's causal stroke is at.
+fn stroke_at(m: &FlatModel, c: &CausalModel, from: &str, to: &str) -> String {
+    let f = m.find_node(from).unwrap();
+    let t = m.find_node(to).unwrap();
+    let j = m
+        .bonds
+        .iter()
+        .position(|b| b.from == f && b.to == t)
+        .unwrap();
+    match c.strokes[j] {
+        Stroke::AtTo => to.to_string(),
+        Stroke::AtFrom => from.to_string(),
+    }
+}
+
+/// The names of nodes.
+fn names(m: &FlatModel, ids: impl IntoIterator<Item = NodeId>) -> Vec<String> {
+    ids.into_iter()
+        .map(|n| m.node_name(n).to_string())
+        .collect()
+}
+
+/// What a storage element in derivative causality depends on.
+fn deps_of(m: &FlatModel, c: &CausalModel, name: &str) -> Option<Vec<String>> {
+    let n = m.find_node(name)?;
+    match &c.storage[n.idx()] {
+        Some(StorageCausality::Derivative { depends_on, path }) => {
+            assert!(!path.is_empty());
+            Some(names(m, depends_on.iter().copied()))
+        }
+        _ => None,
+    }
+}
 
 fn states(m: &FlatModel, c: &bg_causality::CausalModel) -> Vec<String> {
     names(m, c.integral_states())

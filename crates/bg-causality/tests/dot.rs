@@ -1,3 +1,6 @@
+//! `to_dot`: the Graphviz text of a bond graph, with and without causal
+//! strokes (names quoted, instances as clusters).
+
 use bg_causality::builder::Builder;
 use bg_causality::{assign, to_dot};
 use bg_lang::ir::NodeKind::*;

@@ -1,12 +1,10 @@
 //! Property tests over randomly generated well-formed bond graphs
 //! (a small deterministic PRNG, no dependency).
 
-mod common;
-
 use bg_causality::builder::Builder;
 use bg_causality::{assign, scap, synthetic, to_dot};
 use bg_lang::ir::{FlatModel, NodeId, NodeKind::*, PortVar, Stroke};
-use common::*;
+use bg_testkit::causality::*;
 
 struct Rng(u64);
 impl Rng {

@@ -48,13 +48,7 @@ fn build(n: usize) -> Compiled {
 }
 
 fn build_shape(n: usize, tree: bool) -> Compiled {
-    let (model, _) = match bg_lang::load_str("chain.bg", &chain_text(n, tree), None) {
-        Ok(m) => m,
-        Err((src, d)) => panic!("{}", bg_lang::diag::render(&src, &d)),
-    };
-    let causal = bg_causality::assign(&model).expect("causality");
-    let sys = bg_codegen::derive(&model, &causal).expect("equations");
-    compile(&sys)
+    bg_testkit::evaluator_str("chain.bg", &chain_text(n, tree))
 }
 
 /// The same model without its sparsity pattern (so RODAS takes the dense
@@ -278,12 +272,7 @@ fn jacobian_through_many_newton_blocks_matches_finite_differences() {
             }
         })
         .collect();
-    let (model, _) = match bg_lang::load_str("newton_chain.bg", &text, None) {
-        Ok(m) => m,
-        Err((src, d)) => panic!("{}", bg_lang::diag::render(&src, &d)),
-    };
-    let causal = bg_causality::assign(&model).expect("causality");
-    let sys = bg_codegen::derive(&model, &causal).expect("equations");
+    let sys = bg_testkit::system_str("newton_chain.bg", &text);
     assert_eq!(sys.newton.len(), cells, "a Newton block per damper");
     let m = compile(&sys);
     let n = m.n_states();

@@ -3,35 +3,16 @@
 use bg_codegen::eval::{compile, compile_with, with_params, Compiled, Options};
 use bg_codegen::expr::{Arena, ExprId, Node, Sym, TableData, F1, F2};
 use bg_codegen::system::*;
-use bg_lang::ir::{SignalId, SimSettings, Span};
+use bg_lang::ir::{SignalId, Span};
 use bg_runtime::{Model, RhsError};
+use bg_testkit::equations::{self, jacobian, named};
 
 fn state(name: &str, init: ExprId) -> StateInfo {
-    StateInfo {
-        name: name.into(),
-        kind: StateKind::Signal(SignalId(0)),
-        init,
-        span: Span::default(),
-    }
+    equations::state(name, StateKind::Signal(SignalId(0)), init)
 }
 
 fn param(name: &str, value: f64) -> ParamInfo {
-    ParamInfo {
-        name: name.into(),
-        value,
-        unit: String::new(),
-        doc: None,
-        derived: false,
-        span: Span::default(),
-    }
-}
-
-fn named(name: &str, expr: ExprId) -> Named {
-    Named {
-        name: name.into(),
-        expr,
-        span: Span::default(),
-    }
+    equations::param(name, value, "", None, false)
 }
 
 fn system(
@@ -41,38 +22,11 @@ fn system(
     derivs: Vec<ExprId>,
 ) -> EquationSystem {
     EquationSystem {
-        name: "test".into(),
-        arena,
         states,
         params,
-        newton: vec![],
-        coupled: vec![],
         derivs,
-        outputs: vec![],
-        named: NamedList::new(),
-        jacobian: None,
-        jacobian_pattern: None,
-        dfdt: vec![],
-        energy: None,
-        discontinuities: vec![],
-        derivative: None,
-        sim: SimSettings::default(),
+        ..equations::empty_system("test", arena)
     }
-}
-
-/// Analytic Jacobian entries of `derivs` by symbolic differentiation.
-fn jacobian(a: &mut Arena, derivs: &[ExprId], n: usize) -> Vec<(usize, usize, ExprId)> {
-    let zero = a.num(0.0);
-    let mut out = Vec::new();
-    for (i, &d) in derivs.iter().enumerate() {
-        for j in 0..n {
-            let e = a.diff(d, Sym::State(j as u32));
-            if e != zero {
-                out.push((i, j, e));
-            }
-        }
-    }
-    out
 }
 
 fn oscillator() -> EquationSystem {

@@ -3,34 +3,11 @@
 use bg_codegen::expr::{Arena, ExprId, Sym, TableData, F1, F2};
 use bg_codegen::print::{equations_latex, equations_text};
 use bg_codegen::system::*;
-use bg_lang::ir::{NodeId, SimSettings, Span};
-
-fn state(name: &str, kind: StateKind, init: ExprId) -> StateInfo {
-    StateInfo {
-        name: name.into(),
-        kind,
-        init,
-        span: Span::default(),
-    }
-}
+use bg_lang::ir::{NodeId, Span};
+use bg_testkit::equations::{self, named, state};
 
 fn param(name: &str, value: f64, unit: &str, derived: bool) -> ParamInfo {
-    ParamInfo {
-        name: name.into(),
-        value,
-        unit: unit.into(),
-        doc: None,
-        derived,
-        span: Span::default(),
-    }
-}
-
-fn named(name: &str, expr: ExprId) -> Named {
-    Named {
-        name: name.into(),
-        expr,
-        span: Span::default(),
-    }
+    equations::param(name, value, unit, None, derived)
 }
 
 fn system(
@@ -40,26 +17,13 @@ fn system(
     derivs: Vec<ExprId>,
 ) -> EquationSystem {
     EquationSystem {
-        name: "osc".into(),
-        arena,
         states,
         params,
-        newton: vec![],
-        coupled: vec![],
         derivs,
-        outputs: vec![],
-        named: NamedList::new(),
-        jacobian: None,
-        jacobian_pattern: None,
-        dfdt: vec![],
-        energy: None,
-        discontinuities: vec![],
-        derivative: None,
-        sim: SimSettings::default(),
+        ..equations::empty_system("osc", arena)
     }
 }
 
-/// A mass on a spring with tanh friction.
 fn oscillator() -> EquationSystem {
     let mut a = Arena::new();
     let p = a.sym(Sym::State(0));

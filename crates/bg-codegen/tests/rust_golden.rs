@@ -6,11 +6,11 @@
 mod systems;
 
 use bg_codegen::rust::{emit, EmitOptions};
+use bg_testkit::golden::Golden;
 
 #[test]
 fn emitted_code_matches_goldens() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/gen");
-    let bless = std::env::var_os("BLESS").is_some_and(|v| v == "1");
     let mut stale = vec![];
     let cases: Vec<(String, _)> = systems::all()
         .into_iter()
@@ -26,10 +26,9 @@ fn emitted_code_matches_goldens() {
         // deterministic
         assert_eq!(code, emit(&sys, &opts));
         let path = dir.join(format!("{name}.rs"));
-        if bless {
-            std::fs::write(&path, &code).unwrap();
-        } else if std::fs::read_to_string(&path).ok().as_deref() != Some(code.as_str()) {
-            stale.push(path.display().to_string());
+        match bg_testkit::golden::check(&path, &code) {
+            Golden::Same | Golden::Blessed => {}
+            Golden::Differs(_) | Golden::Missing => stale.push(path.display().to_string()),
         }
     }
     assert!(

@@ -1,10 +1,8 @@
 //! Observed orders of convergence on a problem with a closed-form solution,
 //! and accuracy of the dense output.
 
-mod common;
-
 use bg_runtime::{simulate, Method, OutputTimes, RhsError, SolverOptions};
-use common::{FnModel, Linear};
+use bg_testkit::models::{FnModel, Linear};
 
 const T_END: f64 = 2.0;
 
@@ -250,7 +248,7 @@ fn explicit_methods_count_their_stability_bound_steps() {
         dy[0] = -y[0];
         Ok(())
     }
-    let model = |f: common::RhsFn| FnModel {
+    let model = |f: bg_testkit::models::RhsFn| FnModel {
         name: "decay",
         names: vec!["y"],
         y0: vec![1.0],

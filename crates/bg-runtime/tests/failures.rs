@@ -1,11 +1,9 @@
 //! Failure handling, recoverable errors, discontinuities.
 
-mod common;
-
 use bg_runtime::{
     simulate, simulate_with, Method, OutputTimes, RhsError, SimErrorKind, SolverOptions,
 };
-use common::FnModel;
+use bg_testkit::models::FnModel;
 
 const ALL: [Method; 5] = [
     Method::Rk4 { h: 0.01 },

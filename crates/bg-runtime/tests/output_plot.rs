@@ -1,13 +1,11 @@
 //! CSV / JSON writers and plots.
 
-mod common;
-
 use bg_runtime::output::{csv_string, json_string};
 use bg_runtime::{
     plot, simulate, write_csv, write_json, Method, OutputTimes, PlotLayout, PlotSpec, RunInfo,
     Series, SolverOptions,
 };
-use common::{FnModel, Linear};
+use bg_testkit::models::{FnModel, Linear};
 use std::path::PathBuf;
 
 fn tmpdir(tag: &str) -> PathBuf {

@@ -1,8 +1,7 @@
 //! A seeded generator of random bond-graph models and a mutator of model
 //! text. Plain Rust, no dependencies: shared by the fuzz targets, the stable
-//! fuzz driver (`fuzz/src/bin/driver.rs`) and `tests/robustness.rs`.
-
-#![allow(dead_code)]
+//! fuzz driver (`fuzz/src/bin/driver.rs`, both through `bgc_fuzz::gen`) and
+//! `tests/robustness.rs`.
 
 use std::fmt::Write as _;
 

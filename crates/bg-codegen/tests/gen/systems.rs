@@ -4,69 +4,15 @@
 
 use bg_codegen::expr::{Arena, ExprId, Sym, TableData, F1, F2};
 use bg_codegen::system::*;
-use bg_lang::ir::{SignalId, SimSettings, Span};
+use bg_lang::ir::{SignalId, Span};
+use bg_testkit::equations::{self, empty_system as empty, jacobian, named};
 
 fn param(name: &str, value: f64, unit: &str, doc: Option<&str>, derived: bool) -> ParamInfo {
-    ParamInfo {
-        name: name.into(),
-        value,
-        unit: unit.into(),
-        doc: doc.map(Into::into),
-        derived,
-        span: Span::default(),
-    }
+    equations::param(name, value, unit, doc, derived)
 }
 
 fn state(name: &str, init: ExprId, i: usize) -> StateInfo {
-    StateInfo {
-        name: name.into(),
-        kind: StateKind::Signal(SignalId::from(i)),
-        init,
-        span: Span::default(),
-    }
-}
-
-fn named(name: &str, expr: ExprId) -> Named {
-    Named {
-        name: name.into(),
-        expr,
-        span: Span::default(),
-    }
-}
-
-fn empty(name: &str, arena: Arena) -> EquationSystem {
-    EquationSystem {
-        name: name.into(),
-        arena,
-        states: vec![],
-        params: vec![],
-        newton: vec![],
-        coupled: vec![],
-        derivs: vec![],
-        outputs: vec![],
-        named: NamedList::new(),
-        jacobian: None,
-        jacobian_pattern: None,
-        dfdt: vec![],
-        energy: None,
-        discontinuities: vec![],
-        derivative: None,
-        sim: SimSettings::default(),
-    }
-}
-
-fn jacobian(a: &mut Arena, derivs: &[ExprId], n: usize) -> Vec<(usize, usize, ExprId)> {
-    let zero = a.num(0.0);
-    let mut out = vec![];
-    for (i, &d) in derivs.iter().enumerate() {
-        for j in 0..n {
-            let e = a.diff(d, Sym::State(j as u32));
-            if e != zero {
-                out.push((i, j, e));
-            }
-        }
-    }
-    out
+    equations::state(name, StateKind::Signal(SignalId::from(i)), init)
 }
 
 /// Mass-spring-damper with a step force: q' = p/m, p' = -k q - c p/m + F(t).
