@@ -1,9 +1,11 @@
-#![allow(dead_code)]
-//! Shared test support: invariant checker and exhaustive reference solver.
+//! The causal analysis checked by its definition: the invariants of a causal
+//! model, and an exhaustive search for the fewest storage elements in
+//! derivative causality (bg-causality's tests).
 
 use bg_causality::{CausalModel, LawDirection, StorageCausality};
 use bg_lang::ir::{BondId, FlatModel, NodeId, NodeKind, Stroke};
 
+/// The bonds at each node.
 pub fn adj(m: &FlatModel) -> Vec<Vec<BondId>> {
     let mut a = vec![Vec::new(); m.nodes.len()];
     for (j, b) in m.bonds.iter().enumerate() {
@@ -13,6 +15,7 @@ pub fn adj(m: &FlatModel) -> Vec<Vec<BondId>> {
     a
 }
 
+/// Is the causal stroke of bond `b` at node `n`'s end?
 fn recv(m: &FlatModel, s: &[Stroke], b: BondId, n: NodeId) -> bool {
     let bond = &m.bonds[b.idx()];
     match s[b.idx()] {
@@ -126,35 +129,4 @@ pub fn brute_min(m: &FlatModel) -> Option<usize> {
         }
     }
     best
-}
-
-pub fn stroke_at(m: &FlatModel, c: &CausalModel, from: &str, to: &str) -> String {
-    let f = m.find_node(from).unwrap();
-    let t = m.find_node(to).unwrap();
-    let j = m
-        .bonds
-        .iter()
-        .position(|b| b.from == f && b.to == t)
-        .unwrap();
-    match c.strokes[j] {
-        Stroke::AtTo => to.to_string(),
-        Stroke::AtFrom => from.to_string(),
-    }
-}
-
-pub fn names(m: &FlatModel, ids: impl IntoIterator<Item = NodeId>) -> Vec<String> {
-    ids.into_iter()
-        .map(|n| m.node_name(n).to_string())
-        .collect()
-}
-
-pub fn deps_of(m: &FlatModel, c: &CausalModel, name: &str) -> Option<Vec<String>> {
-    let n = m.find_node(name)?;
-    match &c.storage[n.idx()] {
-        Some(StorageCausality::Derivative { depends_on, path }) => {
-            assert!(!path.is_empty());
-            Some(names(m, depends_on.iter().copied()))
-        }
-        _ => None,
-    }
 }
