@@ -322,7 +322,7 @@ impl ::bg_runtime::Model for Model {
         let p0 = self.params.c1;
         let p1 = self.params.c;
         let v3: f64 = 130.0 + s0;
-        let z0 = match bg_newton(
+        let z0 = match ::bg_runtime::newton::scalar(
             0.0,
             |z0: f64| { (v3 - (z0 + z0 * z0 * z0), -(1.0 + 3.0 * (z0 * z0))) },
         ) {
@@ -340,7 +340,7 @@ impl ::bg_runtime::Model for Model {
         };
         let mut zb3: [f64; 2] = [0.0, 0.0];
         let mut wb3: [f64; 16] = [0.0; 16];
-        match bg_newton_vec(
+        match ::bg_runtime::newton::coupled(
             &mut zb3,
             &mut wb3,
             |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {
@@ -376,7 +376,7 @@ impl ::bg_runtime::Model for Model {
         }
         let z3: f64 = zb3[0];
         let z4: f64 = zb3[1];
-        let z5 = match bg_newton(
+        let z5 = match ::bg_runtime::newton::scalar(
             0.0,
             |z5: f64| { (z4 - (z5 + z5 * z5 * z5), -(1.0 + 3.0 * (z5 * z5))) },
         ) {
@@ -428,7 +428,7 @@ impl ::bg_runtime::Model for Model {
         let p0 = self.params.c1;
         let p1 = self.params.c;
         let v3: f64 = 130.0 + s0;
-        let z0 = match bg_newton(
+        let z0 = match ::bg_runtime::newton::scalar(
             0.0,
             |z0: f64| { (v3 - (z0 + z0 * z0 * z0), -(1.0 + 3.0 * (z0 * z0))) },
         ) {
@@ -446,7 +446,7 @@ impl ::bg_runtime::Model for Model {
         };
         let mut zb3: [f64; 2] = [0.0, 0.0];
         let mut wb3: [f64; 16] = [0.0; 16];
-        match bg_newton_vec(
+        match ::bg_runtime::newton::coupled(
             &mut zb3,
             &mut wb3,
             |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {
@@ -492,7 +492,7 @@ impl ::bg_runtime::Model for Model {
         let v132: f64 = 1.0 / (1.0 + 3.0 * (z0 * z0)) * (p0 * (1.0 + v122));
         let v137: f64 = v117 * (p0 * (-1.0 - v122) - v119 - p1 * (1.0 + 3.0 * (z4 * z4)))
             + v116 * v119;
-        let z5 = match bg_newton(
+        let z5 = match ::bg_runtime::newton::scalar(
             0.0,
             |z5: f64| { (z4 - (z5 + z5 * z5 * z5), -(1.0 + 3.0 * (z5 * z5))) },
         ) {
@@ -575,7 +575,7 @@ impl ::bg_runtime::Model for Model {
         let p0 = self.params.c1;
         let p1 = self.params.c;
         let v3: f64 = 130.0 + s0;
-        let z0 = match bg_newton(
+        let z0 = match ::bg_runtime::newton::scalar(
             0.0,
             |z0: f64| { (v3 - (z0 + z0 * z0 * z0), -(1.0 + 3.0 * (z0 * z0))) },
         ) {
@@ -593,7 +593,7 @@ impl ::bg_runtime::Model for Model {
         };
         let mut zb3: [f64; 2] = [0.0, 0.0];
         let mut wb3: [f64; 16] = [0.0; 16];
-        match bg_newton_vec(
+        match ::bg_runtime::newton::coupled(
             &mut zb3,
             &mut wb3,
             |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {
@@ -629,7 +629,7 @@ impl ::bg_runtime::Model for Model {
         }
         let z3: f64 = zb3[0];
         let z4: f64 = zb3[1];
-        let z5 = match bg_newton(
+        let z5 = match ::bg_runtime::newton::scalar(
             0.0,
             |z5: f64| { (z4 - (z5 + z5 * z5 * z5), -(1.0 + 3.0 * (z5 * z5))) },
         ) {
@@ -660,7 +660,7 @@ impl ::bg_runtime::Model for Model {
         let p0 = self.params.c1;
         let p1 = self.params.c;
         let v3: f64 = 130.0 + s0;
-        let z0 = match bg_newton(
+        let z0 = match ::bg_runtime::newton::scalar(
             0.0,
             |z0: f64| { (v3 - (z0 + z0 * z0 * z0), -(1.0 + 3.0 * (z0 * z0))) },
         ) {
@@ -670,7 +670,7 @@ impl ::bg_runtime::Model for Model {
         let v48: f64 = v3 * z0;
         let mut zb3: [f64; 2] = [0.0, 0.0];
         let mut wb3: [f64; 16] = [0.0; 16];
-        match bg_newton_vec(
+        match ::bg_runtime::newton::coupled(
             &mut zb3,
             &mut wb3,
             |zv: &[f64], rv: &mut [f64], jv: &mut [f64]| {
@@ -700,7 +700,7 @@ impl ::bg_runtime::Model for Model {
         let v85: f64 = p1 * (v82 + v82 * v82 * v82);
         let v87: f64 = z0 - z4;
         let v90: f64 = p0 * (v87 + v87 * v87 * v87);
-        let z5 = match bg_newton(
+        let z5 = match ::bg_runtime::newton::scalar(
             0.0,
             |z5: f64| { (z4 - (z5 + z5 * z5 * z5), -(1.0 + 3.0 * (z5 * z5))) },
         ) {
@@ -715,162 +715,4 @@ impl ::bg_runtime::Model for Model {
                 + (z4 * (v90 - v85) + (z3 * v85 + (v82 * v85 + (v48 + v87 * v90)))),
         })
     }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_newton(guess: f64, eval: impl Fn(f64) -> (f64, f64)) -> Result<f64, [f64; 3]> {
-    let mut z = guess;
-    let (mut res, mut dres) = eval(z);
-    for _ in 0..60 {
-        if !res.is_finite() || !z.is_finite() {
-            break;
-        }
-        if res == 0.0 {
-            return Ok(z);
-        }
-        let step = res / dres;
-        if !step.is_finite() {
-            break;
-        }
-        let mut lambda = 1.0;
-        let mut halvings = 0;
-        let (zn, rn, dn) = loop {
-            let zn = z - lambda * step;
-            let (rn, dn) = eval(zn);
-            if (rn.is_finite() && rn.abs() <= res.abs()) || halvings == 4 {
-                break (zn, rn, dn);
-            }
-            lambda *= 0.5;
-            halvings += 1;
-        };
-        let dz = (zn - z).abs();
-        z = zn;
-        res = rn;
-        dres = dn;
-        if dz <= 1e-12 * (1.0 + z.abs()) && res.is_finite() && z.is_finite() {
-            return Ok(z);
-        }
-    }
-    Err([z, res.abs(), dres])
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[allow(clippy::needless_range_loop)]
-fn bg_newton_vec(
-    z: &mut [f64],
-    work: &mut [f64],
-    mut eval: impl FnMut(&[f64], &mut [f64], &mut [f64]),
-) -> Result<(), f64> {
-    let m = z.len();
-    let (res, rest) = work.split_at_mut(m);
-    let (jac, rest) = rest.split_at_mut(m * m);
-    let (rn, rest) = rest.split_at_mut(m);
-    let (lu, rest) = rest.split_at_mut(m * m);
-    let (step, rest) = rest.split_at_mut(m);
-    let zn = &mut rest[..m];
-    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-    eval(z, res, jac);
-    let mut nres = norm(res);
-    for _ in 0..60 {
-        if !finite(res) || !finite(z) {
-            break;
-        }
-        if res.iter().all(|&x| x == 0.0) {
-            return Ok(());
-        }
-        lu.copy_from_slice(jac);
-        step.copy_from_slice(res);
-        for k in 0..m {
-            let mut p = k;
-            for i in k + 1..m {
-                if lu[i * m + k].abs() > lu[p * m + k].abs() {
-                    p = i;
-                }
-            }
-            if p != k {
-                for j in 0..m {
-                    lu.swap(k * m + j, p * m + j);
-                }
-                step.swap(k, p);
-            }
-            let piv = lu[k * m + k];
-            for i in k + 1..m {
-                let f = lu[i * m + k] / piv;
-                for j in k + 1..m {
-                    lu[i * m + j] -= f * lu[k * m + j];
-                }
-                step[i] -= f * step[k];
-            }
-        }
-        for k in (0..m).rev() {
-            let mut s = step[k];
-            for j in k + 1..m {
-                s -= lu[k * m + j] * step[j];
-            }
-            step[k] = s / lu[k * m + k];
-        }
-        if !finite(step) {
-            break;
-        }
-        let mut lambda = 1.0;
-        let mut halvings = 0;
-        let nn = loop {
-            for i in 0..m {
-                zn[i] = z[i] - lambda * step[i];
-            }
-            eval(zn, rn, lu);
-            let nn = norm(rn);
-            if (finite(rn) && nn <= nres) || halvings == 4 {
-                break nn;
-            }
-            lambda *= 0.5;
-            halvings += 1;
-        };
-        let mut small = true;
-        for i in 0..m {
-            small &= (zn[i] - z[i]).abs() <= 1e-12 * (1.0 + zn[i].abs());
-        }
-        z.copy_from_slice(zn);
-        res.copy_from_slice(rn);
-        jac.copy_from_slice(lu);
-        nres = nn;
-        if small && finite(res) && finite(z) {
-            return Ok(());
-        }
-    }
-    Err(nres)
 }
