@@ -172,12 +172,10 @@ impl std::error::Error for BuildError {}
 /// # Example
 ///
 /// ```no_run
-/// // build.rs
-/// fn main() {
-///     if let Err(e) = bg_codegen::build::compile("models/msd.bg") {
-///         eprintln!("{e}");
-///         std::process::exit(1);
-///     }
+/// // in build.rs's `fn main`: a broken model fails the build with its diagnostics
+/// if let Err(e) = bg_codegen::build::compile("models/msd.bg") {
+///     eprintln!("{e}");
+///     std::process::exit(1);
 /// }
 /// ```
 ///

@@ -23,9 +23,10 @@
 //! Architecture invariant: this crate does not depend on the compiler.
 
 // Every public item documented; every declared dependency used (optional
-// ones are passed to the compiler only with their feature, so none fires).
+// ones are passed to the compiler only with their feature, so none fires;
+// the unit tests are left out: they see every dev-dependency of the tests).
 #![warn(missing_docs)]
-#![warn(unused_crate_dependencies)]
+#![cfg_attr(not(test), warn(unused_crate_dependencies))]
 
 pub mod linalg;
 pub mod model;

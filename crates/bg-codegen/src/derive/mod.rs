@@ -29,12 +29,12 @@
 //! - **Sensors** `q(n)`, `p(n)` of nodes without a state add integrator states.
 
 //!
-//! The work is split by concern: [`states`] declares the states and their
-//! initial values, [`lower`] lowers the model's expressions, [`bonds`] and
-//! [`laws`] build efforts and flows along causal paths, [`energy`] the
-//! energy bookkeeping; [`finish`] runs the resolution phases
-//! ([`residuals`], [`derivative`], [`jacobian`], [`discontinuities`],
-//! with the coupled blocks in [`coupled`]).
+//! The work is split by concern: `states` declares the states and their
+//! initial values, `lower` lowers the model's expressions, `bonds` and
+//! `laws` build efforts and flows along causal paths, `energy` the
+//! energy bookkeeping; `finish` runs the resolution phases
+//! (`residuals`, `derivative`, `jacobian`, `discontinuities`,
+//! with the coupled blocks in `coupled`).
 
 mod bonds;
 mod coupled;
