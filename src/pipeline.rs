@@ -172,14 +172,3 @@ pub fn check(path: &Path) -> Result<(CheckSummary, Option<Compilation>), Failed>
     };
     Ok((summary, compiled))
 }
-
-/// The stages for one point of a sweep whose parameters the compiled
-/// program cannot take as they are: causality and derivation again, the
-/// first error's message instead of a report.
-pub fn equations_quietly(model: &FlatModel) -> Result<EquationSystem, String> {
-    let first = |d: Vec<bg_lang::diag::Diagnostic>| {
-        d.first().map(|d| d.message.clone()).unwrap_or_default()
-    };
-    let causal = bg_causality::assign(model).map_err(first)?;
-    bg_codegen::derive(model, &causal).map_err(first)
-}

@@ -13,7 +13,7 @@ use bg_runtime::SolverOptions;
 use crate::args::SweepArgs;
 use crate::columns::columns;
 use crate::output::write_out;
-use crate::pipeline::{self, Compilation, Stage};
+use crate::pipeline::{Compilation, Stage};
 use crate::simulation::{interrupt_flag, solver_options};
 use crate::{Failed, EXIT_INTERRUPTED, EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
 
@@ -159,7 +159,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
     // compile once with the first point to validate names and options
     let mut first = Compilation::load(&args.run.file)?;
     for a in &axes {
-        if let Err(m) = bg_lang::set_param(&mut first.model, &a.name, a.values[0]) {
+        if let Err(m) = bg_lang::params::set_param(&mut first.model, &a.name, a.values[0]) {
             return Err(usage(format!("`--set {}`: {m}", a.name)));
         }
     }
@@ -170,15 +170,12 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
     // and the table is still written (exit 130)
     let interrupted = interrupt_flag();
     opts.cancel = Some(interrupted.clone());
-    // base parameters can be changed in the compiled program; derived ones need a re-derivation
-    let idx: Vec<Option<usize>> = axes
+    // `--set` on a derived parameter drops its definition, so in the first
+    // point's derivation every axis is a base parameter: each point sets its
+    // values once on the parameter table and reuses the compiled program
+    debug_assert!(axes
         .iter()
-        .map(|a| {
-            sys.params
-                .iter()
-                .position(|p| p.name == a.name && !p.derived)
-        })
-        .collect();
+        .all(|a| sys.params.iter().any(|p| p.name == a.name && !p.derived)));
     if let Some(dir) = &args.traj_dir {
         if let Err(e) = std::fs::create_dir_all(dir) {
             eprintln!("error: cannot create {}: {e}", dir.display());
@@ -195,7 +192,6 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         model: &c.model,
         causal: c.causal(),
         sys,
-        idx: &idx,
         opts: &opts,
     };
     let rows: Vec<(Vec<f64>, RunOutcome)> = pool.install(|| {
@@ -243,9 +239,6 @@ struct Sweep<'a> {
     model: &'a FlatModel,
     causal: &'a CausalModel,
     sys: &'a EquationSystem,
-    /// Each axis's index among the compiled program's parameters, `None`
-    /// for a derived parameter.
-    idx: &'a [Option<usize>],
     opts: &'a SolverOptions,
 }
 
@@ -277,20 +270,13 @@ impl Sweep<'_> {
         Ok(metrics)
     }
 
-    /// The program of a point: the first point's with other parameter
-    /// values when only base parameters are swept, else derived again.
+    /// The program of a point: the first point's, with this point's values
+    /// set once on the parameter table (which re-evaluates the parameters
+    /// derived from them) and validated.
     fn program(&self, p: &[f64]) -> Result<bg_codegen::eval::Compiled, String> {
         let mut m = self.model.clone();
         for (a, ax) in self.axes.iter().enumerate() {
-            bg_lang::set_param(&mut m, &ax.name, p[a])?;
-        }
-        if !self.idx.iter().all(|i| i.is_some()) {
-            let s = pipeline::equations_quietly(&m)?;
-            return Ok(bg_codegen::eval::compile_with(
-                &s,
-                &s.param_values(),
-                NO_ENERGY,
-            ));
+            bg_lang::params::set_param(&mut m, &ax.name, p[a])?;
         }
         // the values of this point must not make the model singular either
         // (zero volume, negative mass, ...)
@@ -301,11 +287,11 @@ impl Sweep<'_> {
                 None => d.message.clone(),
             });
         }
-        let mut values = self.sys.param_values();
-        for (a, i) in self.idx.iter().enumerate() {
-            values[i.unwrap_or(0)] = p[a];
-        }
-        Ok(bg_codegen::eval::compile_with(self.sys, &values, NO_ENERGY))
+        Ok(bg_codegen::eval::compile_with(
+            self.sys,
+            &bg_lang::params::values(&m),
+            NO_ENERGY,
+        ))
     }
 }
 

@@ -67,7 +67,7 @@ fn num(v: f64) -> String {
 
 impl Validator<'_> {
     fn eval(&self, e: &Expr) -> Option<f64> {
-        bg_lang::eval_const(self.m, e)
+        bg_lang::params::eval_const(self.m, e)
     }
 
     /// Source text of a parameter-only expression (names, not values).

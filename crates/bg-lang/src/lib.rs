@@ -23,12 +23,15 @@ mod fmt;
 pub mod ir;
 pub mod load;
 pub mod names;
+pub mod params;
 pub mod parser;
 pub mod units;
 
 use diag::{codes, Diagnostic};
 use ir::{FlatModel, SourceMap};
 use std::path::{Path, PathBuf};
+
+pub use params::{eval_const, set_param};
 
 /// The result of loading a model: the model and its warnings, or every
 /// diagnostic (errors and warnings) with the sources to render them.
@@ -276,33 +279,6 @@ pub fn format_source(text: &str) -> Result<String, Vec<Diagnostic>> {
             "internal error: formatting would change more than whitespace; the file is left as it is (please report this with the file)",
         )]
     })
-}
-
-/// `--set NAME=VALUE`: set a parameter (SI value) and recompute the
-/// parameters derived from it. Setting a derived parameter replaces its
-/// definition by the value.
-pub fn set_param(model: &mut FlatModel, name: &str, value: f64) -> Result<(), String> {
-    let Some(id) = model.find_param(name) else {
-        let hint = names::did_you_mean(name, model.params.iter().map(|p| p.name.as_str()))
-            .map(|s| format!("; did you mean `{s}`?"))
-            .unwrap_or_default();
-        return Err(format!("unknown parameter `{name}`{hint}"));
-    };
-    if !value.is_finite() {
-        return Err(format!("the value for `{name}` must be a finite number"));
-    }
-    if let Some(p) = model.params.get_mut(id.idx()) {
-        p.value = value;
-        p.expr = None;
-    }
-    let tables = model.tables.clone();
-    elab::recompute(&mut model.params, &tables)
-        .map_err(|_| "parameters are defined in a cycle".to_string())
-}
-
-/// Evaluate a parameter-only expression; `None` if it reads time, signals or nodes.
-pub fn eval_const(model: &FlatModel, e: &ir::Expr) -> Option<f64> {
-    elab::eval(e, &model.params, &model.tables)
 }
 
 #[cfg(test)]

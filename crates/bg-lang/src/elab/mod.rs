@@ -13,7 +13,6 @@ mod ports;
 mod resolve;
 mod scope;
 mod statements;
-mod values;
 
 use crate::ast::{self, ExprKind, LawItem, StmtKind, UnOp};
 use crate::diag::{codes, Code, Diagnostic};
@@ -23,11 +22,11 @@ use crate::names::did_you_mean;
 use crate::units::{self, dim, parse_unit};
 use rustc_hash::{FxHashMap, FxHashSet};
 
+use crate::params::{eval, recompute};
 use calls::{is_reserved_fn, reserved_fn};
 use domains::{domain_dims, kind_dim, parse_domain, var_dim};
+use params::{literal_only, numbers_and_time_only};
 use scope::{join, Names};
-pub(crate) use values::{eval, recompute};
-use values::{literal_only, numbers_and_time_only};
 
 /// Maximum depth of component instances inside each other.
 pub const MAX_INSTANCE_DEPTH: usize = 32;

@@ -298,3 +298,38 @@ impl<'a> Elab<'a> {
         self.signal_state[i] = EvalState::Done;
     }
 }
+
+/// Made of numbers and the time only (no parameter, signal, node or
+/// table): an element value such as `step(0.1, 10)` or `5 * sin(2 * pi * t)`
+/// is then in the SI unit of the element's law, as a plain number is.
+pub(super) fn numbers_and_time_only(e: &Expr) -> bool {
+    let mut ok = true;
+    e.walk(&mut |x| {
+        if matches!(
+            x,
+            Expr::Param(_) | Expr::Signal(_) | Expr::NodeVar(..) | Expr::Table(..)
+        ) {
+            ok = false
+        }
+    });
+    ok
+}
+
+/// Is the expression built from literals only?
+pub(super) fn literal_only(e: &Expr) -> bool {
+    let mut ok = true;
+    e.walk(&mut |x| {
+        if matches!(
+            x,
+            Expr::Param(_) | Expr::Signal(_) | Expr::Time | Expr::NodeVar(..) | Expr::Table(..)
+        ) {
+            ok = false
+        }
+        if let Expr::Call(b, _) = x {
+            if b.reads_time() {
+                ok = false
+            }
+        }
+    });
+    ok
+}

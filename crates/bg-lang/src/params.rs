@@ -1,41 +1,45 @@
-//! Parameter values: constant evaluation of IR expressions and the
-//! recomputation of derived parameters in dependency order.
+//! Parameter values, their one home: the constant evaluator of
+//! parameter-only expressions, the re-evaluation of derived parameters in
+//! dependency order, and `set` (what `--set` and each point of a sweep do).
+//!
+//! The table itself is [`FlatModel::params`] (names, SI values, units, and
+//! the definitions of derived parameters); the elaborator fills it, the
+//! validation and the code generator read it, and every value they see has
+//! gone through [`set_param`].
 
-use super::*;
+use crate::ir::{BinOp, Builtin, Expr, FlatModel, Param, ParamId, Table};
 
-/// Made of numbers and the time only (no parameter, signal, node or
-/// table): an element value such as `step(0.1, 10)` or `5 * sin(2 * pi * t)`
-/// is then in the SI unit of the element's law, as a plain number is.
-pub(super) fn numbers_and_time_only(e: &Expr) -> bool {
-    let mut ok = true;
-    e.walk(&mut |x| {
-        if matches!(
-            x,
-            Expr::Param(_) | Expr::Signal(_) | Expr::NodeVar(..) | Expr::Table(..)
-        ) {
-            ok = false
-        }
-    });
-    ok
+/// `--set NAME=VALUE`: set a parameter (SI value) and recompute the
+/// parameters derived from it. Setting a derived parameter replaces its
+/// definition by the value.
+pub fn set_param(model: &mut FlatModel, name: &str, value: f64) -> Result<(), String> {
+    let Some(id) = model.find_param(name) else {
+        let hint = crate::names::did_you_mean(name, model.params.iter().map(|p| p.name.as_str()))
+            .map(|s| format!("; did you mean `{s}`?"))
+            .unwrap_or_default();
+        return Err(format!("unknown parameter `{name}`{hint}"));
+    };
+    if !value.is_finite() {
+        return Err(format!("the value for `{name}` must be a finite number"));
+    }
+    if let Some(p) = model.params.get_mut(id.idx()) {
+        p.value = value;
+        p.expr = None;
+    }
+    recompute(&mut model.params, &model.tables)
+        .map_err(|_| "parameters are defined in a cycle".to_string())
 }
 
-/// Is the expression built from literals only?
-pub(super) fn literal_only(e: &Expr) -> bool {
-    let mut ok = true;
-    e.walk(&mut |x| {
-        if matches!(
-            x,
-            Expr::Param(_) | Expr::Signal(_) | Expr::Time | Expr::NodeVar(..) | Expr::Table(..)
-        ) {
-            ok = false
-        }
-        if let Expr::Call(b, _) = x {
-            if b.reads_time() {
-                ok = false
-            }
-        }
-    });
-    ok
+/// Evaluate a parameter-only expression with the model's values; `None` if
+/// it reads time, signals or nodes.
+pub fn eval_const(model: &FlatModel, e: &Expr) -> Option<f64> {
+    eval(e, &model.params, &model.tables)
+}
+
+/// The SI values of every parameter (base and derived), indexed like
+/// [`ParamId`]: what the code generator's `Sym::Param` reads.
+pub fn values(model: &FlatModel) -> Vec<f64> {
+    model.params.iter().map(|p| p.value).collect()
 }
 
 /// Evaluate with parameter values from `params` (None for dynamic parts).
@@ -165,6 +169,19 @@ pub(super) fn param_deps(e: &Expr, out: &mut Vec<ParamId>) {
 /// Evaluate every derived parameter in dependency order. Returns the cycle,
 /// if any (as a list of parameter ids).
 pub(crate) fn recompute(params: &mut [Param], tables: &[Table]) -> Result<(), Vec<ParamId>> {
+    for i in dependency_order(params)? {
+        if let Some(e) = params[i].expr.clone() {
+            if let Some(v) = eval(&e, params, tables) {
+                params[i].value = v;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The parameters (indices) with each after those its definition reads, or
+/// the cycle found (as a list of parameter ids).
+fn dependency_order(params: &[Param]) -> Result<Vec<usize>, Vec<ParamId>> {
     let n = params.len();
     let mut state = vec![0u8; n];
     let mut order = Vec::new();
@@ -214,12 +231,5 @@ pub(crate) fn recompute(params: &mut [Param], tables: &[Table]) -> Result<(), Ve
             }
         }
     }
-    for i in order {
-        if let Some(e) = params[i].expr.clone() {
-            if let Some(v) = eval(&e, params, tables) {
-                params[i].value = v;
-            }
-        }
-    }
-    Ok(())
+    Ok(order)
 }
