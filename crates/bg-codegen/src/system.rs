@@ -42,7 +42,8 @@ pub struct StateInfo {
 pub struct ParamInfo {
     /// Dotted name, e.g. `rig.act.m`.
     pub name: String,
-    /// Default value (SI) from the model file.
+    /// Default value (SI): the model's parameter table at derivation (the
+    /// file's value after any `--set`).
     pub value: f64,
     /// Unit as written in the model (empty when none).
     pub unit: String,
@@ -318,7 +319,9 @@ impl EquationSystem {
             .unzip()
     }
 
-    /// Default parameter values, indexed like `Sym::Param`.
+    /// Default parameter values, indexed like `Sym::Param`: the model's
+    /// parameter table ([`bg_lang::params::values`]) when it was derived, so
+    /// `run --set`, a sweep and the generated `Params` defaults agree.
     pub fn param_values(&self) -> Vec<f64> {
         self.params.iter().map(|p| p.value).collect()
     }

@@ -232,6 +232,9 @@ impl Compiled {
     }
 
     /// Set one base parameter by name and recompute the hoisted constants.
+    /// A derived parameter is refused: derivation inlined its definition, so
+    /// the program has no slot for it (set it on the model's parameter
+    /// table, [`bg_lang::params::set_param`], and derive again).
     pub fn set_param(&mut self, name: &str, value: f64) -> Result<(), String> {
         let i = self
             .param_names
