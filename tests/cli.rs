@@ -669,3 +669,78 @@ fn the_guides_check_output_is_true() {
         .unwrap();
     assert_eq!(String::from_utf8_lossy(&out.stdout).trim_end(), shown);
 }
+
+/// The oscillator with its compliance derived from the stiffness.
+const OSC_DERIVED: &str = "\
+param m = 1 [kg]
+param k = 4 [N/m]
+param c = 1 / k
+param b = 0.4 [N*s/m]
+param x0 = 0.1 [m]
+1 v
+I mass = m
+C spring = c { init q = x0 }
+R damper = b
+v -> mass
+v -> spring
+v -> damper
+output x = q(spring)
+sim { t_end = 2, dt_out = 0.01, solver = rodas, rtol = 1e-10, atol = 1e-12 }
+";
+
+/// A sweep sets each point once on the parameter table and reuses the
+/// compiled program: its rows are the runs `bgc run --set` makes one by one,
+/// bit for bit, whether it sweeps a derived parameter (`c`, whose definition
+/// the value replaces), a base one (`b`) or an input of a derived one (`k`).
+#[test]
+fn sweep_rows_are_the_runs_of_run_set() {
+    let f = write("osc_derived.bg", OSC_DERIVED);
+    for (sweep_axes, runs) in [
+        (
+            vec!["c=0.25,0.125", "b=0.4,0.8"],
+            vec![
+                ["c=0.25", "b=0.4"],
+                ["c=0.25", "b=0.8"],
+                ["c=0.125", "b=0.4"],
+                ["c=0.125", "b=0.8"],
+            ],
+        ),
+        (
+            vec!["k=4,8", "b=0.4,0.8"],
+            vec![
+                ["k=4", "b=0.4"],
+                ["k=4", "b=0.8"],
+                ["k=8", "b=0.4"],
+                ["k=8", "b=0.8"],
+            ],
+        ),
+    ] {
+        let mut cmd = bgc();
+        cmd.arg("sweep").arg(&f).arg("-q");
+        for a in &sweep_axes {
+            cmd.args(["--set", a]);
+        }
+        let out = cmd.output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{out:?}");
+        let table = String::from_utf8(out.stdout).unwrap();
+        let rows: Vec<&str> = table.lines().skip(1).collect();
+        assert_eq!(rows.len(), runs.len(), "{table}");
+        for (k, (row, sets)) in rows.iter().zip(&runs).enumerate() {
+            let csv = tmp(&format!("osc_derived_run_{}_{k}.csv", sweep_axes[0]));
+            let mut cmd = bgc();
+            cmd.arg("run").arg(&f).arg("-q").arg("-o").arg(&csv);
+            for s in sets {
+                cmd.args(["--set", s]);
+            }
+            assert_eq!(cmd.status().unwrap().code(), Some(0));
+            let (_, traj) = read_csv(&csv);
+            let x: Vec<f64> = traj.iter().map(|r| r[1]).collect();
+            let end = *x.last().unwrap();
+            let min = x.iter().copied().fold(f64::INFINITY, f64::min);
+            let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let values: Vec<&str> = sets.iter().map(|s| &s[2..]).collect();
+            let expected = format!("{},{},{end},{min},{max},ok", k + 1, values.join(","));
+            assert_eq!(*row, expected, "{table}");
+        }
+    }
+}
