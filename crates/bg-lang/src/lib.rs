@@ -17,6 +17,7 @@
 extern crate self as bg_lang;
 
 pub mod ast;
+pub mod builtins;
 pub mod diag;
 pub mod elab;
 mod fmt;

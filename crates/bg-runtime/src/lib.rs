@@ -27,6 +27,10 @@
 #![warn(missing_docs)]
 #![warn(unused_crate_dependencies)]
 
+/// The primitives' value functions generated code calls (`bg_runtime::math::pow`, …):
+/// the same definitions the compiler evaluates constants and the direct evaluator with.
+pub use bg_math as math;
+
 pub mod linalg;
 pub mod model;
 pub mod newton;

@@ -1,6 +1,7 @@
 //! Lowering of the model's parameter, signal and law expressions into the DAG.
 
 use super::*;
+use bg_lang::builtins::Lowering;
 
 impl Deriver<'_> {
     pub(super) fn param(&mut self, i: u32, span: Span) -> ExprId {
@@ -138,60 +139,46 @@ impl Deriver<'_> {
                 span,
             );
         }
-        let a = &mut self.a;
-        let t = a.sym(Sym::Time);
+        f.lower(&mut DagLowering::new(&mut self.a), args)
+    }
+}
+
+/// The DAG builder as the target of a builtin's lowering. Time and 0 are
+/// made first, whether used or not, so node numbering (and so the emitted
+/// code) does not depend on which builtin is lowered.
+pub(crate) struct DagLowering<'a> {
+    a: &'a mut Arena,
+    time: ExprId,
+    zero: ExprId,
+}
+
+impl<'a> DagLowering<'a> {
+    pub(crate) fn new(a: &'a mut Arena) -> Self {
+        let time = a.sym(Sym::Time);
         let zero = a.num(0.0);
-        match f {
-            Builtin::Abs => a.f1(F1::Abs, args[0]),
-            Builtin::Sign => a.f1(F1::Sign, args[0]),
-            Builtin::Tanh => a.f1(F1::Tanh, args[0]),
-            Builtin::Sqrt => a.f1(F1::Sqrt, args[0]),
-            Builtin::Exp => a.f1(F1::Exp, args[0]),
-            Builtin::Ln => a.f1(F1::Ln, args[0]),
-            Builtin::Sin => a.f1(F1::Sin, args[0]),
-            Builtin::Cos => a.f1(F1::Cos, args[0]),
-            Builtin::Tan => a.f1(F1::Tan, args[0]),
-            Builtin::Atan => a.f1(F1::Atan, args[0]),
-            Builtin::Min => a.f2(F2::Min, args[0], args[1]),
-            Builtin::Max => a.f2(F2::Max, args[0], args[1]),
-            Builtin::Atan2 => a.f2(F2::Atan2, args[0], args[1]),
-            Builtin::Pow => a.f2(F2::Pow, args[0], args[1]),
-            Builtin::Clamp => {
-                let lo = a.f2(F2::Max, args[0], args[1]);
-                a.f2(F2::Min, lo, args[2])
-            }
-            Builtin::Sat => {
-                let m = args[1];
-                let nm = a.neg(m);
-                let lo = a.f2(F2::Max, args[0], nm);
-                a.f2(F2::Min, lo, m)
-            }
-            Builtin::Deadzone => {
-                let (x, d) = (args[0], args[1]);
-                let nd = a.neg(d);
-                let above = a.f2(F2::Lt, d, x);
-                let below = a.f2(F2::Lt, x, nd);
-                let xm = a.sub(x, d);
-                let xp = a.add(x, d);
-                let inner = a.select(below, xp, zero);
-                a.select(above, xm, inner)
-            }
-            Builtin::Step => {
-                let c = a.f2(F2::Le, args[0], t);
-                a.select(c, args[1], zero)
-            }
-            Builtin::Ramp => {
-                let dt = a.sub(t, args[0]);
-                let pos = a.f2(F2::Max, dt, zero);
-                a.mul(args[1], pos)
-            }
-            Builtin::Pulse => {
-                let on = a.f2(F2::Le, args[0], t);
-                let end = a.add(args[0], args[1]);
-                let before_end = a.f2(F2::Lt, t, end);
-                let c = a.f2(F2::And, on, before_end);
-                a.select(c, args[2], zero)
-            }
+        DagLowering { a, time, zero }
+    }
+}
+
+impl Lowering for DagLowering<'_> {
+    type Value = ExprId;
+    fn num(&mut self, v: f64) -> ExprId {
+        if v == 0.0 {
+            self.zero
+        } else {
+            self.a.num(v)
         }
+    }
+    fn time(&mut self) -> ExprId {
+        self.time
+    }
+    fn f1(&mut self, f: F1, a: ExprId) -> ExprId {
+        self.a.f1(f, a)
+    }
+    fn f2(&mut self, f: F2, a: ExprId, b: ExprId) -> ExprId {
+        self.a.f2(f, a, b)
+    }
+    fn select(&mut self, c: ExprId, a: ExprId, b: ExprId) -> ExprId {
+        self.a.select(c, a, b)
     }
 }

@@ -57,76 +57,9 @@ pub enum Sym {
     Unknown(u32),
 }
 
-/// Functions of one argument.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum F1 {
-    /// -a
-    Neg,
-    /// |a|
-    Abs,
-    /// -1, 0 or 1 by the sign of a.
-    Sign,
-    /// Hyperbolic tangent.
-    Tanh,
-    /// Square root.
-    Sqrt,
-    /// e^a
-    Exp,
-    /// Natural logarithm.
-    Ln,
-    /// Sine (radians).
-    Sin,
-    /// Cosine (radians).
-    Cos,
-    /// Tangent (radians).
-    Tan,
-    /// Arc tangent.
-    Atan,
-    /// Logical not: 1 if the argument is 0, else 0.
-    Not,
-}
-
-/// Functions of two arguments.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum F2 {
-    /// a + b
-    Add,
-    /// a - b
-    Sub,
-    /// a · b
-    Mul,
-    /// a / b
-    Div,
-    /// a^b (see [`pow_eval`]).
-    Pow,
-    /// The smaller of a and b.
-    Min,
-    /// The larger of a and b.
-    Max,
-    /// atan2(a, b), the angle of the point (b, a).
-    Atan2,
-    /// Comparisons give 1.0 or 0.0.
-    Lt,
-    /// a <= b
-    Le,
-    /// a == b
-    Eq,
-    /// a != b
-    Ne,
-    /// Both nonzero.
-    And,
-    /// Either nonzero.
-    Or,
-}
-
-impl F2 {
-    fn commutative(self) -> bool {
-        matches!(
-            self,
-            F2::Add | F2::Mul | F2::Min | F2::Max | F2::Eq | F2::Ne | F2::And | F2::Or
-        )
-    }
-}
+/// The primitives (functions of one and two arguments) are the language's:
+/// builtins lower onto them ([`bg_lang::builtins`]).
+pub use bg_lang::builtins::{F1, F2};
 
 /// A DAG node. Constants are stored by bit pattern so nodes can be hashed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

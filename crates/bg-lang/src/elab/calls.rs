@@ -2,6 +2,7 @@
 //! inlined with their arguments.
 
 use super::*;
+use crate::builtins::DimRule;
 
 pub(super) fn is_reserved_fn(n: &str) -> bool {
     matches!(n, "e" | "f" | "q" | "p" | "der" | "table") || Builtin::from_name(n).is_some()
@@ -25,29 +26,7 @@ pub(super) fn has_literal_factor(e: &Expr) -> bool {
 }
 
 pub(super) fn builtin_signature(b: Builtin) -> String {
-    let sig = match b {
-        Builtin::Abs => "abs(x)",
-        Builtin::Sign => "sign(x)",
-        Builtin::Min => "min(a, b)",
-        Builtin::Max => "max(a, b)",
-        Builtin::Clamp => "clamp(x, lo, hi)",
-        Builtin::Sat => "sat(x, limit)",
-        Builtin::Deadzone => "deadzone(x, width)",
-        Builtin::Tanh => "tanh(x)",
-        Builtin::Sqrt => "sqrt(x)",
-        Builtin::Exp => "exp(x)",
-        Builtin::Ln => "ln(x)",
-        Builtin::Sin => "sin(x)",
-        Builtin::Cos => "cos(x)",
-        Builtin::Tan => "tan(x)",
-        Builtin::Atan => "atan(x)",
-        Builtin::Atan2 => "atan2(y, x)",
-        Builtin::Pow => "pow(x, y)",
-        Builtin::Step => "step(t0, height)",
-        Builtin::Ramp => "ramp(t0, slope)",
-        Builtin::Pulse => "pulse(t0, width, height)",
-    };
-    format!("it is called as `{sig}`")
+    format!("it is called as `{}`", b.signature())
 }
 
 impl<'a> Elab<'a> {
@@ -156,29 +135,17 @@ impl<'a> Elab<'a> {
             let d0 = ds.first().copied().flatten();
             let dv = |i: usize| ds.get(i).copied().flatten();
             let what = format!("the arguments of `{}`", b.name());
-            let d = match b {
-                Builtin::Abs | Builtin::Deadzone => {
-                    if b == Builtin::Deadzone {
-                        self.agree(&what, e.span, dv(0), dv(1))
-                    } else {
-                        d0
+            let d = match b.dim_rule() {
+                DimRule::SameAsFirst => d0,
+                DimRule::AllSame => {
+                    let mut d = d0;
+                    for i in 1..ds.len() {
+                        d = self.agree(&what, e.span, d, dv(i));
                     }
+                    d
                 }
-                Builtin::Sign => Some(Dim::ONE),
-                Builtin::Min | Builtin::Max | Builtin::Sat => {
-                    self.agree(&what, e.span, dv(0), dv(1))
-                }
-                Builtin::Clamp => {
-                    let a = self.agree(&what, e.span, dv(0), dv(1));
-                    self.agree(&what, e.span, a, dv(2))
-                }
-                Builtin::Tanh
-                | Builtin::Exp
-                | Builtin::Ln
-                | Builtin::Sin
-                | Builtin::Cos
-                | Builtin::Tan
-                | Builtin::Atan => {
+                DimRule::Dimensionless => Some(Dim::ONE),
+                DimRule::DimensionlessArgument => {
                     // A plain number in a product may carry an implicit unit
                     // (`sin(2 * pi * 2 * t)`: the second 2 is 2 Hz), so such
                     // arguments are not checked.
@@ -197,17 +164,21 @@ impl<'a> Elab<'a> {
                     }
                     Some(Dim::ONE)
                 }
-                Builtin::Atan2 => {
+                DimRule::AgreeingArgumentsDimensionless => {
                     self.agree(&what, e.span, dv(0), dv(1));
                     Some(Dim::ONE)
                 }
-                Builtin::Sqrt => d0.and_then(|d| units::powf(d, 0.5)),
-                Builtin::Pow => {
+                DimRule::Sqrt => d0.and_then(|d| units::powf(d, 0.5)),
+                DimRule::Power => {
                     let ex = xs.get(1).cloned().unwrap_or(Expr::Num(1.0));
                     self.pow_dim(d0, &ex, e.span)
                 }
-                Builtin::Step | Builtin::Pulse => ds.last().copied().flatten(),
-                Builtin::Ramp => dv(1).map(|d| units::mul(d, dim(0, 0, 1, 0))),
+                DimRule::TimeFunction { times_time: false } => ds.last().copied().flatten(),
+                DimRule::TimeFunction { times_time: true } => ds
+                    .last()
+                    .copied()
+                    .flatten()
+                    .map(|d| units::mul(d, dim(0, 0, 1, 0))),
             };
             return (Expr::Call(b, xs), d);
         }

@@ -2,6 +2,7 @@
 //! powers and element laws.
 
 use super::*;
+use crate::builtins::DimRule;
 
 impl<'a> Elab<'a> {
     #[allow(clippy::too_many_arguments)]
@@ -97,15 +98,10 @@ impl<'a> Elab<'a> {
             }
             Expr::Call(b, args) => {
                 let d0 = args.first().and_then(|a| self.law_dim(a));
-                match b {
-                    Builtin::Abs
-                    | Builtin::Min
-                    | Builtin::Max
-                    | Builtin::Clamp
-                    | Builtin::Sat
-                    | Builtin::Deadzone => d0,
-                    Builtin::Sqrt => units::powf(d0?, 0.5),
-                    Builtin::Pow => {
+                match b.dim_rule() {
+                    DimRule::SameAsFirst | DimRule::AllSame => d0,
+                    DimRule::Sqrt => units::powf(d0?, 0.5),
+                    DimRule::Power => {
                         let d = d0?;
                         if d == Dim::ONE {
                             Some(d)
@@ -113,9 +109,14 @@ impl<'a> Elab<'a> {
                             units::powf(d, Self::literal_value(args.get(1)?)?)
                         }
                     }
-                    Builtin::Step | Builtin::Pulse => args.last().and_then(|a| self.law_dim(a)),
-                    Builtin::Ramp => None,
-                    _ => Some(Dim::ONE),
+                    DimRule::TimeFunction { times_time: false } => {
+                        args.last().and_then(|a| self.law_dim(a))
+                    }
+                    // not inferred here (the checked rule in calls.rs has it)
+                    DimRule::TimeFunction { times_time: true } => None,
+                    DimRule::Dimensionless
+                    | DimRule::DimensionlessArgument
+                    | DimRule::AgreeingArgumentsDimensionless => Some(Dim::ONE),
                 }
             }
             Expr::If(_, a, b) => self.law_dim(a).or_else(|| self.law_dim(b)),

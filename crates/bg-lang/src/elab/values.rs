@@ -61,7 +61,7 @@ pub(crate) fn eval(e: &Expr, params: &[Param], tables: &[Table]) -> Option<f64> 
                 BinOp::Sub => x - y,
                 BinOp::Mul => x * y,
                 BinOp::Div => x / y,
-                BinOp::Pow => x.powf(y),
+                BinOp::Pow => bg_math::pow(x, y),
                 BinOp::Lt => t(x < y),
                 BinOp::Le => t(x <= y),
                 BinOp::Gt => t(x > y),
@@ -80,44 +80,8 @@ pub(crate) fn eval(e: &Expr, params: &[Param], tables: &[Table]) -> Option<f64> 
             for a in args {
                 v.push(eval(a, params, tables)?);
             }
-            let a = |i: usize| v.get(i).copied().unwrap_or(f64::NAN);
-            match b {
-                Builtin::Abs => a(0).abs(),
-                Builtin::Sign => {
-                    if a(0) > 0.0 {
-                        1.0
-                    } else if a(0) < 0.0 {
-                        -1.0
-                    } else {
-                        0.0
-                    }
-                }
-                Builtin::Min => a(0).min(a(1)),
-                Builtin::Max => a(0).max(a(1)),
-                Builtin::Clamp => a(0).max(a(1)).min(a(2)),
-                Builtin::Sat => a(0).max(-a(1)).min(a(1)),
-                Builtin::Deadzone => {
-                    let (x, d) = (a(0), a(1));
-                    if x > d {
-                        x - d
-                    } else if x < -d {
-                        x + d
-                    } else {
-                        0.0
-                    }
-                }
-                Builtin::Tanh => a(0).tanh(),
-                Builtin::Sqrt => a(0).sqrt(),
-                Builtin::Exp => a(0).exp(),
-                Builtin::Ln => a(0).ln(),
-                Builtin::Sin => a(0).sin(),
-                Builtin::Cos => a(0).cos(),
-                Builtin::Tan => a(0).tan(),
-                Builtin::Atan => a(0).atan(),
-                Builtin::Atan2 => a(0).atan2(a(1)),
-                Builtin::Pow => a(0).powf(a(1)),
-                Builtin::Step | Builtin::Ramp | Builtin::Pulse => return None,
-            }
+            // The builtin's lowering, onto numbers: exactly what generated code computes.
+            b.eval(&v)?
         }
         Expr::If(c, a, b) => {
             if eval(c, params, tables)? != 0.0 {
