@@ -402,3 +402,30 @@ pub fn f2_eval(f: F2, a: f64, b: f64) -> f64 {
         F2::Or => bg_math::or(a, b),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_is_consistent() {
+        for b in Builtin::ALL {
+            assert_eq!(Builtin::from_name(b.name()), Some(b));
+            assert!(b.signature().starts_with(b.name()));
+            assert_eq!(b.signature().matches(", ").count() + 1, b.arity());
+            // a builtin is constant-folded exactly when it does not read time
+            let args = vec![0.5; b.arity()];
+            assert_eq!(b.eval(&args).is_some(), !b.reads_time(), "{}", b.name());
+        }
+    }
+
+    #[test]
+    fn constant_folding_of_pow_is_the_runtime_pow() {
+        for &(x, y) in &[(1.1, 3.0), (0.7, 2.0), (2.2, 0.5), (1.3, 5.0), (1.05, 1.7)] {
+            assert_eq!(
+                Builtin::Pow.eval(&[x, y]).map(f64::to_bits),
+                Some(bg_math::pow(x, y).to_bits())
+            );
+        }
+    }
+}

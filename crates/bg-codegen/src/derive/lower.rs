@@ -182,3 +182,153 @@ impl Lowering for DagLowering<'_> {
         self.a.select(c, a, b)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! Every builtin of the table: its constant evaluation (the lowering onto
+    //! numbers) and its DAG (the lowering onto the arena, evaluated as both
+    //! back ends do) agree bit for bit, and each derivative matches central
+    //! differences.
+    use super::*;
+
+    /// Lowering onto numbers at time `t` (the front end's [`ConstEval`]
+    /// with a time, so the time functions are checked too).
+    ///
+    /// [`ConstEval`]: bg_lang::builtins::ConstEval
+    struct At(f64);
+
+    impl Lowering for At {
+        type Value = f64;
+        fn num(&mut self, v: f64) -> f64 {
+            v
+        }
+        fn time(&mut self) -> f64 {
+            self.0
+        }
+        fn f1(&mut self, f: F1, a: f64) -> f64 {
+            bg_lang::builtins::ConstEval.f1(f, a)
+        }
+        fn f2(&mut self, f: F2, a: f64, b: f64) -> f64 {
+            bg_lang::builtins::ConstEval.f2(f, a, b)
+        }
+        fn select(&mut self, c: f64, a: f64, b: f64) -> f64 {
+            bg_lang::builtins::ConstEval.select(c, a, b)
+        }
+    }
+
+    /// Argument sets away from each builtin's kinks and outside its
+    /// domain's edges.
+    fn samples(b: Builtin) -> Vec<Vec<f64>> {
+        let xs = [-1.7, -0.3, 0.45, 2.5];
+        let pos = [0.3, 1.1, 2.5, 7.25];
+        match b {
+            Builtin::Sqrt | Builtin::Ln => pos.iter().map(|&x| vec![x]).collect(),
+            Builtin::Pow => {
+                let mut v = Vec::new();
+                for &x in &pos {
+                    for &y in &[2.0, 3.0, 0.5, 0.25, -1.0, 4.0, -3.0, 1.7, -0.6] {
+                        v.push(vec![x, y]);
+                    }
+                }
+                v
+            }
+            Builtin::Tan => vec![vec![-1.2], vec![0.3], vec![1.4]],
+            Builtin::Clamp => vec![
+                vec![-1.7, -1.0, 1.0],
+                vec![0.45, -1.0, 1.0],
+                vec![2.5, -1.0, 1.0],
+            ],
+            Builtin::Sat | Builtin::Deadzone => {
+                let mut v = Vec::new();
+                for &x in &xs {
+                    v.push(vec![x, 0.9]);
+                }
+                v
+            }
+            Builtin::Step | Builtin::Ramp => vec![vec![0.2, 1.5], vec![3.0, -2.0]],
+            Builtin::Pulse => vec![
+                vec![0.2, 1.5, 2.0],
+                vec![0.2, 0.5, 2.0],
+                vec![3.0, 1.0, -2.0],
+            ],
+            _ => {
+                let mut v = Vec::new();
+                for &x in &xs {
+                    if b.arity() == 1 {
+                        v.push(vec![x]);
+                    } else {
+                        for &y in &[-0.8, 1.3] {
+                            v.push(vec![x, y]);
+                        }
+                    }
+                }
+                v
+            }
+        }
+    }
+
+    const T: f64 = 1.0;
+
+    fn env(args: &[f64]) -> impl Fn(Sym) -> f64 + '_ {
+        move |s| match s {
+            Sym::Param(i) => args[i as usize],
+            Sym::Time => T,
+            _ => f64::NAN,
+        }
+    }
+
+    #[test]
+    fn every_builtin_agrees_between_constant_folding_and_the_dag() {
+        for b in Builtin::ALL {
+            for args in samples(b) {
+                assert_eq!(args.len(), b.arity(), "{b:?}");
+                let mut a = Arena::new();
+                let ps: Vec<ExprId> = (0..args.len() as u32)
+                    .map(|i| a.sym(Sym::Param(i)))
+                    .collect();
+                let e = b.lower(&mut DagLowering::new(&mut a), &ps);
+                let dag = a.eval(e, &env(&args));
+                let folded = b.lower(&mut At(T), &args);
+                assert_eq!(
+                    dag.to_bits(),
+                    folded.to_bits(),
+                    "{}{args:?}: {dag} vs {folded}",
+                    b.name()
+                );
+                if !b.reads_time() {
+                    assert_eq!(b.eval(&args).map(f64::to_bits), Some(folded.to_bits()));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_builtin_derivative_matches_central_differences() {
+        for b in Builtin::ALL {
+            for args in samples(b) {
+                let mut a = Arena::new();
+                let ps: Vec<ExprId> = (0..args.len() as u32)
+                    .map(|i| a.sym(Sym::Param(i)))
+                    .collect();
+                let e = b.lower(&mut DagLowering::new(&mut a), &ps);
+                for i in 0..args.len() {
+                    let d = a.diff(e, Sym::Param(i as u32));
+                    let exact = a.eval(d, &env(&args));
+                    let h = 1e-6 * args[i].abs().max(1.0);
+                    let at = |dx: f64| {
+                        let mut v = args.clone();
+                        v[i] += dx;
+                        b.lower(&mut At(T), &v)
+                    };
+                    let approx = (at(h) - at(-h)) / (2.0 * h);
+                    let tol = 1e-6 * exact.abs().max(1.0);
+                    assert!(
+                        (exact - approx).abs() <= tol,
+                        "∂{}{args:?}/∂arg{i}: {exact} vs {approx}",
+                        b.name()
+                    );
+                }
+            }
+        }
+    }
+}
