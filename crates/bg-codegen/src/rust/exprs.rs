@@ -184,14 +184,12 @@ impl Func<'_, '_> {
         }
     }
 
-    pub(super) fn call_to(
-        &mut self,
-        out: &mut String,
-        name: &'static str,
-        args: &[ExprId],
-        scope: Scope,
-    ) {
-        self.used.helpers.insert(name);
+    /// A call of a primitive's value function in the runtime's `math`
+    /// (`bg_runtime::math::pow`: the definitions the compiler and the direct
+    /// evaluator use too).
+    pub(super) fn math_to(&mut self, out: &mut String, name: &str, args: &[ExprId], scope: Scope) {
+        out.push_str(&self.em.rt);
+        out.push_str("::math::");
         out.push_str(name);
         out.push('(');
         self.args_to(out, args, scope);
@@ -248,7 +246,7 @@ impl Func<'_, '_> {
                     self.operand_to(out, a, scope, |p| p != Prec::Atom);
                 }
                 F1::Abs => self.method_to(out, "abs", a, &[], scope),
-                F1::Sign => self.call_to(out, "bg_sign", &[a], scope),
+                F1::Sign => self.math_to(out, "sign", &[a], scope),
                 F1::Tanh => self.method_to(out, "tanh", a, &[], scope),
                 F1::Sqrt => self.method_to(out, "sqrt", a, &[], scope),
                 F1::Exp => self.method_to(out, "exp", a, &[], scope),
@@ -257,7 +255,7 @@ impl Func<'_, '_> {
                 F1::Cos => self.method_to(out, "cos", a, &[], scope),
                 F1::Tan => self.method_to(out, "tan", a, &[], scope),
                 F1::Atan => self.method_to(out, "atan", a, &[], scope),
-                F1::Not => self.call_to(out, "bg_not", &[a], scope),
+                F1::Not => self.math_to(out, "not", &[a], scope),
             },
             Node::F2(f, a, b) => match f {
                 F2::Add => self.bin_to(out, "+", Prec::Add, a, b, scope),
@@ -268,12 +266,12 @@ impl Func<'_, '_> {
                 F2::Min => self.method_to(out, "min", a, &[b], scope),
                 F2::Max => self.method_to(out, "max", a, &[b], scope),
                 F2::Atan2 => self.method_to(out, "atan2", a, &[b], scope),
-                F2::Lt => self.call_to(out, "bg_lt", &[a, b], scope),
-                F2::Le => self.call_to(out, "bg_le", &[a, b], scope),
-                F2::Eq => self.call_to(out, "bg_eq", &[a, b], scope),
-                F2::Ne => self.call_to(out, "bg_ne", &[a, b], scope),
-                F2::And => self.call_to(out, "bg_and", &[a, b], scope),
-                F2::Or => self.call_to(out, "bg_or", &[a, b], scope),
+                F2::Lt => self.math_to(out, "lt", &[a, b], scope),
+                F2::Le => self.math_to(out, "le", &[a, b], scope),
+                F2::Eq => self.math_to(out, "eq", &[a, b], scope),
+                F2::Ne => self.math_to(out, "ne", &[a, b], scope),
+                F2::And => self.math_to(out, "and", &[a, b], scope),
+                F2::Or => self.math_to(out, "or", &[a, b], scope),
             },
             Node::Select(c, a, b) => {
                 out.push_str("if ");
@@ -302,7 +300,7 @@ impl Func<'_, '_> {
     /// read more than once, so writing it twice is cheap.)
     pub(super) fn pow_to(&mut self, out: &mut String, a: ExprId, b: ExprId, scope: Scope) {
         let Some(c) = self.em.sys.arena.as_const(b) else {
-            return self.call_to(out, "bg_pow", &[a, b], scope);
+            return self.math_to(out, "pow", &[a, b], scope);
         };
         if c == 2.0 || c == 3.0 {
             self.operand_to(out, a, scope, |p| p < Prec::Mul);

@@ -18,13 +18,14 @@
 //!   `jacobian_pattern`, `jacobian_values`, `jacobian` as a dense wrapper
 //!   over them, and `time_derivative`, ∂f/∂t, computing only the entries
 //!   that are not identically 0);
-//! - private `#[inline(always)]` helpers (comparisons, `sign`, non-constant
-//!   powers, tables) and `static` table data, only those used. Algebraic
+//! - private `#[inline(always)]` table helpers and `static` table data, only
+//!   those used; comparisons, `sign` and non-constant powers call
+//!   `<runtime>::math` ([`bg_runtime::math`], the crate `bg-math`). Algebraic
 //!   loops call the runtime's Newton iteration, [`bg_runtime::newton`]
 //!   (`scalar` and `coupled`), which the direct evaluator calls too.
 //!
 //! Scalar semantics are exactly those of [`f1_eval`](crate::expr::f1_eval),
-//! [`f2_eval`](crate::expr::f2_eval), [`pow_eval`](crate::expr::pow_eval)
+//! [`f2_eval`](crate::expr::f2_eval), [`pow_eval`](crate::expr::pow_eval) (`bg_math::pow`)
 //! and [`TableData`]: every DAG node becomes the same IEEE operation, so the
 //! emitted code agrees with [`Arena::eval`](crate::expr::Arena::eval) and the
 //! direct evaluator bit for bit (Newton blocks iterate exactly as
