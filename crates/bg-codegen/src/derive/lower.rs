@@ -1,6 +1,7 @@
 //! Lowering of the model's parameter, signal and law expressions into the DAG.
 
 use super::*;
+use bg_lang::builtins::Lowering;
 
 impl Deriver<'_> {
     pub(super) fn param(&mut self, i: u32, span: Span) -> ExprId {
@@ -138,59 +139,195 @@ impl Deriver<'_> {
                 span,
             );
         }
-        let a = &mut self.a;
-        let t = a.sym(Sym::Time);
+        f.lower(&mut DagLowering::new(&mut self.a), args)
+    }
+}
+
+/// The DAG builder as the target of a builtin's lowering. Time and 0 are
+/// made first, whether used or not, so node numbering (and so the emitted
+/// code) does not depend on which builtin is lowered.
+pub(crate) struct DagLowering<'a> {
+    a: &'a mut Arena,
+    time: ExprId,
+    zero: ExprId,
+}
+
+impl<'a> DagLowering<'a> {
+    pub(crate) fn new(a: &'a mut Arena) -> Self {
+        let time = a.sym(Sym::Time);
         let zero = a.num(0.0);
-        match f {
-            Builtin::Abs => a.f1(F1::Abs, args[0]),
-            Builtin::Sign => a.f1(F1::Sign, args[0]),
-            Builtin::Tanh => a.f1(F1::Tanh, args[0]),
-            Builtin::Sqrt => a.f1(F1::Sqrt, args[0]),
-            Builtin::Exp => a.f1(F1::Exp, args[0]),
-            Builtin::Ln => a.f1(F1::Ln, args[0]),
-            Builtin::Sin => a.f1(F1::Sin, args[0]),
-            Builtin::Cos => a.f1(F1::Cos, args[0]),
-            Builtin::Tan => a.f1(F1::Tan, args[0]),
-            Builtin::Atan => a.f1(F1::Atan, args[0]),
-            Builtin::Min => a.f2(F2::Min, args[0], args[1]),
-            Builtin::Max => a.f2(F2::Max, args[0], args[1]),
-            Builtin::Atan2 => a.f2(F2::Atan2, args[0], args[1]),
-            Builtin::Pow => a.f2(F2::Pow, args[0], args[1]),
-            Builtin::Clamp => {
-                let lo = a.f2(F2::Max, args[0], args[1]);
-                a.f2(F2::Min, lo, args[2])
+        DagLowering { a, time, zero }
+    }
+}
+
+impl Lowering for DagLowering<'_> {
+    type Value = ExprId;
+    fn num(&mut self, v: f64) -> ExprId {
+        if v == 0.0 {
+            self.zero
+        } else {
+            self.a.num(v)
+        }
+    }
+    fn time(&mut self) -> ExprId {
+        self.time
+    }
+    fn f1(&mut self, f: F1, a: ExprId) -> ExprId {
+        self.a.f1(f, a)
+    }
+    fn f2(&mut self, f: F2, a: ExprId, b: ExprId) -> ExprId {
+        self.a.f2(f, a, b)
+    }
+    fn select(&mut self, c: ExprId, a: ExprId, b: ExprId) -> ExprId {
+        self.a.select(c, a, b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Every builtin of the table: its constant evaluation (the lowering onto
+    //! numbers) and its DAG (the lowering onto the arena, evaluated as both
+    //! back ends do) agree bit for bit, and each derivative matches central
+    //! differences.
+    use super::*;
+
+    /// Lowering onto numbers at time `t` (the front end's [`ConstEval`]
+    /// with a time, so the time functions are checked too).
+    ///
+    /// [`ConstEval`]: bg_lang::builtins::ConstEval
+    struct At(f64);
+
+    impl Lowering for At {
+        type Value = f64;
+        fn num(&mut self, v: f64) -> f64 {
+            v
+        }
+        fn time(&mut self) -> f64 {
+            self.0
+        }
+        fn f1(&mut self, f: F1, a: f64) -> f64 {
+            bg_lang::builtins::ConstEval.f1(f, a)
+        }
+        fn f2(&mut self, f: F2, a: f64, b: f64) -> f64 {
+            bg_lang::builtins::ConstEval.f2(f, a, b)
+        }
+        fn select(&mut self, c: f64, a: f64, b: f64) -> f64 {
+            bg_lang::builtins::ConstEval.select(c, a, b)
+        }
+    }
+
+    /// Argument sets away from each builtin's kinks and outside its
+    /// domain's edges.
+    fn samples(b: Builtin) -> Vec<Vec<f64>> {
+        let xs = [-1.7, -0.3, 0.45, 2.5];
+        let pos = [0.3, 1.1, 2.5, 7.25];
+        match b {
+            Builtin::Sqrt | Builtin::Ln => pos.iter().map(|&x| vec![x]).collect(),
+            Builtin::Pow => {
+                let mut v = Vec::new();
+                for &x in &pos {
+                    for &y in &[2.0, 3.0, 0.5, 0.25, -1.0, 4.0, -3.0, 1.7, -0.6] {
+                        v.push(vec![x, y]);
+                    }
+                }
+                v
             }
-            Builtin::Sat => {
-                let m = args[1];
-                let nm = a.neg(m);
-                let lo = a.f2(F2::Max, args[0], nm);
-                a.f2(F2::Min, lo, m)
+            Builtin::Tan => vec![vec![-1.2], vec![0.3], vec![1.4]],
+            Builtin::Clamp => vec![
+                vec![-1.7, -1.0, 1.0],
+                vec![0.45, -1.0, 1.0],
+                vec![2.5, -1.0, 1.0],
+            ],
+            Builtin::Sat | Builtin::Deadzone => {
+                let mut v = Vec::new();
+                for &x in &xs {
+                    v.push(vec![x, 0.9]);
+                }
+                v
             }
-            Builtin::Deadzone => {
-                let (x, d) = (args[0], args[1]);
-                let nd = a.neg(d);
-                let above = a.f2(F2::Lt, d, x);
-                let below = a.f2(F2::Lt, x, nd);
-                let xm = a.sub(x, d);
-                let xp = a.add(x, d);
-                let inner = a.select(below, xp, zero);
-                a.select(above, xm, inner)
+            Builtin::Step | Builtin::Ramp => vec![vec![0.2, 1.5], vec![3.0, -2.0]],
+            Builtin::Pulse => vec![
+                vec![0.2, 1.5, 2.0],
+                vec![0.2, 0.5, 2.0],
+                vec![3.0, 1.0, -2.0],
+            ],
+            _ => {
+                let mut v = Vec::new();
+                for &x in &xs {
+                    if b.arity() == 1 {
+                        v.push(vec![x]);
+                    } else {
+                        for &y in &[-0.8, 1.3] {
+                            v.push(vec![x, y]);
+                        }
+                    }
+                }
+                v
             }
-            Builtin::Step => {
-                let c = a.f2(F2::Le, args[0], t);
-                a.select(c, args[1], zero)
+        }
+    }
+
+    const T: f64 = 1.0;
+
+    fn env(args: &[f64]) -> impl Fn(Sym) -> f64 + '_ {
+        move |s| match s {
+            Sym::Param(i) => args[i as usize],
+            Sym::Time => T,
+            _ => f64::NAN,
+        }
+    }
+
+    #[test]
+    fn every_builtin_agrees_between_constant_folding_and_the_dag() {
+        for b in Builtin::ALL {
+            for args in samples(b) {
+                assert_eq!(args.len(), b.arity(), "{b:?}");
+                let mut a = Arena::new();
+                let ps: Vec<ExprId> = (0..args.len() as u32)
+                    .map(|i| a.sym(Sym::Param(i)))
+                    .collect();
+                let e = b.lower(&mut DagLowering::new(&mut a), &ps);
+                let dag = a.eval(e, &env(&args));
+                let folded = b.lower(&mut At(T), &args);
+                assert_eq!(
+                    dag.to_bits(),
+                    folded.to_bits(),
+                    "{}{args:?}: {dag} vs {folded}",
+                    b.name()
+                );
+                if !b.reads_time() {
+                    assert_eq!(b.eval(&args).map(f64::to_bits), Some(folded.to_bits()));
+                }
             }
-            Builtin::Ramp => {
-                let dt = a.sub(t, args[0]);
-                let pos = a.f2(F2::Max, dt, zero);
-                a.mul(args[1], pos)
-            }
-            Builtin::Pulse => {
-                let on = a.f2(F2::Le, args[0], t);
-                let end = a.add(args[0], args[1]);
-                let before_end = a.f2(F2::Lt, t, end);
-                let c = a.f2(F2::And, on, before_end);
-                a.select(c, args[2], zero)
+        }
+    }
+
+    #[test]
+    fn every_builtin_derivative_matches_central_differences() {
+        for b in Builtin::ALL {
+            for args in samples(b) {
+                let mut a = Arena::new();
+                let ps: Vec<ExprId> = (0..args.len() as u32)
+                    .map(|i| a.sym(Sym::Param(i)))
+                    .collect();
+                let e = b.lower(&mut DagLowering::new(&mut a), &ps);
+                for i in 0..args.len() {
+                    let d = a.diff(e, Sym::Param(i as u32));
+                    let exact = a.eval(d, &env(&args));
+                    let h = 1e-6 * args[i].abs().max(1.0);
+                    let at = |dx: f64| {
+                        let mut v = args.clone();
+                        v[i] += dx;
+                        b.lower(&mut At(T), &v)
+                    };
+                    let approx = (at(h) - at(-h)) / (2.0 * h);
+                    let tol = 1e-6 * exact.abs().max(1.0);
+                    assert!(
+                        (exact - approx).abs() <= tol,
+                        "∂{}{args:?}/∂arg{i}: {exact} vs {approx}",
+                        b.name()
+                    );
+                }
             }
         }
     }
