@@ -423,15 +423,21 @@ fn fast_path_matches_pest() {
     }
     texts.push(chain);
     for t in &texts {
-        let fast = parser::parse_file_with(t, 0, true);
-        let slow = parser::parse_file_with(t, 0, false);
-        assert_eq!(fast.0, slow.0, "statements differ on:\n{t}");
-        assert_eq!(
-            format!("{:?}", fast.1),
-            format!("{:?}", slow.1),
-            "diagnostics differ on:\n{t}"
-        );
+        assert_fast_path_agrees(t, t);
     }
+}
+
+/// The fast path and pest give the same statements and diagnostics on
+/// `t` (shown as `shown` when they do not).
+fn assert_fast_path_agrees(t: &str, shown: &str) {
+    let fast = parser::parse_file_with(t, 0, true);
+    let slow = parser::parse_file_with(t, 0, false);
+    assert_eq!(fast.0, slow.0, "statements differ on:\n{shown}");
+    assert_eq!(
+        format!("{:?}", fast.1),
+        format!("{:?}", slow.1),
+        "diagnostics differ on:\n{shown}"
+    );
 }
 
 /// The fast path against pest on 4,000 random single-character mutations of
@@ -463,14 +469,7 @@ fn fast_path_matches_pest_on_mutations() {
             }
         }
         let t: String = c.into_iter().collect();
-        let fast = parser::parse_file_with(&t, 0, true);
-        let slow = parser::parse_file_with(&t, 0, false);
-        assert_eq!(fast.0, slow.0, "statements differ on:\n{t:?}");
-        assert_eq!(
-            format!("{:?}", fast.1),
-            format!("{:?}", slow.1),
-            "diagnostics differ on:\n{t:?}"
-        );
+        assert_fast_path_agrees(&t, &format!("{t:?}"));
     }
 }
 

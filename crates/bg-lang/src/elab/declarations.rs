@@ -127,28 +127,12 @@ impl<'a> Elab<'a> {
                     );
                 }
                 StmtKind::Signal { name, value, unit } => {
-                    self.new_signal(
-                        scope,
-                        name,
-                        doc,
-                        SignalSource::Algebraic {
-                            scope,
-                            expr: value,
-                            unit: unit.as_deref(),
-                        },
-                    );
+                    let src = SignalSource::algebraic(scope, value, unit);
+                    self.new_signal(scope, name, doc, src);
                 }
                 StmtKind::Output { name, value, unit } if !is_top => {
-                    self.new_signal(
-                        scope,
-                        name,
-                        doc,
-                        SignalSource::Algebraic {
-                            scope,
-                            expr: value,
-                            unit: unit.as_deref(),
-                        },
-                    );
+                    let src = SignalSource::algebraic(scope, value, unit);
+                    self.new_signal(scope, name, doc, src);
                 }
                 StmtKind::State { name, init, unit } => {
                     self.new_signal(

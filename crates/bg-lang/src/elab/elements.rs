@@ -95,6 +95,30 @@ impl<'a> Elab<'a> {
         }
     }
 
+    /// The value of an element that is not modulated must be constant:
+    /// report the signal, node or time it reads at `dynamic`.
+    fn require_constant(
+        &mut self,
+        modulated: bool,
+        dynamic: Option<Span>,
+        kind: NodeKind,
+        nname: &str,
+    ) {
+        if modulated {
+            return;
+        }
+        if let Some(s) = dynamic {
+            let dg = Diagnostic::error(
+                codes::SIGNAL_IN_NON_MODULATED,
+                format!("`{kind} {nname}` is not modulated, so its value must be constant"),
+                s,
+            )
+            .with_label("reads a signal, a node or the time")
+            .with_help(Self::modulated_help(kind));
+            self.err(dg);
+        }
+    }
+
     pub(super) fn modulated_help(kind: NodeKind) -> String {
         match kind {
             NodeKind::Se => "use `MSe` for an effort source driven by a signal".into(),
@@ -151,18 +175,7 @@ impl<'a> Elab<'a> {
                 None if numbers_and_time_only(&x) => (x, None),
                 None => (x, d),
             };
-            if !modulated {
-                if let Some(s) = cx.dynamic {
-                    let dg = Diagnostic::error(
-                        codes::SIGNAL_IN_NON_MODULATED,
-                        format!("`{kind} {nname}` is not modulated, so its value must be constant"),
-                        s,
-                    )
-                    .with_label("reads a signal, a node or the time")
-                    .with_help(Self::modulated_help(kind));
-                    self.err(dg);
-                }
-            }
+            self.require_constant(modulated, cx.dynamic, kind, &nname);
             self.check_param_law(el, d, v.span);
             set_law(self, Law::Param(x), v.span, &mut law);
         }
@@ -208,18 +221,7 @@ impl<'a> Elab<'a> {
                     let (x, d) = self.resolve(value, &mut cx);
                     if source_like {
                         let d = d.filter(|_| !numbers_and_time_only(&x));
-                        if !modulated {
-                            if let Some(s) = cx.dynamic {
-                                let dg = Diagnostic::error(
-                                    codes::SIGNAL_IN_NON_MODULATED,
-                                    format!("`{kind} {nname}` is not modulated, so its value must be constant"),
-                                    s,
-                                )
-                                .with_label("reads a signal, a node or the time")
-                                .with_help(Self::modulated_help(kind));
-                                self.err(dg);
-                            }
-                        }
+                        self.require_constant(modulated, cx.dynamic, kind, &nname);
                         self.check_param_law(el, d, value.span);
                         set_law(self, Law::Param(x), value.span, &mut law);
                         continue;

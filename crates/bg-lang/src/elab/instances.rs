@@ -66,16 +66,9 @@ impl<'a> Elab<'a> {
             join(&pp, &name.name)
         };
         let child = self.scopes.len();
-        self.scopes.push(Scope {
-            path,
-            comp_name: comp.name.as_str().to_owned(),
-            names: Names::default(),
-            ports: Vec::new(),
-            fns: FxHashMap::default(),
-            stmts: &c.body,
-            is_top: false,
-            early: Vec::new(),
-        });
+        let comp_name = comp.name.as_str().to_owned();
+        self.scopes
+            .push(Scope::new(path, comp_name, &c.body, false));
         self.inst_count += 1;
         self.declare(parent, name, Entity::Instance(child));
         stack.push(comp.name.as_str().to_owned());

@@ -85,6 +85,23 @@ struct Scope<'a> {
     early: Vec<u32>,
 }
 
+impl<'a> Scope<'a> {
+    /// A scope with nothing declared yet: the model's top level
+    /// (`is_top`) or a component's body (an instance's or a library check's).
+    fn new(path: String, comp_name: String, stmts: &'a [ast::Stmt], is_top: bool) -> Self {
+        Scope {
+            path,
+            comp_name,
+            names: Names::default(),
+            ports: Vec::new(),
+            fns: FxHashMap::default(),
+            stmts,
+            is_top,
+            early: Vec::new(),
+        }
+    }
+}
+
 /// An end of a bond left to [`Elab::resolve_bonds`] (see `Scope::early`).
 const NO_NODE: u32 = u32::MAX;
 
@@ -123,6 +140,17 @@ enum SignalSource<'a> {
         unit: Option<&'a ast::Unit>,
         binding: Option<(usize, &'a ast::Expr, Option<&'a ast::Unit>)>,
     },
+}
+
+impl<'a> SignalSource<'a> {
+    /// A signal (or a component's output) defined by an expression in `scope`.
+    fn algebraic(scope: usize, expr: &'a ast::Expr, unit: &'a Option<Box<ast::Unit>>) -> Self {
+        SignalSource::Algebraic {
+            scope,
+            expr,
+            unit: unit.as_deref(),
+        }
+    }
 }
 
 /// Progress of the lazy resolution of one parameter or signal (`Busy`
@@ -264,16 +292,8 @@ impl<'a> Elab<'a> {
     pub(crate) fn run_model(mut self) -> Outcome {
         let files = self.files;
         let stmts: &'a [ast::Stmt] = files.first().map(|f| f.ast.stmts.as_slice()).unwrap_or(&[]);
-        self.scopes.push(Scope {
-            path: String::new(),
-            comp_name: String::new(),
-            names: Names::default(),
-            ports: Vec::new(),
-            fns: FxHashMap::default(),
-            stmts,
-            is_top: true,
-            early: Vec::new(),
-        });
+        self.scopes
+            .push(Scope::new(String::new(), String::new(), stmts, true));
         let mut stack = Vec::new();
         self.declare_body(0, stmts, &mut stack);
         self.finish()
@@ -281,16 +301,9 @@ impl<'a> Elab<'a> {
 
     /// Elaborate one component on its own (library check): its inputs are free.
     pub(crate) fn run_component(mut self, c: &'a ast::Component) -> Outcome {
-        self.scopes.push(Scope {
-            path: String::new(),
-            comp_name: c.name.name.as_str().to_owned(),
-            names: Names::default(),
-            ports: Vec::new(),
-            fns: FxHashMap::default(),
-            stmts: &c.body,
-            is_top: false,
-            early: Vec::new(),
-        });
+        let comp_name = c.name.name.as_str().to_owned();
+        self.scopes
+            .push(Scope::new(String::new(), comp_name, &c.body, false));
         let mut stack = vec![c.name.name.as_str().to_owned()];
         self.declare_body(0, &c.body, &mut stack);
         self.finish()

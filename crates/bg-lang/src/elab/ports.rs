@@ -180,14 +180,7 @@ impl<'a> Elab<'a> {
         part: &ast::Ident,
         bond: bool,
     ) {
-        if !inside
-            && self
-                .poisoned
-                .contains(&(scope, part.name.as_str().to_owned()))
-        {
-            return;
-        }
-        let Some(sc) = self.scopes.get(scope) else {
+        let Some(sc) = self.scope_to_report(scope, inside, part) else {
             return;
         };
         let comp = sc.comp_name.clone();

@@ -187,6 +187,25 @@ impl<'a> Elab<'a> {
         zero
     }
 
+    /// The scope to report an unknown `part` in, or `None` when there is
+    /// nothing to report: the scope is gone, or (looked up from outside)
+    /// the name is poisoned by an earlier error.
+    pub(super) fn scope_to_report(
+        &self,
+        scope: usize,
+        inside: bool,
+        part: &ast::Ident,
+    ) -> Option<&Scope<'a>> {
+        if !inside
+            && self
+                .poisoned
+                .contains(&(scope, part.name.as_str().to_owned()))
+        {
+            return None;
+        }
+        self.scopes.get(scope)
+    }
+
     pub(super) fn unknown_name(
         &mut self,
         scope: usize,
@@ -194,14 +213,7 @@ impl<'a> Elab<'a> {
         part: &ast::Ident,
         cx: &ResolveCtx,
     ) {
-        if !inside
-            && self
-                .poisoned
-                .contains(&(scope, part.name.as_str().to_owned()))
-        {
-            return;
-        }
-        let Some(sc) = self.scopes.get(scope) else {
+        let Some(sc) = self.scope_to_report(scope, inside, part) else {
             return;
         };
         let mut cands: Vec<String> = sc

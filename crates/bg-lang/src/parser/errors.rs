@@ -4,6 +4,28 @@
 use super::*;
 
 impl Driver<'_> {
+    /// Report pest's error `e` on the statement at `pos` and skip past it
+    /// (see `recover`): where the next statement starts.
+    pub(super) fn pest_error(
+        &mut self,
+        pos: usize,
+        e: &pest::error::Error<Rule>,
+        nested: bool,
+    ) -> usize {
+        let err_pos = pos
+            + match e.location {
+                pest::error::InputLocation::Pos(p) => p,
+                pest::error::InputLocation::Span((s, _)) => s,
+            };
+        let positives = match &e.variant {
+            pest::error::ErrorVariant::ParsingError { positives, .. } => positives.clone(),
+            _ => Vec::new(),
+        };
+        let at = err_pos.min(self.text.len());
+        self.syntax_error(pos, at, &positives);
+        self.recover(pos, at, nested)
+    }
+
     pub(super) fn found(&self, at: usize) -> String {
         let rest = &self.text[at.min(self.text.len())..];
         let Some(c) = rest.chars().next() else {

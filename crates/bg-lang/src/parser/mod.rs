@@ -222,21 +222,7 @@ impl<'t> Driver<'t> {
                     // `stmt_end` stops before a `}` (not consumed) or after `\n`/`;`.
                     pos = end.max(pos + 1).min(len);
                 }
-                Err(e) => {
-                    let err_pos = pos
-                        + match e.location {
-                            pest::error::InputLocation::Pos(p) => p,
-                            pest::error::InputLocation::Span((s, _)) => s,
-                        };
-                    let positives = match &e.variant {
-                        pest::error::ErrorVariant::ParsingError { positives, .. } => {
-                            positives.clone()
-                        }
-                        _ => Vec::new(),
-                    };
-                    self.syntax_error(pos, err_pos.min(len), &positives);
-                    pos = self.recover(pos, err_pos.min(len), open.is_some());
-                }
+                Err(e) => pos = self.pest_error(pos, &e, open.is_some()),
             }
         }
     }
@@ -314,19 +300,7 @@ impl<'t> Driver<'t> {
                 }
                 end
             }
-            Err(e) => {
-                let err_pos = pos
-                    + match e.location {
-                        pest::error::InputLocation::Pos(p) => p,
-                        pest::error::InputLocation::Span((s, _)) => s,
-                    };
-                let positives = match &e.variant {
-                    pest::error::ErrorVariant::ParsingError { positives, .. } => positives.clone(),
-                    _ => Vec::new(),
-                };
-                self.syntax_error(pos, err_pos.min(self.text.len()), &positives);
-                self.recover(pos, err_pos.min(self.text.len()), nested)
-            }
+            Err(e) => self.pest_error(pos, &e, nested),
         }
     }
 }

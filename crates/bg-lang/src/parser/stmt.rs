@@ -1,22 +1,11 @@
 //! Statements: AST nodes built from the pest pairs of one statement.
 
+use super::fast::fast_element_kind;
 use super::*;
 
+/// The element kind the grammar accepted (`fast_element_kind`'s table).
 pub(super) fn element_kind(s: &str) -> NodeKind {
-    match s {
-        "Se" => NodeKind::Se,
-        "Sf" => NodeKind::Sf,
-        "MSe" => NodeKind::MSe,
-        "MSf" => NodeKind::MSf,
-        "C" => NodeKind::C,
-        "I" => NodeKind::I,
-        "R" => NodeKind::R,
-        "MR" => NodeKind::MR,
-        "TF" => NodeKind::TF,
-        "MTF" => NodeKind::MTF,
-        "GY" => NodeKind::GY,
-        _ => NodeKind::MGY,
-    }
+    fast_element_kind(s).unwrap_or(NodeKind::MGY)
 }
 
 impl Builder<'_> {
