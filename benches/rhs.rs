@@ -29,6 +29,7 @@ mod gen_h1 {
 }
 
 use bg_runtime::{simulate, Method, Model, OutputTimes, RhsError, SolverOptions};
+use bg_testkit::wrappers::RhsOnly;
 use common::{compare, fmt_time, table, Budget};
 use reference::{Params, Scenario};
 use std::hint::black_box;
@@ -108,30 +109,6 @@ fn fd_jacobian<M: Model>(
         yt[j] = yj;
     }
     Ok(())
-}
-
-/// A model without its analytic Jacobian (the solver then differences).
-struct NoJac<'a, M>(&'a M);
-
-impl<M: Model> Model for NoJac<'_, M> {
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-    fn n_states(&self) -> usize {
-        self.0.n_states()
-    }
-    fn state_names(&self) -> Vec<String> {
-        self.0.state_names()
-    }
-    fn initial_state(&self, y: &mut [f64]) {
-        self.0.initial_state(y)
-    }
-    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
-        self.0.rhs(t, y, dy)
-    }
-    fn discontinuities(&self) -> Vec<f64> {
-        self.0.discontinuities()
-    }
 }
 
 struct Row {
@@ -317,7 +294,7 @@ fn bench_model<const N: usize, G: Model>(
         .output(OutputTimes::Every(t_end / 100.0));
     opts.atol = common::atol_from_scale(1e-6, &s.scale);
     let with = simulate(gen, &opts);
-    let without = simulate(&NoJac(gen), &opts);
+    let without = simulate(&RhsOnly(gen), &opts);
     assert!(with.error.is_none() && without.error.is_none());
     let reps = if common::bench_mode() { 21 } else { 1 };
     let mut tw = 0.0;
@@ -325,7 +302,7 @@ fn bench_model<const N: usize, G: Model>(
     for _ in 0..reps.max(1) {
         // interleaved
         tw += common::time_runs(1, || simulate(gen, &opts).stats.steps);
-        two += common::time_runs(1, || simulate(&NoJac(gen), &opts).stats.steps);
+        two += common::time_runs(1, || simulate(&RhsOnly(gen), &opts).stats.steps);
     }
     let jac = vec![
         name.to_string(),

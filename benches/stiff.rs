@@ -20,72 +20,15 @@
 mod common;
 
 use bg_runtime::linalg::{bandwidth, invert, rcm, BandLu, DenseLu, SparseLu};
-use bg_runtime::{
-    simulate, Energy, LinearSolver, Method, Model, OutputTimes, RhsError, SimResult, SolverOptions,
-};
+use bg_runtime::{simulate, LinearSolver, Method, Model, OutputTimes, SimResult, SolverOptions};
+use bg_testkit::models::stiff_chain_text;
+use bg_testkit::wrappers::NoPattern;
 use common::{fmt_time, table};
-use std::fmt::Write as _;
 use std::hint::black_box;
 use std::time::Instant;
 
-/// The chain of `benches/pipeline.rs` (kept in step by hand: stiff springs
-/// here, so that the problem is stiff); with `tree`, cell `i` hangs from
-/// cell `(i − 1) / 2` instead of `i − 1` (a binary tree, whose band is as
-/// wide as its widest level: the sparse LU).
-fn chain_text(n: usize, tree: bool) -> String {
-    let mut s = String::with_capacity(n * 120);
-    s.push_str("param F0 = 1 [N]\nparam b = 50 [N*s/m]\nparam k = 1e7 [N/m]\nSe F = F0\n");
-    for i in 0..n {
-        let _ = writeln!(
-            s,
-            "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} = b\nC k{i} = 1 / k",
-            1 + i % 7
-        );
-        let parent = match i {
-            0 => "F".to_string(),
-            _ if tree => format!("n{}", (i - 1) / 2),
-            _ => format!("n{}", i - 1),
-        };
-        let _ = writeln!(
-            s,
-            "{parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}\nv{i} -> n{i} -> k{i}"
-        );
-    }
-    s
-}
-
 fn build(n: usize, tree: bool) -> bg_codegen::eval::Compiled {
-    bg_testkit::evaluator_str("stiff_chain.bg", &chain_text(n, tree))
-}
-
-/// The model with its sparsity pattern hidden: RODAS takes the dense LU.
-struct Dense<'a, M: Model>(&'a M);
-
-impl<M: Model> Model for Dense<'_, M> {
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-    fn n_states(&self) -> usize {
-        self.0.n_states()
-    }
-    fn state_names(&self) -> Vec<String> {
-        self.0.state_names()
-    }
-    fn initial_state(&self, y: &mut [f64]) {
-        self.0.initial_state(y)
-    }
-    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
-        self.0.rhs(t, y, dy)
-    }
-    fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
-        self.0.jacobian(t, y, jac)
-    }
-    fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) -> Result<bool, RhsError> {
-        self.0.time_derivative(t, y, dfdt)
-    }
-    fn energy(&self, t: f64, y: &[f64]) -> Option<Energy> {
-        self.0.energy(t, y)
-    }
+    bg_testkit::evaluator_str("stiff_chain.bg", &stiff_chain_text(n, tree))
 }
 
 /// Fixed RODAS4 steps of h = 1e-4: the result of `1 + steps` steps and the
@@ -377,7 +320,7 @@ fn main() {
             } else {
                 2
             };
-            let (rd, td) = run(&Dense(&m), dsteps);
+            let (rd, td) = run(&NoPattern(&m), dsteps);
             assert_eq!(rd.stats.linear_solver, LinearSolver::Dense);
             let pd = pieces_dense(&m, if n <= 300 { reps } else { 1 });
             dense = Some((rd, td, pd));

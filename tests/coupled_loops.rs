@@ -3,6 +3,7 @@
 //! from the circuit laws, never taken from bgc's output.
 
 use bg_runtime::{Method, Model, OutputTimes, SolverOptions};
+use bg_testkit::wrappers::RhsOnly;
 
 fn system_file(path: &str) -> bg_codegen::EquationSystem {
     bg_testkit::system_file(path)
@@ -245,6 +246,19 @@ fn valve_under_load_settles_at_the_bridge_solution() {
     assert!((pl_m - p_l).abs() < 1e-3 * p_l, "pL_m = {pl_m}");
 }
 
+/// Column `j` of the Jacobian at `(t, y)` by central differences of the
+/// right side with step `h`: `(f(y + h e_j) − f(y − h e_j)) / 2h`.
+fn central_difference(model: &dyn Model, t: f64, y: &[f64], j: usize, h: f64) -> Vec<f64> {
+    let n = y.len();
+    let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+    yp[j] += h;
+    ym[j] -= h;
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+    model.rhs(t, &yp, &mut fp).unwrap();
+    model.rhs(t, &ym, &mut fm).unwrap();
+    (0..n).map(|i| (fp[i] - fm[i]) / (2.0 * h)).collect()
+}
+
 /// While the spool moves, the analytic Jacobian (implicit differentiation
 /// through the coupled block: ∂R/∂z · dz/dx = −∂R/∂x) matches central
 /// differences of the right side.
@@ -262,14 +276,9 @@ fn valve_under_load_jacobian_matches_finite_differences() {
         assert!(model.jacobian(t, &y, &mut jac).unwrap());
         for j in 0..n {
             let h = 1e-6 * y[j].abs().max(1e-9);
-            let (mut yp, mut ym) = (y, y);
-            yp[j] += h;
-            ym[j] -= h;
-            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-            model.rhs(t, &yp, &mut fp).unwrap();
-            model.rhs(t, &ym, &mut fm).unwrap();
+            let column = central_difference(&model, t, &y, j, h);
             for i in 0..n {
-                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let fd = column[i];
                 let an = jac[i * n + j];
                 let scale = an.abs().max(fd.abs()).max(1e-12);
                 assert!(
@@ -590,14 +599,9 @@ fn large_block_models_still_give_the_jacobians_structure() {
         model.rhs(t, y, &mut f0).unwrap();
         for j in 0..n {
             let h = 1e-6 * y[j].abs().max(1e-6);
-            let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
-            yp[j] += h;
-            ym[j] -= h;
-            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-            model.rhs(t, &yp, &mut fp).unwrap();
-            model.rhs(t, &ym, &mut fm).unwrap();
+            let column = central_difference(&model, t, y, j, h);
             for i in 0..n {
-                let d = (fp[i] - fm[i]) / (2.0 * h);
+                let d = column[i];
                 // beyond the differences' rounding (about eps |f| / h)
                 if d.abs() > 1e-12 * f0[i].abs().max(1.0) / h {
                     assert!(
@@ -611,26 +615,7 @@ fn large_block_models_still_give_the_jacobians_structure() {
     }
     assert!(seen > 2 * n, "{seen} nonzeros seen");
 
-    /// The same model with the pattern hidden: dense differences.
-    struct Dense<'a>(&'a bg_codegen::eval::Compiled);
-    impl Model for Dense<'_> {
-        fn name(&self) -> &str {
-            self.0.name()
-        }
-        fn n_states(&self) -> usize {
-            self.0.n_states()
-        }
-        fn state_names(&self) -> Vec<String> {
-            self.0.state_names()
-        }
-        fn initial_state(&self, y: &mut [f64]) {
-            self.0.initial_state(y)
-        }
-        fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), bg_runtime::RhsError> {
-            self.0.rhs(t, y, dy)
-        }
-    }
-    let d = bg_runtime::simulate(&Dense(&model), &opts);
+    let d = bg_runtime::simulate(&RhsOnly(&model), &opts);
     assert!(d.error.is_none(), "{:?}", d.error);
     assert_eq!(d.stats.linear_solver, bg_runtime::LinearSolver::Dense);
     let (a, b) = (r.traj.states.last().unwrap(), d.traj.states.last().unwrap());

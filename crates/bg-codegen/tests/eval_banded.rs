@@ -4,11 +4,10 @@
 //! exponential of the chain's equations written down by hand.
 
 use bg_codegen::eval::{compile, Compiled};
-use bg_runtime::{
-    simulate, Energy, LinearSolver, Method, Model, OutputTimes, RhsError, SolverOptions,
-};
+use bg_runtime::{simulate, LinearSolver, Method, Model, OutputTimes, SolverOptions};
+use bg_testkit::models::stiff_chain_text;
+use bg_testkit::wrappers::NoPattern;
 use nalgebra::{DMatrix, DVector};
-use std::fmt::Write as _;
 
 const F0: f64 = 1.0;
 const B: f64 = 50.0;
@@ -18,68 +17,12 @@ fn mass(i: usize) -> f64 {
     (1 + i % 7) as f64
 }
 
-/// The chain of `benches/stiff.rs`: a force on the first of `n` cells, each
-/// a mass and a damper on one velocity, joined to the next by a spring;
-/// with `tree`, cell `i` hangs from cell `(i − 1) / 2` (a binary tree).
-fn chain_text(n: usize, tree: bool) -> String {
-    let mut s =
-        format!("param F0 = {F0} [N]\nparam b = {B} [N*s/m]\nparam k = {K} [N/m]\nSe F = F0\n");
-    for i in 0..n {
-        let _ = writeln!(
-            s,
-            "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} = b\nC k{i} = 1 / k",
-            mass(i)
-        );
-        let parent = match i {
-            0 => "F".to_string(),
-            _ if tree => format!("n{}", (i - 1) / 2),
-            _ => format!("n{}", i - 1),
-        };
-        let _ = writeln!(
-            s,
-            "{parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}\nv{i} -> n{i} -> k{i}"
-        );
-    }
-    s
-}
-
 fn build(n: usize) -> Compiled {
     build_shape(n, false)
 }
 
 fn build_shape(n: usize, tree: bool) -> Compiled {
-    bg_testkit::evaluator_str("chain.bg", &chain_text(n, tree))
-}
-
-/// The same model without its sparsity pattern (so RODAS takes the dense
-/// path).
-struct NoPattern<'a>(&'a Compiled);
-
-impl Model for NoPattern<'_> {
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-    fn n_states(&self) -> usize {
-        self.0.n_states()
-    }
-    fn state_names(&self) -> Vec<String> {
-        self.0.state_names()
-    }
-    fn initial_state(&self, y: &mut [f64]) {
-        self.0.initial_state(y)
-    }
-    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
-        self.0.rhs(t, y, dy)
-    }
-    fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
-        self.0.jacobian(t, y, jac)
-    }
-    fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) -> Result<bool, RhsError> {
-        self.0.time_derivative(t, y, dfdt)
-    }
-    fn energy(&self, t: f64, y: &[f64]) -> Option<Energy> {
-        self.0.energy(t, y)
-    }
+    bg_testkit::evaluator_str("chain.bg", &stiff_chain_text(n, tree))
 }
 
 fn opts(t_end: f64, rtol: f64) -> SolverOptions {
@@ -261,7 +204,7 @@ fn banded_chain_matches_the_matrix_exponential() {
 #[test]
 fn jacobian_through_many_newton_blocks_matches_finite_differences() {
     let cells = 30;
-    let text: String = chain_text(cells, false)
+    let text: String = stiff_chain_text(cells, false)
         .lines()
         .map(|l| {
             if l.starts_with("R b") {

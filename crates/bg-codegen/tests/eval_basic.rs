@@ -15,20 +15,6 @@ fn param(name: &str, value: f64) -> ParamInfo {
     equations::param(name, value, "", None, false)
 }
 
-fn system(
-    arena: Arena,
-    states: Vec<StateInfo>,
-    params: Vec<ParamInfo>,
-    derivs: Vec<ExprId>,
-) -> EquationSystem {
-    EquationSystem {
-        states,
-        params,
-        derivs,
-        ..equations::empty_system("test", arena)
-    }
-}
-
 fn oscillator() -> EquationSystem {
     let mut a = Arena::new();
     let y0 = a.sym(Sym::State(0));
@@ -49,7 +35,8 @@ fn oscillator() -> EquationSystem {
     let half = a.num(0.5);
     let ke = a.mul(half, y1sq);
     let stored = a.add(pe, ke);
-    let mut sys = system(
+    let mut sys = equations::system(
+        "test",
         a,
         vec![state("osc.x", init0), state("osc.v", zero)],
         vec![param("k", 4.0), param("x0", 0.25)],
@@ -193,7 +180,7 @@ fn cubic_newton(
     let drx = a.diff(r, Sym::State(0));
     let q = a.div(drx, dr);
     jac.push((0, 0, q));
-    let mut sys = system(a, vec![state("x", guess)], vec![], derivs);
+    let mut sys = equations::system("test", a, vec![state("x", guess)], vec![], derivs);
     sys.newton = vec![NewtonBlock {
         unknown: 7,
         residual: r,
@@ -283,7 +270,13 @@ fn select_is_eager_but_nan_does_not_leak() {
     let d = a.select(c, y, ln);
     let two = a.num(2.0);
     let t2 = a.mul(two, t_on);
-    let mut sys = system(a, vec![state("y", ten)], vec![param("t_on", 1.0)], vec![d]);
+    let mut sys = equations::system(
+        "test",
+        a,
+        vec![state("y", ten)],
+        vec![param("t_on", 1.0)],
+        vec![d],
+    );
     sys.discontinuities = vec![t2, t_on, t_on];
     let m = compile(&sys);
     let mut dy = [0.0];
@@ -310,7 +303,7 @@ fn table_interpolation_and_slope() {
     let jac = jacobian(&mut a, &derivs, 1);
     assert!(matches!(a.node(jac[0].2), Node::TableSlope(0, _)));
     let zero = a.num(0.0);
-    let mut sys = system(a, vec![state("y", zero)], vec![], derivs);
+    let mut sys = equations::system("test", a, vec![state("y", zero)], vec![], derivs);
     sys.jacobian = Some(jac);
     let m = compile(&sys);
     let mut dy = [0.0];
@@ -446,7 +439,7 @@ fn random_system(rng: &mut Rng, n: usize, size: usize) -> EquationSystem {
     let params = (0..3)
         .map(|i| param(&format!("p{i}"), 0.3 + i as f64))
         .collect();
-    let mut sys = system(a, states, params, derivs.clone());
+    let mut sys = equations::system("test", a, states, params, derivs.clone());
     sys.outputs = derivs.iter().rev().map(|&d| named("o", d)).collect();
     sys.jacobian = Some(jac);
     sys
@@ -564,7 +557,7 @@ fn chain(n: usize, nonlinear: bool) -> EquationSystem {
         param("v0", 0.1),
         param("m", 1.5),
     ];
-    let mut sys = system(a, states, params, derivs);
+    let mut sys = equations::system("test", a, states, params, derivs);
     sys.jacobian = Some(jac);
     sys
 }
@@ -667,7 +660,7 @@ fn three_nested_square_roots_are_evaluated() {
     let s3 = a.f1(F1::Sqrt, s2);
     let one = a.num(1.0);
     let zero = a.num(0.0);
-    let mut sys = system(a, vec![state("x", one)], vec![], vec![zero]);
+    let mut sys = equations::system("test", a, vec![state("x", one)], vec![], vec![zero]);
     sys.outputs = vec![named("root8", s3)];
     let m = compile(&sys);
     let mut out = [f64::NAN];
@@ -695,7 +688,13 @@ fn right_hand_side_fuses_nodes_the_jacobian_shares() {
     let f = a.div(x, r2);
     let jac = jacobian(&mut a, &[f], 1);
     let one = a.num(1.0);
-    let mut sys = system(a, vec![state("x", one)], vec![param("c", 0.3)], vec![f]);
+    let mut sys = equations::system(
+        "test",
+        a,
+        vec![state("x", one)],
+        vec![param("c", 0.3)],
+        vec![f],
+    );
     sys.jacobian = Some(jac);
     let m = compile(&sys);
     assert_eq!(m.stats().rhs, 3, "{:?}", m.stats());

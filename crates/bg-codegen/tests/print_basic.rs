@@ -1,6 +1,6 @@
 //! The equation printer on hand-built systems.
 
-use bg_codegen::expr::{Arena, ExprId, Sym, TableData, F1, F2};
+use bg_codegen::expr::{Arena, Sym, TableData, F1, F2};
 use bg_codegen::print::{equations_latex, equations_text};
 use bg_codegen::system::*;
 use bg_lang::ir::{NodeId, Span};
@@ -8,20 +8,6 @@ use bg_testkit::equations::{self, named, state};
 
 fn param(name: &str, value: f64, unit: &str, derived: bool) -> ParamInfo {
     equations::param(name, value, unit, None, derived)
-}
-
-fn system(
-    arena: Arena,
-    states: Vec<StateInfo>,
-    params: Vec<ParamInfo>,
-    derivs: Vec<ExprId>,
-) -> EquationSystem {
-    EquationSystem {
-        states,
-        params,
-        derivs,
-        ..equations::empty_system("osc", arena)
-    }
 }
 
 fn oscillator() -> EquationSystem {
@@ -42,7 +28,8 @@ fn oscillator() -> EquationSystem {
     let init_q = a.mul(two, x0);
     let zero = a.num(0.0);
     let power = a.mul(fs, v);
-    let mut sys = system(
+    let mut sys = equations::system(
+        "osc",
         a,
         vec![
             state("mass.p", StateKind::Momentum(NodeId(1)), zero),
@@ -152,7 +139,8 @@ fn loop_system() -> EquationSystem {
     let m1 = a.num(-1.5);
     let d1a = a.mul(m1, y);
     let d1 = a.sub(d1a, xy);
-    let mut sys = system(
+    let mut sys = equations::system(
+        "osc",
         a,
         vec![
             state("tank.x", StateKind::Signal(bg_lang::ir::SignalId(0)), guess),
@@ -282,7 +270,8 @@ fn precedence_and_parentheses() {
     let e = a.sub(x, s); // x - (-2 y - k y): parentheses kept
     exprs.push(e);
     let zero = a.num(0.0);
-    let sys = system(
+    let sys = equations::system(
+        "osc",
         a,
         vec![
             state("x", StateKind::Signal(bg_lang::ir::SignalId(0)), zero),
@@ -338,7 +327,8 @@ fn deep_expressions_are_split() {
         acc = a.mul(c, s);
     }
     let zero = a.num(0.0);
-    let sys = system(
+    let sys = equations::system(
+        "osc",
         a,
         vec![state(
             "x",

@@ -25,14 +25,19 @@ use bg_codegen::expr::Sym;
 use bg_codegen::EquationSystem;
 use bg_runtime::Model;
 
-fn reference_rhs(sys: &EquationSystem, t: f64, y: &[f64]) -> Vec<f64> {
-    let p = sys.param_values();
-    let env = |s: Sym| match s {
+/// The value of each symbol at `(t, y)` with parameters `p` (no unknowns).
+fn sym_values<'a>(t: f64, y: &'a [f64], p: &'a [f64]) -> impl Fn(Sym) -> f64 + 'a {
+    move |s: Sym| match s {
         Sym::State(i) => y[i as usize],
         Sym::Param(i) => p[i as usize],
         Sym::Time => t,
         Sym::Unknown(_) => f64::NAN,
-    };
+    }
+}
+
+fn reference_rhs(sys: &EquationSystem, t: f64, y: &[f64]) -> Vec<f64> {
+    let p = sys.param_values();
+    let env = sym_values(t, y, &p);
     sys.derivs
         .iter()
         .map(|&d| sys.arena.eval(d, &env))
@@ -42,12 +47,7 @@ fn reference_rhs(sys: &EquationSystem, t: f64, y: &[f64]) -> Vec<f64> {
 fn reference_jac(sys: &EquationSystem, t: f64, y: &[f64]) -> Vec<f64> {
     let n = sys.states.len();
     let p = sys.param_values();
-    let env = |s: Sym| match s {
-        Sym::State(i) => y[i as usize],
-        Sym::Param(i) => p[i as usize],
-        Sym::Time => t,
-        Sym::Unknown(_) => f64::NAN,
-    };
+    let env = sym_values(t, y, &p);
     let mut j = vec![0.0; n * n];
     for &(r, c, e) in sys.jacobian.as_ref().unwrap() {
         j[r * n + c] = sys.arena.eval(e, &env);

@@ -59,6 +59,23 @@ pub fn empty_system(name: &str, arena: Arena) -> EquationSystem {
     }
 }
 
+/// A system of `states`, `params` and their derivatives `derivs`, the
+/// rest empty.
+pub fn system(
+    name: &str,
+    arena: Arena,
+    states: Vec<StateInfo>,
+    params: Vec<ParamInfo>,
+    derivs: Vec<ExprId>,
+) -> EquationSystem {
+    EquationSystem {
+        states,
+        params,
+        derivs,
+        ..empty_system(name, arena)
+    }
+}
+
 /// The analytic Jacobian entries `(row, column, expression)` of `derivs`
 /// over `n` states, by symbolic differentiation (zero entries left out).
 pub fn jacobian(a: &mut Arena, derivs: &[ExprId], n: usize) -> Vec<(usize, usize, ExprId)> {

@@ -8,7 +8,9 @@
 //! * [`causality`]: the invariants of a causal model, and the exhaustive
 //!   reference for the fewest derivative-causality storage elements.
 //! * [`equations`]: builders of hand-made equation systems.
-//! * [`models`]: small ODE test problems for the solvers.
+//! * [`models`]: small ODE test problems for the solvers, and the stiff
+//!   chain of mass–spring–damper cells in text.
+//! * [`wrappers`]: a model with its Jacobian or its pattern hidden.
 //! * [`gen`]: the seeded random model generator and text mutator (also the
 //!   fuzzers', `fuzz/`).
 //!
@@ -22,6 +24,7 @@ pub mod gen;
 pub mod golden;
 pub mod models;
 pub mod pipeline;
+pub mod wrappers;
 
 pub use pipeline::{
     compile_file, compile_str, evaluator_file, evaluator_str, repo_root, system_file, system_str,

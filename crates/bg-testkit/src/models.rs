@@ -86,3 +86,32 @@ impl Model for Linear {
         Ok(())
     }
 }
+
+/// A stiff chain of `n` mass–spring–damper cells in the language (2 `n`
+/// states): a force `F0 = 1` on the first cell, each cell a mass `1 + i % 7`
+/// and a damper `b = 50` on one velocity, joined to its parent by a spring
+/// `k = 1e7`; with `tree`, cell `i` hangs from cell `(i − 1) / 2` instead of
+/// `i − 1` (a binary tree, whose band is as wide as its widest level: the
+/// sparse LU). The chain of `benches/stiff.rs` and `eval_banded.rs`.
+pub fn stiff_chain_text(n: usize, tree: bool) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(n * 120);
+    s.push_str("param F0 = 1 [N]\nparam b = 50 [N*s/m]\nparam k = 1e7 [N/m]\nSe F = F0\n");
+    for i in 0..n {
+        let _ = writeln!(
+            s,
+            "1 v{i}\n0 n{i}\nI m{i} = {}\nR b{i} = b\nC k{i} = 1 / k",
+            1 + i % 7
+        );
+        let parent = match i {
+            0 => "F".to_string(),
+            _ if tree => format!("n{}", (i - 1) / 2),
+            _ => format!("n{}", i - 1),
+        };
+        let _ = writeln!(
+            s,
+            "{parent} -> v{i}\nv{i} -> m{i}\nv{i} -> b{i}\nv{i} -> n{i} -> k{i}"
+        );
+    }
+    s
+}
