@@ -16,14 +16,14 @@ fn a_derived_parameter_and_a_law_evaluate_pow_alike() {
         ("1.7", 1.05),
     ] {
         let text = format!("param b = {b}\nparam a = b^({k})\nstate x = 0\nder(x) = b^({k})\n");
-        let model = bg_testkit::load_str("pow.bg", &text, None);
+        let model = bg_testkit::pipeline::load_str("pow.bg", &text, None);
         let a = model
             .params
             .iter()
             .find(|p| p.name == "a")
             .expect("a")
             .value;
-        let eval = bg_testkit::evaluator_str("pow.bg", &text);
+        let eval = bg_testkit::pipeline::evaluator_str("pow.bg", &text);
         let mut dy = [0.0];
         eval.rhs(0.0, &[0.0], &mut dy).expect("rhs");
         assert_eq!(
