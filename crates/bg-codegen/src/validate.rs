@@ -23,7 +23,7 @@
 //!   need, so without this check such a law would be ignored silently.
 
 use bg_causality::{CausalModel, LawDirection};
-use bg_lang::diag::Diagnostic;
+use bg_lang::diag::{codes, Code, Diagnostic};
 use bg_lang::ir::{
     BinOp, Builtin, Expr, FlatModel, Law, NodeId, NodeKind, ParamId, PortVar, SignalKind, Span,
 };
@@ -158,7 +158,7 @@ impl Validator<'_> {
                     if let Some(v) = self.eval(e) {
                         if v == 0.0 {
                             let d = Diagnostic::error(
-                                "E0706",
+                                codes::ZERO_RATIO,
                                 format!(
                                     "the ratio of the {} `{}` is zero: {} = 0",
                                     node.kind,
@@ -233,7 +233,7 @@ impl Validator<'_> {
             let wanted = if out == PortVar::E { "effort" } else { "flow" };
             self.diags.push(
                 Diagnostic::error(
-                    "E0707",
+                    codes::R_LAW_NOT_INVERTIBLE,
                     format!(
                         "the law of `{}` cannot be evaluated in the causality required: the {given} is imposed on it, so it must give its {wanted} `{}`, but its law `{} = ...` does not depend on `{}`",
                         self.m.name(node.name),
@@ -266,9 +266,9 @@ impl Validator<'_> {
             return;
         };
         let (quantity, code_zero) = if kind == NodeKind::C {
-            ("compliance", "E0701")
+            ("compliance", codes::ZERO_COMPLIANCE)
         } else {
-            ("inertance", "E0702")
+            ("inertance", codes::ZERO_INERTANCE)
         };
         if v > 0.0 && v.is_finite() {
             return;
@@ -317,7 +317,11 @@ impl Validator<'_> {
                 format!("give {} a positive value", zeros.join(", "))
             };
             Diagnostic::error(
-                if v.is_finite() { code_zero } else { "E0705" },
+                if v.is_finite() {
+                    code_zero
+                } else {
+                    codes::NON_FINITE_CONSTANT
+                },
                 format!("{article} {quantity} must be positive: `{name}` = {value}"),
                 span,
             )
@@ -328,7 +332,7 @@ impl Validator<'_> {
             ))
         } else {
             Diagnostic::error(
-                "E0703",
+                codes::NEGATIVE_STORAGE,
                 format!("{article} {quantity} must be positive: `{name}` = {value}"),
                 span,
             )
@@ -378,7 +382,7 @@ impl Validator<'_> {
                 if *op == BinOp::Div && self.eval(b) == Some(0.0) {
                     let shown = self.show(b, 0);
                     let diag = Diagnostic::error(
-                        "E0704",
+                        codes::DIVISION_BY_ZERO,
                         format!("division by zero in {what}: `{shown}` is 0"),
                         span,
                     )
@@ -430,7 +434,7 @@ impl Validator<'_> {
         }
         let shown = self.show(e, 0);
         let diag = Diagnostic::error(
-            "E0705",
+            codes::NON_FINITE_CONSTANT,
             format!("{what}: `{shown}` is {} with the parameter values", num(v)),
             span,
         )

@@ -39,10 +39,11 @@ impl Deriver<'_> {
                     match (kind, v) {
                         (NodeKind::Zero, PortVar::E) => self.effort(strong),
                         (NodeKind::One, PortVar::F) => self.flow(strong),
+                        // elaboration refuses this sensor (E0362)
                         _ => self.err(
-                            "E0506",
+                            codes::INTERNAL_ERROR,
                             format!(
-                                "`{}({})` is ambiguous: a {}-junction has no single {}",
+                                "internal error: `{}({})` reached the derivation, but a {}-junction has no single {}",
                                 v.letter(),
                                 self.m.name(node.name),
                                 kind.keyword(),
@@ -52,10 +53,11 @@ impl Deriver<'_> {
                         ),
                     }
                 } else if kind.is_two_port() {
+                    // elaboration refuses this sensor (E0361)
                     self.err(
-                        "E0507",
+                        codes::INTERNAL_ERROR,
                         format!(
-                            "`{}({})`: a two-port has two efforts and two flows",
+                            "internal error: `{}({})` reached the derivation, but a two-port has two efforts and two flows",
                             v.letter(),
                             self.m.name(node.name)
                         ),
@@ -202,7 +204,7 @@ impl Deriver<'_> {
             Law::Param(e) => self.lower(e, None, node.span),
             Law::Explicit { expr, .. } => self.lower(expr, None, node.span),
             Law::None => self.err(
-                "E0508",
+                codes::MISSING_MODULUS,
                 format!("`{}` has no modulus", self.m.name(node.name)),
                 node.span,
             ),

@@ -28,7 +28,7 @@ impl Deriver<'_> {
                     let node = self.m.node(self.lambdas[k].node);
                     self.errors.push(
                         Diagnostic::error(
-                            "E0523",
+                            codes::DERIVATIVE_CAUSALITY_FED_BY_LOOP,
                             format!(
                                 "`{}` is in derivative causality, but its input depends on an algebraic loop or another derivative element",
                                 self.m.name(node.name)
@@ -115,7 +115,7 @@ impl Deriver<'_> {
                     let node = self.m.node(self.lambdas[0].node);
                     self.errors.push(
                         Diagnostic::error(
-                            "E0525",
+                            codes::NONLINEAR_ACCELERATIONS,
                             "the accelerations enter nonlinearly through derivative causality; not supported",
                             node.span,
                         )

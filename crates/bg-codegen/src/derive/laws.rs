@@ -2,6 +2,15 @@
 
 use super::*;
 
+/// How a linear law's coefficient `k` gives the wanted variable from the given one.
+#[derive(Clone, Copy)]
+enum Linear {
+    /// wanted = k · given (`q = C e`, `p = I f`, `e = R f`)
+    Times,
+    /// wanted = given / k (`e = q / C`, `f = p / I`, `f = e / R`)
+    Over,
+}
+
 impl Deriver<'_> {
     pub(super) fn compute_effort(&mut self, b: BondId) -> ExprId {
         let taker = self.effort_taker(b);
@@ -15,83 +24,24 @@ impl Deriver<'_> {
                     Some(s) => self.state_sym(s),
                     None => {
                         return self.err(
-                            "E0509",
+                            codes::STORAGE_WITHOUT_STATE,
                             format!("`{}` gives effort but has no state", self.m.name(node.name)),
                             node.span,
                         )
                     }
                 };
-                match &node.law {
-                    Law::Param(c) => {
-                        let c = self.lower(c, None, node.span);
-                        self.a.div(q, c)
-                    }
-                    Law::Explicit {
-                        var: PortVar::E,
-                        expr,
-                    } => {
-                        let own = [(PortVar::Q, q)];
-                        self.lower(expr, Some((giver, &own)), node.span)
-                    }
-                    Law::Explicit {
-                        var: PortVar::Q,
-                        expr,
-                    } => {
-                        let expr = expr.clone();
-                        self.invert(giver, q, PortVar::Q, &expr, "effort")
-                    }
-                    _ => self.err(
-                        "E0510",
-                        format!("unsupported law of `{}`", self.m.name(node.name)),
-                        node.span,
-                    ),
-                }
+                self.law_value(giver, (PortVar::Q, q), PortVar::E, Linear::Over)
+                    .unwrap_or_else(|error| error)
             }
             NodeKind::I => {
                 // derivative causality: effort = d/dt p(f)
                 let f = self.flow(b);
                 let s = self.orient(giver, b);
                 let f_own = self.signed(s, f);
-                let p = match &node.law {
-                    Law::Param(m) => {
-                        let m = self.lower(m, None, node.span);
-                        self.a.mul(m, f_own)
-                    }
-                    Law::Explicit {
-                        var: PortVar::P,
-                        expr,
-                    } => {
-                        let own = [(PortVar::F, f_own)];
-                        self.lower(expr, Some((giver, &own)), node.span)
-                    }
-                    Law::Explicit {
-                        var: PortVar::F,
-                        expr,
-                    } => {
-                        let expr = expr.clone();
-                        // p from f = φ(p): solve; must be affine to stay explicit
-                        let (k, y) = self.unknown();
-                        let own = [(PortVar::P, y)];
-                        let g = self.lower(&expr, Some((giver, &own)), node.span);
-                        let r = self.a.sub(f_own, g);
-                        self.residuals.push(Residual {
-                            unknown: k,
-                            residual: r,
-                            name: format!(
-                                "momentum of `{}` (derivative causality)",
-                                self.m.name(node.name)
-                            ),
-                            span: node.span,
-                        });
-                        y
-                    }
-                    _ => {
-                        return self.err(
-                            "E0510",
-                            format!("unsupported law of `{}`", self.m.name(node.name)),
-                            node.span,
-                        )
-                    }
+                let p = match self.law_value(giver, (PortVar::F, f_own), PortVar::P, Linear::Times)
+                {
+                    Ok(p) => p,
+                    Err(error) => return error,
                 };
                 let (k, lam) = self.unknown();
                 self.lambdas.push(Lambda {
@@ -105,41 +55,15 @@ impl Deriver<'_> {
                 let f = self.flow(b);
                 let s = self.orient(giver, b);
                 let f_own = self.signed(s, f);
-                let e_own = match &node.law {
-                    Law::Param(r) => {
-                        let r = self.lower(r, None, node.span);
-                        self.a.mul(r, f_own)
-                    }
-                    Law::Explicit {
-                        var: PortVar::E,
-                        expr,
-                    } => {
-                        let own = [(PortVar::F, f_own)];
-                        self.lower(expr, Some((giver, &own)), node.span)
-                    }
-                    Law::Explicit {
-                        var: PortVar::F,
-                        expr,
-                    } => {
-                        let expr = expr.clone();
-                        self.invert(giver, f_own, PortVar::F, &expr, "effort")
-                    }
-                    _ => {
-                        return self.err(
-                            "E0510",
-                            format!("unsupported law of `{}`", self.m.name(node.name)),
-                            node.span,
-                        )
-                    }
-                };
                 // e_bond = e_own when the bond points in; for an outward bond the
                 // element's flow is -f_bond while efforts agree.
-                e_own
+                self.law_value(giver, (PortVar::F, f_own), PortVar::E, Linear::Times)
+                    .unwrap_or_else(|error| error)
             }
             NodeKind::Zero => match self.strong_bond(giver) {
                 Some(sb) if sb != b => self.effort(sb),
                 _ => self.err(
-                    "E0511",
+                    codes::JUNCTION_UNDETERMINED,
                     format!(
                         "0-junction `{}` has no bond bringing its effort",
                         self.m.name(node.name)
@@ -147,25 +71,7 @@ impl Deriver<'_> {
                     node.span,
                 ),
             },
-            NodeKind::One => {
-                // b is the strong bond: Σ_in e = Σ_out e
-                let b_in = self.points_in(b, giver);
-                let mut acc = self.a.num(0.0);
-                for k in 0..self.adj[giver.idx()].len() {
-                    let ob = self.adj[giver.idx()][k];
-                    if ob == b {
-                        continue;
-                    }
-                    let e = self.effort(ob);
-                    let same_side = self.points_in(ob, giver) == b_in;
-                    acc = if same_side {
-                        self.a.sub(acc, e)
-                    } else {
-                        self.a.add(acc, e)
-                    };
-                }
-                acc
-            }
+            NodeKind::One => self.junction_balance(giver, b, Self::effort),
             NodeKind::TF | NodeKind::MTF => {
                 let other = self.two_port_other(giver, b);
                 let r = self.modulus(giver);
@@ -184,7 +90,7 @@ impl Deriver<'_> {
                 self.a.mul(r, f_other)
             }
             NodeKind::Sf | NodeKind::MSf => self.err(
-                "E0512",
+                codes::SOURCE_ASKED_OTHER_VARIABLE,
                 format!(
                     "flow source `{}` cannot impose effort",
                     self.m.name(node.name)
@@ -213,38 +119,15 @@ impl Deriver<'_> {
                     Some(s) => self.state_sym(s),
                     None => {
                         return self.err(
-                            "E0509",
+                            codes::STORAGE_WITHOUT_STATE,
                             format!("`{}` gives flow but has no state", self.m.name(node.name)),
                             node.span,
                         )
                     }
                 };
-                let f_own = match &node.law {
-                    Law::Param(m) => {
-                        let m = self.lower(m, None, node.span);
-                        self.a.div(p, m)
-                    }
-                    Law::Explicit {
-                        var: PortVar::F,
-                        expr,
-                    } => {
-                        let own = [(PortVar::P, p)];
-                        self.lower(expr, Some((taker, &own)), node.span)
-                    }
-                    Law::Explicit {
-                        var: PortVar::P,
-                        expr,
-                    } => {
-                        let expr = expr.clone();
-                        self.invert(taker, p, PortVar::P, &expr, "flow")
-                    }
-                    _ => {
-                        return self.err(
-                            "E0510",
-                            format!("unsupported law of `{}`", self.m.name(node.name)),
-                            node.span,
-                        )
-                    }
+                let f_own = match self.law_value(taker, (PortVar::P, p), PortVar::F, Linear::Over) {
+                    Ok(f) => f,
+                    Err(error) => return error,
                 };
                 let s = self.orient(taker, b);
                 self.signed(s, f_own)
@@ -252,45 +135,9 @@ impl Deriver<'_> {
             NodeKind::C => {
                 // derivative causality: flow = d/dt q(e)
                 let e = self.effort(b);
-                let q = match &node.law {
-                    Law::Param(c) => {
-                        let c = self.lower(c, None, node.span);
-                        self.a.mul(c, e)
-                    }
-                    Law::Explicit {
-                        var: PortVar::Q,
-                        expr,
-                    } => {
-                        let own = [(PortVar::E, e)];
-                        self.lower(expr, Some((taker, &own)), node.span)
-                    }
-                    Law::Explicit {
-                        var: PortVar::E,
-                        expr,
-                    } => {
-                        let expr = expr.clone();
-                        let (k, y) = self.unknown();
-                        let own = [(PortVar::Q, y)];
-                        let g = self.lower(&expr, Some((taker, &own)), node.span);
-                        let r = self.a.sub(e, g);
-                        self.residuals.push(Residual {
-                            unknown: k,
-                            residual: r,
-                            name: format!(
-                                "displacement of `{}` (derivative causality)",
-                                self.m.name(node.name)
-                            ),
-                            span: node.span,
-                        });
-                        y
-                    }
-                    _ => {
-                        return self.err(
-                            "E0510",
-                            format!("unsupported law of `{}`", self.m.name(node.name)),
-                            node.span,
-                        )
-                    }
+                let q = match self.law_value(taker, (PortVar::E, e), PortVar::Q, Linear::Times) {
+                    Ok(q) => q,
+                    Err(error) => return error,
                 };
                 let (k, lam) = self.unknown();
                 self.lambdas.push(Lambda {
@@ -303,59 +150,18 @@ impl Deriver<'_> {
             }
             NodeKind::R | NodeKind::MR => {
                 let e = self.effort(b);
-                let f_own = match &node.law {
-                    Law::Param(r) => {
-                        let r = self.lower(r, None, node.span);
-                        self.a.div(e, r)
-                    }
-                    Law::Explicit {
-                        var: PortVar::F,
-                        expr,
-                    } => {
-                        let own = [(PortVar::E, e)];
-                        self.lower(expr, Some((taker, &own)), node.span)
-                    }
-                    Law::Explicit {
-                        var: PortVar::E,
-                        expr,
-                    } => {
-                        let expr = expr.clone();
-                        self.invert(taker, e, PortVar::E, &expr, "flow")
-                    }
-                    _ => {
-                        return self.err(
-                            "E0510",
-                            format!("unsupported law of `{}`", self.m.name(node.name)),
-                            node.span,
-                        )
-                    }
+                let f_own = match self.law_value(taker, (PortVar::E, e), PortVar::F, Linear::Over) {
+                    Ok(f) => f,
+                    Err(error) => return error,
                 };
                 let s = self.orient(taker, b);
                 self.signed(s, f_own)
             }
-            NodeKind::Zero => {
-                // b is the strong bond: Σ_in f = Σ_out f
-                let b_in = self.points_in(b, taker);
-                let mut acc = self.a.num(0.0);
-                for k in 0..self.adj[taker.idx()].len() {
-                    let ob = self.adj[taker.idx()][k];
-                    if ob == b {
-                        continue;
-                    }
-                    let f = self.flow(ob);
-                    let same_side = self.points_in(ob, taker) == b_in;
-                    acc = if same_side {
-                        self.a.sub(acc, f)
-                    } else {
-                        self.a.add(acc, f)
-                    };
-                }
-                acc
-            }
+            NodeKind::Zero => self.junction_balance(taker, b, Self::flow),
             NodeKind::One => match self.strong_bond(taker) {
                 Some(sb) if sb != b => self.flow(sb),
                 _ => self.err(
-                    "E0511",
+                    codes::JUNCTION_UNDETERMINED,
                     format!(
                         "1-junction `{}` has no bond bringing its flow",
                         self.m.name(node.name)
@@ -381,7 +187,7 @@ impl Deriver<'_> {
                 self.a.div(e_other, r)
             }
             NodeKind::Se | NodeKind::MSe => self.err(
-                "E0512",
+                codes::SOURCE_ASKED_OTHER_VARIABLE,
                 format!(
                     "effort source `{}` cannot impose flow",
                     self.m.name(node.name)
@@ -389,5 +195,97 @@ impl Deriver<'_> {
                 node.span,
             ),
         }
+    }
+
+    /// The wanted variable of a C, I or R from its law, given the other
+    /// variable of the law. A law of the given variable is inverted: by a
+    /// residual when the wanted variable is a state's (derivative causality),
+    /// by [`Deriver::invert`] otherwise. `Err` holds the placeholder of the
+    /// reported error for a law of neither variable.
+    fn law_value(
+        &mut self,
+        n: NodeId,
+        (given_var, given): (PortVar, ExprId),
+        wanted: PortVar,
+        linear: Linear,
+    ) -> Result<ExprId, ExprId> {
+        let m = self.m;
+        let node = m.node(n);
+        match &node.law {
+            Law::Param(k) => {
+                let k = self.lower(k, None, node.span);
+                Ok(match linear {
+                    Linear::Times => self.a.mul(k, given),
+                    Linear::Over => self.a.div(given, k),
+                })
+            }
+            Law::Explicit { var, expr } if *var == wanted => {
+                let own = [(given_var, given)];
+                Ok(self.lower(expr, Some((n, &own)), node.span))
+            }
+            Law::Explicit { var, expr } if *var == given_var => match wanted {
+                PortVar::Q | PortVar::P => {
+                    // the state's variable from given = φ(state): solved as a
+                    // residual (affine to stay explicit)
+                    let (k, y) = self.unknown();
+                    let own = [(wanted, y)];
+                    let g = self.lower(expr, Some((n, &own)), node.span);
+                    let r = self.a.sub(given, g);
+                    let quantity = if wanted == PortVar::P {
+                        "momentum"
+                    } else {
+                        "displacement"
+                    };
+                    self.residuals.push(Residual {
+                        unknown: k,
+                        residual: r,
+                        name: format!(
+                            "{quantity} of `{}` (derivative causality)",
+                            m.name(node.name)
+                        ),
+                        span: node.span,
+                    });
+                    Ok(y)
+                }
+                PortVar::E | PortVar::F => {
+                    let what = if wanted == PortVar::E {
+                        "effort"
+                    } else {
+                        "flow"
+                    };
+                    Ok(self.invert(n, given, given_var, expr, what))
+                }
+            },
+            _ => Err(self.err(
+                codes::UNSUPPORTED_LAW,
+                format!("unsupported law of `{}`", m.name(node.name)),
+                node.span,
+            )),
+        }
+    }
+
+    /// The strong bond `b`'s effort at a 1-junction, or flow at a 0-junction
+    /// (`variable`): the balance Σ_in = Σ_out over the junction's other bonds.
+    fn junction_balance(
+        &mut self,
+        junction: NodeId,
+        b: BondId,
+        variable: fn(&mut Self, BondId) -> ExprId,
+    ) -> ExprId {
+        let b_in = self.points_in(b, junction);
+        let mut acc = self.a.num(0.0);
+        for k in 0..self.adj[junction.idx()].len() {
+            let other = self.adj[junction.idx()][k];
+            if other == b {
+                continue;
+            }
+            let x = variable(self, other);
+            acc = if self.points_in(other, junction) == b_in {
+                self.a.sub(acc, x)
+            } else {
+                self.a.add(acc, x)
+            };
+        }
+        acc
     }
 }

@@ -37,7 +37,7 @@ impl Deriver<'_> {
         if self.signal_busy.contains_key(&s) {
             let name = self.m.signal(s).name.clone();
             return self.err(
-                "E0503",
+                codes::SELF_DEPENDENT_SIGNAL,
                 format!("signal `{name}` depends on itself (an algebraic loop through signals)"),
                 span,
             );
@@ -76,7 +76,7 @@ impl Deriver<'_> {
                         }
                         let name = self.m.node_name(*n).to_string();
                         return self.err(
-                            "E0504",
+                            codes::LAW_INPUT_NOT_AVAILABLE,
                             format!(
                                 "the law of `{name}` uses `{}`, which is not an input of this law",
                                 v.letter()
@@ -132,10 +132,16 @@ impl Deriver<'_> {
     }
 
     pub(super) fn builtin(&mut self, f: Builtin, args: &[ExprId], span: Span) -> ExprId {
+        // elaboration refuses a wrong number of arguments (E0305)
         if args.len() != f.arity() {
             return self.err(
-                "E0505",
-                format!("`{}` expects {} arguments", f.name(), f.arity()),
+                codes::INTERNAL_ERROR,
+                format!(
+                    "internal error: `{}` reached the derivation with {} arguments, not {}",
+                    f.name(),
+                    args.len(),
+                    f.arity()
+                ),
                 span,
             );
         }

@@ -56,7 +56,7 @@ use jacobian::{chain_rule, entry, sensitivity_columns, split_syms};
 use rustc_hash::FxHashMap;
 
 use bg_causality::{CausalModel, StorageCausality};
-use bg_lang::diag::Diagnostic;
+use bg_lang::diag::{codes, Code, Diagnostic};
 use bg_lang::ir::{
     BinOp, BondId, Builtin, Expr, FlatModel, Law, NodeId, NodeKind, PortVar, SignalId, SignalKind,
     Span, Stroke,
@@ -80,7 +80,7 @@ pub fn derive(model: &FlatModel, causal: &CausalModel) -> Result<EquationSystem,
         {
             Ok(h) => h.join().unwrap_or_else(|_| {
                 Err(vec![Diagnostic::global(
-                    "E0999",
+                    codes::INTERNAL_ERROR,
                     "internal error while deriving the equations (please report this with the model)",
                 )])
             }),
@@ -281,7 +281,7 @@ impl<'a> Deriver<'a> {
         }
     }
 
-    fn err(&mut self, code: &'static str, msg: impl Into<String>, span: Span) -> ExprId {
+    fn err(&mut self, code: Code, msg: impl Into<String>, span: Span) -> ExprId {
         self.errors.push(Diagnostic::error(code, msg, span));
         self.a.num(0.0)
     }

@@ -22,7 +22,7 @@ impl Deriver<'_> {
             if self.is_unknown_in(rr, lam_ids) {
                 self.errors.push(
                     Diagnostic::error(
-                        "E0520",
+                        codes::LOOP_THROUGH_DERIVATIVE_STORAGE,
                         format!("{}: the loop involves a storage element in derivative causality", r.name),
                         r.span,
                     )
@@ -36,7 +36,7 @@ impl Deriver<'_> {
             if zero_dr {
                 self.errors.push(
                     Diagnostic::error(
-                        "E0521",
+                        codes::LOOP_UNDETERMINED,
                         format!("{}: the equation does not determine the unknown", r.name),
                         r.span,
                     )

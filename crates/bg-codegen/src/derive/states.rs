@@ -66,7 +66,7 @@ impl Deriver<'_> {
                                     self.lower(expr, Some((n, &own)), node.span)
                                 }
                                 _ => self.err(
-                                    "E0501",
+                                    codes::INIT_NOT_CONVERTIBLE,
                                     format!(
                                         "cannot compute the initial {} of `{}` from its {}: its law gives {} from the state",
                                         if node.kind == NodeKind::C { "displacement" } else { "momentum" },
@@ -79,7 +79,7 @@ impl Deriver<'_> {
                             }
                         }
                         _ => self.err(
-                            "E0502",
+                            codes::INIT_NOT_APPLICABLE,
                             format!(
                                 "`init {}` does not apply to `{}`",
                                 var.letter(),

@@ -27,23 +27,6 @@ impl std::fmt::Display for Code {
     }
 }
 
-/// Transitional: a code written as a string (bg-codegen's call sites) is
-/// looked up in the registry. An unregistered id is a programmer error: it
-/// panics in debug builds (and the registry test finds it in the sources);
-/// in release builds the diagnostic keeps the id with an empty title.
-impl From<&'static str> for Code {
-    fn from(id: &'static str) -> Code {
-        Code::from_id(id).unwrap_or_else(|| {
-            debug_assert!(false, "diagnostic code {id} is not in the registry");
-            Code {
-                id,
-                title: "",
-                help: "",
-            }
-        })
-    }
-}
-
 macro_rules! codes {
     ($($name:ident = $id:literal, $title:literal, $help:literal;)*) => {
         $(
@@ -129,9 +112,9 @@ codes! {
     INIT_NOT_APPLICABLE = "E0502", "`init` of a variable that does not apply", "remove the `init`";
     SELF_DEPENDENT_SIGNAL = "E0503", "signal that depends on itself", "break the dependency with a `state`";
     LAW_INPUT_NOT_AVAILABLE = "E0504", "a law that reads a variable it cannot have as input", "write the law in the other causality, or change the graph's causality";
-    DERIVATION_ARITY = "E0505", "wrong number of arguments (derivation)", "see the function's signature in docs/language.md";
-    DERIVATION_AMBIGUOUS_SENSOR = "E0506", "ambiguous junction sensor (derivation)", "sense an element beside the junction";
-    DERIVATION_SENSOR_ON_TWO_PORT = "E0507", "sensor on a two-port (derivation)", "sense the junction or element on either side of the TF/GY";
+    RETIRED_DERIVATION_ARITY = "E0505", "(no longer emitted: elaboration refuses it as E0305)", "not emitted any more: see E0305";
+    RETIRED_DERIVATION_AMBIGUOUS_SENSOR = "E0506", "(no longer emitted: elaboration refuses it as E0362)", "not emitted any more: see E0362";
+    RETIRED_DERIVATION_SENSOR_ON_TWO_PORT = "E0507", "(no longer emitted: elaboration refuses it as E0361)", "not emitted any more: see E0361";
     MISSING_MODULUS = "E0508", "TF/GY without a modulus", "give the TF/GY its ratio";
     STORAGE_WITHOUT_STATE = "E0509", "storage element giving a variable without a state", "give the storage element a law of its state (`q` for a C, `p` for an I)";
     UNSUPPORTED_LAW = "E0510", "unsupported law", "see the laws the derivation supports in docs/language.md";

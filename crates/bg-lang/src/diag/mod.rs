@@ -44,12 +44,11 @@ pub struct Diagnostic {
 }
 
 impl Diagnostic {
-    /// An error with code `code`, one of the registry's constants (a string id
-    /// is accepted during the transition and looked up, see [`Code`]).
-    pub fn error(code: impl Into<Code>, message: impl Into<String>, span: Span) -> Self {
+    /// An error with code `code`, one of the registry's constants.
+    pub fn error(code: Code, message: impl Into<String>, span: Span) -> Self {
         Diagnostic {
             severity: Severity::Error,
-            code: code.into().id,
+            code: code.id,
             message: message.into(),
             span: Some(span),
             label: String::new(),
@@ -59,14 +58,14 @@ impl Diagnostic {
         }
     }
     /// A warning with code `code` (see [`Diagnostic::error`]).
-    pub fn warning(code: impl Into<Code>, message: impl Into<String>, span: Span) -> Self {
+    pub fn warning(code: Code, message: impl Into<String>, span: Span) -> Self {
         Diagnostic {
             severity: Severity::Warning,
             ..Diagnostic::error(code, message, span)
         }
     }
     /// An error with no source location (for example a file that cannot be read).
-    pub fn global(code: impl Into<Code>, message: impl Into<String>) -> Self {
+    pub fn global(code: Code, message: impl Into<String>) -> Self {
         Diagnostic {
             span: None,
             ..Diagnostic::error(code, message, Span::default())
