@@ -27,11 +27,7 @@ impl Model for Compiled {
         }
     }
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
-        let mut regs = self.regs.borrow_mut();
-        let r = &mut regs[..];
-        self.load(r, t, y);
-        self.solve_newton(r, t)?;
-        run(&self.rhs.prog, r, &self.tables);
+        let r = self.run_at(t, y, &self.rhs.prog)?;
         for (d, &reg) in dy.iter_mut().zip(&self.rhs.out) {
             *d = r[reg as usize];
         }
@@ -41,11 +37,7 @@ impl Model for Compiled {
         let Some((prog, entries)) = &self.jac else {
             return Ok(false);
         };
-        let mut regs = self.regs.borrow_mut();
-        let r = &mut regs[..];
-        self.load(r, t, y);
-        self.solve_newton(r, t)?;
-        run(prog, r, &self.tables);
+        let r = self.run_at(t, y, prog)?;
         let nn = self.n * self.n;
         jac[..nn].fill(0.0);
         for &(k, reg) in entries {
@@ -64,11 +56,7 @@ impl Model for Compiled {
         let Some((prog, entries)) = &self.jac else {
             return Ok(false);
         };
-        let mut regs = self.regs.borrow_mut();
-        let r = &mut regs[..];
-        self.load(r, t, y);
-        self.solve_newton(r, t)?;
-        run(prog, r, &self.tables);
+        let r = self.run_at(t, y, prog)?;
         for (v, &(_, reg)) in vals.iter_mut().zip(entries) {
             *v = r[reg as usize];
         }
@@ -82,11 +70,7 @@ impl Model for Compiled {
         if entries.is_empty() {
             return Ok(true);
         }
-        let mut regs = self.regs.borrow_mut();
-        let r = &mut regs[..];
-        self.load(r, t, y);
-        self.solve_newton(r, t)?;
-        run(prog, r, &self.tables);
+        let r = self.run_at(t, y, prog)?;
         for &(i, reg) in entries {
             if let Some(d) = dfdt.get_mut(i) {
                 *d = r[reg as usize];
@@ -98,11 +82,7 @@ impl Model for Compiled {
         self.output_names.to_vec()
     }
     fn outputs(&self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), RhsError> {
-        let mut regs = self.regs.borrow_mut();
-        let r = &mut regs[..];
-        self.load(r, t, y);
-        self.solve_newton(r, t)?;
-        run(&self.outputs.prog, r, &self.tables);
+        let r = self.run_at(t, y, &self.outputs.prog)?;
         for (o, &reg) in out.iter_mut().zip(&self.outputs.out) {
             *o = r[reg as usize];
         }
@@ -122,15 +102,29 @@ impl Model for Compiled {
     }
     fn energy(&self, t: f64, y: &[f64]) -> Option<Energy> {
         let seg = self.energy.as_ref()?;
-        let mut regs = self.regs.borrow_mut();
-        let r = &mut regs[..];
-        self.load(r, t, y);
-        self.solve_newton(r, t).ok()?;
-        run(&seg.prog, r, &self.tables);
+        let r = self.run_at(t, y, &seg.prog).ok()?;
         Some(Energy {
             stored: r[seg.out[0] as usize],
             supplied: r[seg.out[1] as usize],
             dissipated: r[seg.out[2] as usize],
         })
+    }
+}
+
+impl Compiled {
+    /// The registers after loading `t` and `y`, solving the Newton blocks
+    /// and running `prog` (a segment's program): what every evaluation of
+    /// the model begins with.
+    fn run_at(
+        &self,
+        t: f64,
+        y: &[f64],
+        prog: &[Instr],
+    ) -> Result<std::cell::RefMut<'_, Vec<f64>>, RhsError> {
+        let mut regs = self.regs.borrow_mut();
+        self.load(&mut regs[..], t, y);
+        self.solve_newton(&mut regs[..], t)?;
+        run(prog, &mut regs[..], &self.tables);
+        Ok(regs)
     }
 }
