@@ -18,7 +18,7 @@
 //! SIAM J. Sci. Comput. 18 (1997); E. Hairer, G. Wanner, *Solving Ordinary
 //! Differential Equations II*, §III.5 and §VI.
 
-use super::work::{surely_finite, Attempt, Work};
+use super::work::{surely_finite, Attempt, Step, Work};
 use crate::model::{Model, RhsError};
 
 /// Highest order.
@@ -345,33 +345,25 @@ const fn r_matrix(q: usize, rho: f64) -> [[f64; MAX_ORDER + 1]; MAX_ORDER + 1] {
 impl<M: Model + ?Sized> Work<'_, M> {
     /// One BDF attempt from `(t, y)` with step `h`; `ynew` the corrected
     /// solution, `fnew` the rhs of Newton's last iterate.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn bdf_attempt(
-        &mut self,
-        b: &mut Bdf,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
-    ) -> Result<Attempt, RhsError> {
-        with_size!(self.n, N => self.bdf_step::<N>(b, t, h, y, f0, ynew, fnew))
+    pub(super) fn bdf_attempt(&mut self, b: &mut Bdf, step: Step<'_>) -> Result<Attempt, RhsError> {
+        with_size!(self.n, N => self.bdf_step::<N>(b, step))
     }
 
     /// [`Self::bdf_attempt`] for `N = self.n` states, or any number with
     /// `N = 0`.
-    #[allow(clippy::too_many_arguments)]
     fn bdf_step<const N: usize>(
         &mut self,
         b: &mut Bdf,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
+        step: Step<'_>,
     ) -> Result<Attempt, RhsError> {
+        let Step {
+            t,
+            h,
+            y,
+            f0,
+            ynew,
+            fnew,
+        } = step;
         let n = if N == 0 { self.n } else { N };
         if b.fresh {
             b.d.fill(0.0);

@@ -6,7 +6,7 @@ use super::bdf::Bdf;
 use super::options::{output_grid, validate};
 use super::sink::{Callback, Recorder, Sink};
 use super::step_size::{initial_step_order, StepControl};
-use super::work::{Attempt, Work};
+use super::work::{Attempt, Step, Work};
 use super::{
     CancelFlag, Method, Rows, SimError, SimErrorKind, SimResult, SolverOptions, Stats, Trajectory,
     STIFF_TEST_EVERY,
@@ -489,9 +489,15 @@ fn drive<M: Model + ?Sized, S: Sink>(
             }
             wk.bad_f.clear();
             let jacs = wk.stats.jac_evals;
-            let res = wk.attempt(
-                &method, &mut bdf, t, h, &y, &f0, &mut ynew, &mut fnew, seg_end,
-            );
+            let step = Step {
+                t,
+                h,
+                y: &y,
+                f0: &f0,
+                ynew: &mut ynew,
+                fnew: &mut fnew,
+            };
+            let res = wk.attempt(&method, &mut bdf, step, seg_end);
             if auto && method == Method::Bdf && wk.stats.jac_evals > jacs && wk.dense_jac() {
                 switching.jacobian_seen(&wk.jac, n);
             }

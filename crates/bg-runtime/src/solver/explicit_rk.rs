@@ -3,7 +3,7 @@
 
 use super::stiffness::stability_bound;
 use super::tableau::*;
-use super::work::{Attempt, Work};
+use super::work::{Attempt, Step, Work};
 use crate::model::{Model, RhsError};
 
 /// `out = base + h·Σ_j c_j k_j` (or `h·Σ_j c_j k_j` without a base) over
@@ -75,15 +75,15 @@ pub(super) fn lin_comb_block<const W: usize, const J: usize>(
 
 impl<M: Model + ?Sized> Work<'_, M> {
     /// One RK4 step (stages in `k[1..4]`, no error estimate).
-    pub(super) fn rk4_attempt(
-        &mut self,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
-    ) -> Result<Attempt, RhsError> {
+    pub(super) fn rk4_attempt(&mut self, step: Step<'_>) -> Result<Attempt, RhsError> {
+        let Step {
+            t,
+            h,
+            y,
+            f0,
+            ynew,
+            fnew,
+        } = step;
         let n = self.n;
         let mut k = std::mem::take(&mut self.k);
         let mut yt = std::mem::take(&mut self.ytmp);
@@ -109,26 +109,20 @@ impl<M: Model + ?Sized> Work<'_, M> {
         self.k = k;
         self.ytmp = yt;
         r?;
-        let bad = self.non_finite(ynew, fnew);
-        Ok(if bad.is_empty() {
-            Attempt::Done(0.0)
-        } else {
-            Attempt::NonFinite(bad)
-        })
+        Ok(self.judge_step(n, None, y, ynew, fnew))
     }
 
     /// One DOPRI5 step: stages in `k[1..6]`, `fnew` = f(t + h, ynew)
     /// (FSAL), the error estimate in `ytmp`.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn dopri_attempt(
-        &mut self,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
-    ) -> Result<Attempt, RhsError> {
+    pub(super) fn dopri_attempt(&mut self, step: Step<'_>) -> Result<Attempt, RhsError> {
+        let Step {
+            t,
+            h,
+            y,
+            f0,
+            ynew,
+            fnew,
+        } = step;
         let n = self.n;
         let mut k = std::mem::take(&mut self.k);
         let mut yt = std::mem::take(&mut self.ytmp);
@@ -195,16 +189,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
         self.k = k;
         self.ytmp = yt;
         r?;
-        let mut bad = self.non_finite(ynew, fnew);
-        let err = self.err_norm(&self.ytmp, y, ynew);
-        if bad.is_empty() && !err.is_finite() {
-            bad = self.non_finite(&self.ytmp, &self.ytmp);
-        }
-        Ok(if bad.is_empty() {
-            Attempt::Done(err)
-        } else {
-            Attempt::NonFinite(bad)
-        })
+        Ok(self.judge_step(n, Some(&self.ytmp), y, ynew, fnew))
     }
 
     /// One Tsit5 step: stages in `k[1..6]`, `fnew` = f(t + h, ynew) (FSAL),
@@ -212,29 +197,24 @@ impl<M: Model + ?Sized> Work<'_, M> {
     /// of the step with their size a constant ([`Self::tsit5_core`]):
     /// the compiler unrolls its loops, which were a quarter of a step's
     /// instructions besides the rhs at the paper's sizes.
-    pub(super) fn tsit5_attempt(
-        &mut self,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
-    ) -> Result<Attempt, RhsError> {
-        with_size!(self.n, N => self.tsit5_core::<N>(t, h, y, f0, ynew, fnew))
+    pub(super) fn tsit5_attempt(&mut self, step: Step<'_>) -> Result<Attempt, RhsError> {
+        with_size!(self.n, N => self.tsit5_core::<N>(step))
     }
 
     /// [`Self::tsit5_attempt`] for `N = self.n` states, or any number
     /// with `N = 0`.
     pub(super) fn tsit5_core<const N: usize>(
         &mut self,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
+        step: Step<'_>,
     ) -> Result<Attempt, RhsError> {
+        let Step {
+            t,
+            h,
+            y,
+            f0,
+            ynew,
+            fnew,
+        } = step;
         let n = if N == 0 { self.n } else { N };
         let mut k = std::mem::take(&mut self.k);
         let mut yt = std::mem::take(&mut self.ytmp);
@@ -285,16 +265,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
         self.k = k;
         self.ytmp = yt;
         r?;
-        let mut bad = self.non_finite_n(n, ynew, fnew);
-        let err = self.err_norm_n(n, &self.ytmp, y, ynew);
-        if bad.is_empty() && !err.is_finite() {
-            bad = self.non_finite_n(n, &self.ytmp, &self.ytmp);
-        }
-        Ok(if bad.is_empty() {
-            Attempt::Done(err)
-        } else {
-            Attempt::NonFinite(bad)
-        })
+        Ok(self.judge_step(n, Some(&self.ytmp), y, ynew, fnew))
     }
 
     /// Tsit5's dense output at `theta ∈ [0, 1]` of the step just taken

@@ -4,7 +4,7 @@
 // Method coefficients are kept digit for digit as published.
 #![allow(clippy::excessive_precision)]
 
-use super::work::{Attempt, Work};
+use super::work::{Attempt, Step, Work};
 use crate::model::{Model, RhsError};
 
 // RODAS4: Hairer & Wanner, "Solving ODEs II", sect. VI.4, coefficients of
@@ -58,33 +58,29 @@ impl<M: Model + ?Sized> Work<'_, M> {
     /// One RODAS step: a fresh Jacobian and `∂f/∂t` unless current, `W`
     /// factorised, six stages, the error estimate in `k[5]`. Models of up
     /// to 16 states get a copy with their size a constant.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn rodas_attempt(
         &mut self,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
+        step: Step<'_>,
         seg_end: f64,
     ) -> Result<Attempt, RhsError> {
-        with_size!(self.n, N => self.rodas_core::<N>(t, h, y, f0, ynew, fnew, seg_end))
+        with_size!(self.n, N => self.rodas_core::<N>(step, seg_end))
     }
 
     /// [`Self::rodas_attempt`] for `N = self.n` states, or any number with
     /// `N = 0` (the stage loops then run to a size known at compile time).
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn rodas_core<const N: usize>(
         &mut self,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
+        step: Step<'_>,
         seg_end: f64,
     ) -> Result<Attempt, RhsError> {
+        let Step {
+            t,
+            h,
+            y,
+            f0,
+            ynew,
+            fnew,
+        } = step;
         let n = if N == 0 { self.n } else { N };
         if !self.jac_current {
             match self.jacobian(t, y, f0)? {
@@ -199,16 +195,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
         if !r? {
             return Ok(Attempt::Singular);
         }
-        let mut bad = self.non_finite_n(n, ynew, fnew);
-        let err = self.err_norm_n(n, &self.k[5], y, ynew);
-        if bad.is_empty() && !err.is_finite() {
-            bad = self.non_finite_n(n, &self.k[5], &self.k[5]);
-        }
-        Ok(if bad.is_empty() {
-            Attempt::Done(err)
-        } else {
-            Attempt::NonFinite(bad)
-        })
+        Ok(self.judge_step(n, Some(&self.k[5]), y, ynew, fnew))
     }
 
     /// RODAS's 3rd-order dense output coefficients of the step just taken.

@@ -30,6 +30,17 @@ pub(super) fn non_finite_entries(a: &[f64], b: &[f64]) -> Vec<usize> {
         .collect()
 }
 
+/// What one step attempt starts from and writes: from `(t, y)` with
+/// `f0 = f(t, y)` and step `h`, into `ynew` and `fnew = f(t + h, ynew)`.
+pub(super) struct Step<'a> {
+    pub t: f64,
+    pub h: f64,
+    pub y: &'a [f64],
+    pub f0: &'a [f64],
+    pub ynew: &'a mut [f64],
+    pub fnew: &'a mut [f64],
+}
+
 /// Outcome of one step attempt that did not raise an [`RhsError`].
 pub(super) enum Attempt {
     /// Finished; scaled error norm (0 for methods without estimate).
@@ -170,13 +181,8 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
         err_scale(self.atol[i], self.rtol, a, b)
     }
 
-    /// RMS of `e_i / (atol_i + rtol·max(|y0_i|, |y1_i|))`.
-    pub(super) fn err_norm(&self, e: &[f64], y0: &[f64], y1: &[f64]) -> f64 {
-        self.err_norm_n(self.n, e, y0, y1)
-    }
-
-    /// [`Self::err_norm`] over the first `n = self.n` entries, for callers
-    /// where `n` is a constant.
+    /// RMS of `e_i / (atol_i + rtol·max(|y0_i|, |y1_i|))` over the first
+    /// `n = self.n` entries (`n` a constant where the caller's size is).
     #[inline(always)]
     pub(super) fn err_norm_n(&self, n: usize, e: &[f64], y0: &[f64], y1: &[f64]) -> f64 {
         if n == 0 {
@@ -203,6 +209,37 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             return Vec::new();
         }
         non_finite_entries(a, b)
+    }
+
+    /// The outcome of a step into `ynew`, `fnew` whose error estimate is
+    /// `estimate` (`None` for a method without one): its scaled error
+    /// norm, or the states that came out NaN or infinite (in the estimate
+    /// too, when only the norm is not finite).
+    #[inline(always)]
+    pub(super) fn judge_step(
+        &self,
+        n: usize,
+        estimate: Option<&[f64]>,
+        y: &[f64],
+        ynew: &[f64],
+        fnew: &[f64],
+    ) -> Attempt {
+        let mut bad = self.non_finite_n(n, ynew, fnew);
+        let err = match estimate {
+            Some(estimate) => {
+                let err = self.err_norm_n(n, estimate, y, ynew);
+                if bad.is_empty() && !err.is_finite() {
+                    bad = self.non_finite_n(n, estimate, estimate);
+                }
+                err
+            }
+            None => 0.0,
+        };
+        if bad.is_empty() {
+            Attempt::Done(err)
+        } else {
+            Attempt::NonFinite(bad)
+        }
     }
 
     /// Hairer's starting step (`hinit` of DOPRI5), order `p`.
@@ -282,26 +319,20 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
 
     /// One attempt of `method` from `(t, y)` with `f0 = f(t, y)` and step
     /// `h`, into `ynew` and `fnew = f(t + h, ynew)`.
-    #[allow(clippy::too_many_arguments)]
     #[inline]
     pub(super) fn attempt(
         &mut self,
         method: &Method,
         bdf: &mut Bdf,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        f0: &[f64],
-        ynew: &mut [f64],
-        fnew: &mut [f64],
+        step: Step<'_>,
         seg_end: f64,
     ) -> Result<Attempt, RhsError> {
         match method {
-            Method::Rk4 { .. } => self.rk4_attempt(t, h, y, f0, ynew, fnew),
-            Method::Dopri5 => self.dopri_attempt(t, h, y, f0, ynew, fnew),
-            Method::Tsit5 => self.tsit5_attempt(t, h, y, f0, ynew, fnew),
-            Method::Rodas => self.rodas_attempt(t, h, y, f0, ynew, fnew, seg_end),
-            Method::Bdf => self.bdf_attempt(bdf, t, h, y, f0, ynew, fnew),
+            Method::Rk4 { .. } => self.rk4_attempt(step),
+            Method::Dopri5 => self.dopri_attempt(step),
+            Method::Tsit5 => self.tsit5_attempt(step),
+            Method::Rodas => self.rodas_attempt(step, seg_end),
+            Method::Bdf => self.bdf_attempt(bdf, step),
             Method::Auto => unreachable!("auto runs as tsit5 or bdf"),
         }
     }
