@@ -103,18 +103,15 @@ fn drop_soon(files: Vec<load::LoadedFile>) {
     }
 }
 
+/// A model's name: its file's, without the extension.
+fn model_name(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "model".into())
+}
+
 fn load_impl(path: PathBuf, text: Option<String>, base: Option<PathBuf>) -> LoadResult {
-    let loaded = load::load(&path, text, base.as_deref());
-    let mut diags = loaded.diags;
-    if loaded.files.is_empty() {
-        return Err((loaded.sources, diags));
-    }
-    let files = loaded.files;
-    if diags.iter().any(|d| d.is_error()) {
-        // Syntax or import errors: elaborating a partial model would only
-        // add follow-up noise.
-        return Err((loaded.sources, diags));
-    }
+    let (files, sources, mut diags) = load::load(&path, text, base.as_deref()).parsed()?;
     if !elab::Elab::root_is_model(&files) {
         let span = load::file_start(0);
         let comps = elab::Elab::root_components(&files);
@@ -132,18 +129,15 @@ fn load_impl(path: PathBuf, text: Option<String>, base: Option<PathBuf>) -> Load
             None => d.with_help("declare elements, junctions, bonds or component instances at the top level"),
         };
         diags.push(d);
-        return Err((loaded.sources, diags));
+        return Err((sources, diags));
     }
     let el = elab::Elab::new(&files, false);
     let out = el.run_model();
     drop_soon(files);
     diags.extend(out.diags);
     let mut model = out.model;
-    model.name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "model".into());
-    model.sources = loaded.sources;
+    model.name = model_name(&path);
+    model.sources = sources;
     let (has_err, diags) = split(diags);
     if has_err {
         Err((model.sources, diags))
@@ -171,15 +165,7 @@ pub fn load_str(name: &str, text: &str, base_dir: Option<&Path>) -> LoadResult {
 }
 
 fn check_impl(path: PathBuf) -> Result<CheckSummary, (SourceMap, Vec<Diagnostic>)> {
-    let loaded = load::load(&path, None, None);
-    let mut diags = loaded.diags;
-    if loaded.files.is_empty() {
-        return Err((loaded.sources, diags));
-    }
-    let files = loaded.files;
-    if diags.iter().any(|d| d.is_error()) {
-        return Err((loaded.sources, diags));
-    }
+    let (files, sources, mut diags) = load::load(&path, None, None).parsed()?;
     let count = |m: &FlatModel| {
         let elements = m.nodes.iter().filter(|n| !n.kind.is_junction()).count();
         let junctions = m.nodes.len() - elements;
@@ -195,10 +181,7 @@ fn check_impl(path: PathBuf) -> Result<CheckSummary, (SourceMap, Vec<Diagnostic>
         diags.extend(out.diags);
         let (e, j, b, s) = count(&out.model);
         let mut model = out.model;
-        model.name = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "model".into());
+        model.name = model_name(&path);
         CheckSummary {
             kind: "model".into(),
             components: out.instances,
@@ -250,11 +233,11 @@ fn check_impl(path: PathBuf) -> Result<CheckSummary, (SourceMap, Vec<Diagnostic>
     diags.retain(|d| seen.insert((d.code, d.message.clone(), d.span)));
     let (has_err, diags) = split(diags);
     if has_err {
-        return Err((loaded.sources, diags));
+        return Err((sources, diags));
     }
     Ok(CheckSummary {
         warnings: diags,
-        sources: loaded.sources,
+        sources,
         ..summary
     })
 }

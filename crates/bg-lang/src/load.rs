@@ -18,6 +18,21 @@ pub(crate) struct Loaded {
     pub diags: Vec<Diagnostic>,
 }
 
+impl Loaded {
+    /// The parsed files with the sources and the warnings, or, when a file
+    /// could not be read or parsed, the sources and the diagnostics alone:
+    /// elaborating a partial model would only add follow-up noise.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn parsed(
+        self,
+    ) -> Result<(Vec<LoadedFile>, SourceMap, Vec<Diagnostic>), (SourceMap, Vec<Diagnostic>)> {
+        if self.files.is_empty() || self.diags.iter().any(|d| d.is_error()) {
+            return Err((self.sources, self.diags));
+        }
+        Ok((self.files, self.sources, self.diags))
+    }
+}
+
 /// Maximum import chain length.
 pub const MAX_IMPORT_DEPTH: usize = 64;
 

@@ -7,7 +7,7 @@
 //! validation and the code generator read it, and every value they see has
 //! gone through [`set_param`].
 
-use crate::ir::{BinOp, Builtin, Expr, FlatModel, Param, ParamId, Table};
+use crate::ir::{BinOp, Expr, FlatModel, Param, ParamId, Table};
 
 /// `--set NAME=VALUE`: set a parameter (SI value) and recompute the
 /// parameters derived from it. Setting a derived parameter replaces its

@@ -4,26 +4,33 @@
 
 use bg_runtime::{Energy, Model, RhsError};
 
+/// The methods every window passes through to the model it wraps.
+macro_rules! forward_to_the_model {
+    () => {
+        fn name(&self) -> &str {
+            self.0.name()
+        }
+        fn n_states(&self) -> usize {
+            self.0.n_states()
+        }
+        fn state_names(&self) -> Vec<String> {
+            self.0.state_names()
+        }
+        fn initial_state(&self, y: &mut [f64]) {
+            self.0.initial_state(y)
+        }
+        fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
+            self.0.rhs(t, y, dy)
+        }
+    };
+}
+
 /// The model with only its right-hand side (and its discontinuities): no
 /// analytic Jacobian, no pattern, so the solver differences densely.
 pub struct RhsOnly<'a, M: ?Sized>(pub &'a M);
 
 impl<M: Model + ?Sized> Model for RhsOnly<'_, M> {
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-    fn n_states(&self) -> usize {
-        self.0.n_states()
-    }
-    fn state_names(&self) -> Vec<String> {
-        self.0.state_names()
-    }
-    fn initial_state(&self, y: &mut [f64]) {
-        self.0.initial_state(y)
-    }
-    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
-        self.0.rhs(t, y, dy)
-    }
+    forward_to_the_model!();
     fn discontinuities(&self) -> Vec<f64> {
         self.0.discontinuities()
     }
@@ -34,21 +41,7 @@ impl<M: Model + ?Sized> Model for RhsOnly<'_, M> {
 pub struct NoPattern<'a, M: ?Sized>(pub &'a M);
 
 impl<M: Model + ?Sized> Model for NoPattern<'_, M> {
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-    fn n_states(&self) -> usize {
-        self.0.n_states()
-    }
-    fn state_names(&self) -> Vec<String> {
-        self.0.state_names()
-    }
-    fn initial_state(&self, y: &mut [f64]) {
-        self.0.initial_state(y)
-    }
-    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
-        self.0.rhs(t, y, dy)
-    }
+    forward_to_the_model!();
     fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
         self.0.jacobian(t, y, jac)
     }

@@ -20,16 +20,11 @@ pub(super) fn too_deep(text: &str) -> Option<usize> {
         }
         match b[i] {
             b'/' if b.get(i + 1) == Some(&b'/') => {
-                while i < b.len() && b[i] != b'\n' {
-                    i += 1;
-                }
+                i = comment_end(b, i);
                 continue;
             }
             b'"' => {
-                i += 1;
-                while i < b.len() && b[i] != b'"' && b[i] != b'\n' {
-                    i += 1;
-                }
+                i = string_end(b, i);
             }
             b'(' | b'[' => depth += 1,
             b')' | b']' => depth = depth.saturating_sub(1),
@@ -70,16 +65,11 @@ pub(super) fn separators(text: &str) -> String {
     while i < b.len() {
         match b[i] {
             b'/' if b.get(i + 1) == Some(&b'/') => {
-                while i < b.len() && b[i] != b'\n' {
-                    i += 1;
-                }
+                i = comment_end(b, i);
                 continue;
             }
             b'"' => {
-                i += 1;
-                while i < b.len() && b[i] != b'"' && b[i] != b'\n' {
-                    i += 1;
-                }
+                i = string_end(b, i);
                 if i < b.len() && b[i] == b'\n' {
                     continue;
                 }
@@ -231,4 +221,22 @@ pub(super) fn doc_text(comment: &str) -> Option<String> {
             .trim_end()
             .to_string(),
     )
+}
+
+/// Where the `//` comment at `i` ends: its newline, or the end of the text.
+fn comment_end(b: &[u8], mut i: usize) -> usize {
+    while i < b.len() && b[i] != b'\n' {
+        i += 1;
+    }
+    i
+}
+
+/// Where the string opening at `i` ends: its closing quote, or the newline
+/// (or the end of the text) that cuts it short.
+fn string_end(b: &[u8], mut i: usize) -> usize {
+    i += 1;
+    while i < b.len() && b[i] != b'"' && b[i] != b'\n' {
+        i += 1;
+    }
+    i
 }
