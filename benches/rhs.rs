@@ -16,17 +16,10 @@
 // Index loops over small fixed-size state vectors read best as they are.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "../tests/reference/mod.rs"]
-mod reference;
-
 mod common;
+mod paper;
 
-mod gen_p1 {
-    include!("../tests/golden/p1.rs");
-}
-mod gen_h1 {
-    include!("../tests/golden/h1.rs");
-}
+use paper::{gen_h1, gen_p1, reference};
 
 use bg_runtime::{simulate, Method, Model, OutputTimes, RhsError, SolverOptions};
 use bg_testkit::wrappers::RhsOnly;

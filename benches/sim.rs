@@ -21,17 +21,10 @@
 // Index loops over small fixed-size state vectors read best as they are.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "../tests/reference/mod.rs"]
-mod reference;
-
 mod common;
+mod paper;
 
-mod gen_p1 {
-    include!("../tests/golden/p1.rs");
-}
-mod gen_h1 {
-    include!("../tests/golden/h1.rs");
-}
+use paper::{gen_h1, gen_p1, reference};
 
 use bg_runtime::{simulate, simulate_with, Method, Model, OutputTimes, SolverOptions};
 use common::{fmt_time, table, Budget};
@@ -507,7 +500,7 @@ fn main() {
 /// and H1 (docs/performance.md §3, "Where Tsit5's error comes from").
 mod study {
     use super::common;
-    use bg_runtime::{simulate, Method, Model, OutputTimes, RhsError, SolverOptions};
+    use bg_runtime::{simulate, Method, Model, OutputTimes, SolverOptions};
 
     /// A model with extra restart times: the driver restarts the method
     /// exactly there, as it does at the model's own input steps.
@@ -517,27 +510,8 @@ mod study {
     }
 
     impl<M: Model> Model for WithBreaks<'_, M> {
-        fn name(&self) -> &str {
-            self.m.name()
-        }
-        fn n_states(&self) -> usize {
-            self.m.n_states()
-        }
-        fn state_names(&self) -> Vec<String> {
-            self.m.state_names()
-        }
-        fn initial_state(&self, y: &mut [f64]) {
-            self.m.initial_state(y)
-        }
-        fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
-            self.m.rhs(t, y, dy)
-        }
-        fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<bool, RhsError> {
-            self.m.jacobian(t, y, jac)
-        }
-        fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) -> Result<bool, RhsError> {
-            self.m.time_derivative(t, y, dfdt)
-        }
+        bg_testkit::forward_model!(m => name, n_states, state_names, initial_state, rhs);
+        bg_testkit::forward_model!(m => jacobian, time_derivative);
         fn discontinuities(&self) -> Vec<f64> {
             let mut d = self.m.discontinuities();
             d.extend(&self.extra);

@@ -1,36 +1,11 @@
 //! End-to-end tests of the `bgc` command line: exit statuses, files written,
 //! and results checked against closed-form solutions.
 
-use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn bgc() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_bgc"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+mod common;
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bgc-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn write(name: &str, text: &str) -> PathBuf {
-    let p = tmp(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(p).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
+use common::{bgc, read_csv, tmp, write};
 
 /// A damped oscillator with a closed-form solution:
 /// m x'' + b x' + k x = 0, x(0) = x0: with m = 1, k = 4, b = 0.4,

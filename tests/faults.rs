@@ -5,25 +5,11 @@
 //! sweeps that keep the successful runs.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn bgc() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_bgc"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+mod common;
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bgc-faults-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn write(name: &str, text: &str) -> PathBuf {
-    let p = tmp(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
+use common::{bgc, tmp, write};
 
 fn run(model: &PathBuf, extra: &[&str]) -> (Output, PathBuf) {
     let csv = model.with_extension("csv");
@@ -230,18 +216,7 @@ struct CancelAfter {
 }
 
 impl bg_runtime::Model for CancelAfter {
-    fn name(&self) -> &str {
-        self.inner.name()
-    }
-    fn n_states(&self) -> usize {
-        self.inner.n_states()
-    }
-    fn state_names(&self) -> Vec<String> {
-        self.inner.state_names()
-    }
-    fn initial_state(&self, y: &mut [f64]) {
-        self.inner.initial_state(y)
-    }
+    bg_testkit::forward_model!(inner => name, n_states, state_names, initial_state);
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), bg_runtime::RhsError> {
         self.calls.set(self.calls.get() + 1);
         if self.calls.get() == self.after {

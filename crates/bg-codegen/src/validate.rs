@@ -23,7 +23,7 @@
 //!   need, so without this check such a law would be ignored silently.
 
 use bg_causality::{CausalModel, LawDirection};
-use bg_lang::diag::{codes, Code, Diagnostic};
+use bg_lang::diag::{codes, Diagnostic};
 use bg_lang::ir::{
     BinOp, Builtin, Expr, FlatModel, Law, NodeId, NodeKind, ParamId, PortVar, SignalKind, Span,
 };

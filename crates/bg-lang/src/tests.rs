@@ -291,23 +291,14 @@ fn strip(m: &FlatModel) -> FlatModel {
     let mut m = m.clone();
     let z = ir::Span::default();
     m.sources = ir::SourceMap::default();
-    for p in &mut m.params {
-        p.span = z;
-    }
-    for n in &mut m.nodes {
-        n.span = z;
-    }
-    for b in &mut m.bonds {
-        b.span = z;
-    }
-    for s in &mut m.signals {
-        s.span = z;
-    }
-    for t in &mut m.tables {
-        t.span = z;
-    }
-    for o in &mut m.outputs {
-        o.span = z;
+    let spans = (m.params.iter_mut().map(|p| &mut p.span))
+        .chain(m.nodes.iter_mut().map(|n| &mut n.span))
+        .chain(m.bonds.iter_mut().map(|b| &mut b.span))
+        .chain(m.signals.iter_mut().map(|s| &mut s.span))
+        .chain(m.tables.iter_mut().map(|t| &mut t.span))
+        .chain(m.outputs.iter_mut().map(|o| &mut o.span));
+    for span in spans {
+        *span = z;
     }
     m
 }

@@ -26,6 +26,10 @@ pub mod models;
 pub mod pipeline;
 pub mod wrappers;
 
+/// The runtime, for the paths in [`forward_model!`]'s expansion.
+#[doc(hidden)]
+pub use bg_runtime as runtime;
+
 pub use pipeline::{
     compile_file, compile_str, evaluator_file, evaluator_str, repo_root, system_file, system_str,
 };

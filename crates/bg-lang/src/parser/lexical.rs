@@ -23,9 +23,7 @@ pub(super) fn too_deep(text: &str) -> Option<usize> {
                 i = comment_end(b, i);
                 continue;
             }
-            b'"' => {
-                i = string_end(b, i);
-            }
+            b'"' => i = string_end(b, i),
             b'(' | b'[' => depth += 1,
             b')' | b']' => depth = depth.saturating_sub(1),
             b'^' => chain += 1,

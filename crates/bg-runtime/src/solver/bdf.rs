@@ -356,14 +356,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
         b: &mut Bdf,
         step: Step<'_>,
     ) -> Result<Attempt, RhsError> {
-        let Step {
-            t,
-            h,
-            y,
-            f0,
-            ynew,
-            fnew,
-        } = step;
+        let (t, h, y, f0, ynew, fnew) = step.into_parts();
         let n = if N == 0 { self.n } else { N };
         if b.fresh {
             b.d.fill(0.0);

@@ -74,121 +74,92 @@ pub(super) fn lin_comb_block<const W: usize, const J: usize>(
 }
 
 impl<M: Model + ?Sized> Work<'_, M> {
+    /// Hairer's stiffness test on a step whose last two stages are both at
+    /// `t + h` (`fnew` at `ynew`, `k_last` at `y_last`), when it is asked for.
+    #[inline(always)]
+    fn test_stiffness(
+        &mut self,
+        n: usize,
+        h: f64,
+        fnew: &[f64],
+        k_last: &[f64],
+        ynew: &[f64],
+        y_last: &[f64],
+    ) {
+        if self.test_stiff {
+            let (rtol, atol) = (self.rtol, &self.atol);
+            self.stiff = stability_bound(
+                h,
+                &fnew[..n],
+                &k_last[..n],
+                &ynew[..n],
+                &y_last[..n],
+                atol,
+                rtol,
+            );
+        }
+    }
+
     /// One RK4 step (stages in `k[1..4]`, no error estimate).
     pub(super) fn rk4_attempt(&mut self, step: Step<'_>) -> Result<Attempt, RhsError> {
-        let Step {
-            t,
-            h,
-            y,
-            f0,
-            ynew,
-            fnew,
-        } = step;
+        let (t, h, y, f0, ynew, fnew) = step.into_parts();
         let n = self.n;
-        let mut k = std::mem::take(&mut self.k);
-        let mut yt = std::mem::take(&mut self.ytmp);
-        let r = (|| {
+        self.with_stages(|w, k, yt| {
             for i in 0..n {
                 yt[i] = y[i] + 0.5 * h * f0[i];
             }
-            self.eval(t + 0.5 * h, &yt, &mut k[1])?;
+            w.eval(t + 0.5 * h, &yt, &mut k[1])?;
             for i in 0..n {
                 yt[i] = y[i] + 0.5 * h * k[1][i];
             }
-            self.eval(t + 0.5 * h, &yt, &mut k[2])?;
+            w.eval(t + 0.5 * h, &yt, &mut k[2])?;
             for i in 0..n {
                 yt[i] = y[i] + h * k[2][i];
             }
-            self.eval(t + h, &yt, &mut k[3])?;
+            w.eval(t + h, &yt, &mut k[3])?;
             for i in 0..n {
                 ynew[i] = y[i] + h / 6.0 * (f0[i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
             }
-            self.eval(t + h, ynew, fnew)?;
+            w.eval(t + h, ynew, fnew)?;
             Ok(())
-        })();
-        self.k = k;
-        self.ytmp = yt;
-        r?;
+        })?;
         Ok(self.judge_step(n, None, y, ynew, fnew))
     }
 
     /// One DOPRI5 step: stages in `k[1..6]`, `fnew` = f(t + h, ynew)
     /// (FSAL), the error estimate in `ytmp`.
     pub(super) fn dopri_attempt(&mut self, step: Step<'_>) -> Result<Attempt, RhsError> {
-        let Step {
-            t,
-            h,
-            y,
-            f0,
-            ynew,
-            fnew,
-        } = step;
+        let (t, h, y, f0, ynew, fnew) = step.into_parts();
         let n = self.n;
-        let mut k = std::mem::take(&mut self.k);
-        let mut yt = std::mem::take(&mut self.ytmp);
-        let r = (|| {
+        self.with_stages(|w, k, yt| {
             for i in 0..n {
                 yt[i] = y[i] + h * DP_A21 * f0[i];
             }
-            self.eval(t + DP_C2 * h, &yt, &mut k[1])?;
-            for i in 0..n {
-                yt[i] = y[i] + h * (DP_A31 * f0[i] + DP_A32 * k[1][i]);
-            }
-            self.eval(t + DP_C3 * h, &yt, &mut k[2])?;
-            for i in 0..n {
-                yt[i] = y[i] + h * (DP_A41 * f0[i] + DP_A42 * k[1][i] + DP_A43 * k[2][i]);
-            }
-            self.eval(t + DP_C4 * h, &yt, &mut k[3])?;
-            for i in 0..n {
-                yt[i] = y[i]
-                    + h * (DP_A51 * f0[i] + DP_A52 * k[1][i] + DP_A53 * k[2][i] + DP_A54 * k[3][i]);
-            }
-            self.eval(t + DP_C5 * h, &yt, &mut k[4])?;
-            for i in 0..n {
-                yt[i] = y[i]
-                    + h * (DP_A61 * f0[i]
-                        + DP_A62 * k[1][i]
-                        + DP_A63 * k[2][i]
-                        + DP_A64 * k[3][i]
-                        + DP_A65 * k[4][i]);
-            }
-            self.eval(t + h, &yt, &mut k[5])?;
-            for i in 0..n {
-                ynew[i] = y[i]
-                    + h * (DP_A71 * f0[i]
-                        + DP_A73 * k[2][i]
-                        + DP_A74 * k[3][i]
-                        + DP_A75 * k[4][i]
-                        + DP_A76 * k[5][i]);
-            }
-            self.eval(t + h, ynew, fnew)?;
-            // stages 6 and 7 are both at t + h
-            if self.test_stiff {
-                self.stiff = stability_bound(
-                    h,
-                    &fnew[..n],
-                    &k[5][..n],
-                    &ynew[..n],
-                    &yt[..n],
-                    &self.atol,
-                    self.rtol,
-                );
-            }
-            // error estimate into yt
-            for i in 0..n {
-                yt[i] = h
-                    * (DP_E1 * f0[i]
-                        + DP_E3 * k[2][i]
-                        + DP_E4 * k[3][i]
-                        + DP_E5 * k[4][i]
-                        + DP_E6 * k[5][i]
-                        + DP_E7 * fnew[i]);
-            }
+            w.eval(t + DP_C2 * h, &yt, &mut k[1])?;
+            // the other stages as Tsit5's: `y + h·Σ_j a_j k_j`, left to right
+            let [_, k1, k2, k3, k4, k5] = &mut k[..] else {
+                unreachable!("dopri5 has six stage vectors")
+            };
+            let y = Some(y);
+            lin_comb::<0, _>(n, yt, y, h, [DP_A31, DP_A32], [f0, k1]);
+            w.eval(t + DP_C3 * h, yt, k2)?;
+            lin_comb::<0, _>(n, yt, y, h, [DP_A41, DP_A42, DP_A43], [f0, k1, k2]);
+            w.eval(t + DP_C4 * h, yt, k3)?;
+            let r5 = [DP_A51, DP_A52, DP_A53, DP_A54];
+            lin_comb::<0, _>(n, yt, y, h, r5, [f0, k1, k2, k3]);
+            w.eval(t + DP_C5 * h, yt, k4)?;
+            let r6 = [DP_A61, DP_A62, DP_A63, DP_A64, DP_A65];
+            lin_comb::<0, _>(n, yt, y, h, r6, [f0, k1, k2, k3, k4]);
+            w.eval(t + h, yt, k5)?;
+            let r7 = [DP_A71, DP_A73, DP_A74, DP_A75, DP_A76];
+            lin_comb::<0, _>(n, ynew, y, h, r7, [f0, k2, k3, k4, k5]);
+            w.eval(t + h, ynew, fnew)?;
+            w.test_stiffness(n, h, fnew, k5, ynew, yt);
+            // the error estimate into yt
+            let re = [DP_E1, DP_E3, DP_E4, DP_E5, DP_E6, DP_E7];
+            lin_comb::<0, _>(n, yt, None, h, re, [f0, k2, k3, k4, k5, fnew]);
             Ok(())
-        })();
-        self.k = k;
-        self.ytmp = yt;
-        r?;
+        })?;
         Ok(self.judge_step(n, Some(&self.ytmp), y, ynew, fnew))
     }
 
@@ -207,64 +178,41 @@ impl<M: Model + ?Sized> Work<'_, M> {
         &mut self,
         step: Step<'_>,
     ) -> Result<Attempt, RhsError> {
-        let Step {
-            t,
-            h,
-            y,
-            f0,
-            ynew,
-            fnew,
-        } = step;
+        let (t, h, y, f0, ynew, fnew) = step.into_parts();
         let n = if N == 0 { self.n } else { N };
-        let mut k = std::mem::take(&mut self.k);
-        let mut yt = std::mem::take(&mut self.ytmp);
         // The stages written out, on slices of length n (no bounds checks
         // in the loops); the sums in the order of the tableau's rows.
-        let r = (|| {
+        self.with_stages(|w, k, yt| {
             // a literal again: the closure does not see the outer `n` as one
-            let n = if N == 0 { self.n } else { N };
+            let n = if N == 0 { w.n } else { N };
             let [_, k1, k2, k3, k4, k5] = &mut k[..] else {
                 unreachable!("tsit5 has six stage vectors")
             };
             let a = &TS_A;
             let y = Some(&y[..n]);
             lin_comb::<N, _>(n, &mut yt, y, h, [a[1][0]], [f0]);
-            self.eval(t + TS_C[1] * h, &yt[..n], &mut k1[..n])?;
+            w.eval(t + TS_C[1] * h, &yt[..n], &mut k1[..n])?;
             lin_comb::<N, _>(n, &mut yt, y, h, [a[2][0], a[2][1]], [f0, k1]);
-            self.eval(t + TS_C[2] * h, &yt[..n], &mut k2[..n])?;
+            w.eval(t + TS_C[2] * h, &yt[..n], &mut k2[..n])?;
             let r3 = [a[3][0], a[3][1], a[3][2]];
             lin_comb::<N, _>(n, &mut yt, y, h, r3, [f0, k1, k2]);
-            self.eval(t + TS_C[3] * h, &yt[..n], &mut k3[..n])?;
+            w.eval(t + TS_C[3] * h, &yt[..n], &mut k3[..n])?;
             let r4 = [a[4][0], a[4][1], a[4][2], a[4][3]];
             lin_comb::<N, _>(n, &mut yt, y, h, r4, [f0, k1, k2, k3]);
-            self.eval(t + TS_C[4] * h, &yt[..n], &mut k4[..n])?;
+            w.eval(t + TS_C[4] * h, &yt[..n], &mut k4[..n])?;
             let r5 = [a[5][0], a[5][1], a[5][2], a[5][3], a[5][4]];
             lin_comb::<N, _>(n, &mut yt, y, h, r5, [f0, k1, k2, k3, k4]);
-            self.eval(t + TS_C[5] * h, &yt[..n], &mut k5[..n])?;
+            w.eval(t + TS_C[5] * h, &yt[..n], &mut k5[..n])?;
             let b = &a[6];
             let r6 = [b[0], b[1], b[2], b[3], b[4], b[5]];
             lin_comb::<N, _>(n, ynew, y, h, r6, [f0, k1, k2, k3, k4, k5]);
-            self.eval(t + h, &ynew[..n], &mut fnew[..n])?;
-            // stages 6 and 7 are both at t + h
-            if self.test_stiff {
-                self.stiff = stability_bound(
-                    h,
-                    &fnew[..n],
-                    &k5[..n],
-                    &ynew[..n],
-                    &yt[..n],
-                    &self.atol,
-                    self.rtol,
-                );
-            }
+            w.eval(t + h, &ynew[..n], &mut fnew[..n])?;
+            w.test_stiffness(n, h, fnew, k5, ynew, yt);
             let e = &TS_E;
             let re = [e[0], e[6], e[1], e[2], e[3], e[4], e[5]];
             lin_comb::<N, _>(n, &mut yt, None, h, re, [f0, fnew, k1, k2, k3, k4, k5]);
             Ok(())
-        })();
-        self.k = k;
-        self.ytmp = yt;
-        r?;
+        })?;
         Ok(self.judge_step(n, Some(&self.ytmp), y, ynew, fnew))
     }
 

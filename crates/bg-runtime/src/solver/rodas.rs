@@ -73,14 +73,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
         step: Step<'_>,
         seg_end: f64,
     ) -> Result<Attempt, RhsError> {
-        let Step {
-            t,
-            h,
-            y,
-            f0,
-            ynew,
-            fnew,
-        } = step;
+        let (t, h, y, f0, ynew, fnew) = step.into_parts();
         let n = if N == 0 { self.n } else { N };
         if !self.jac_current {
             match self.jacobian(t, y, f0)? {

@@ -41,6 +41,17 @@ pub(super) struct Step<'a> {
     pub fnew: &'a mut [f64],
 }
 
+/// The parts of a [`Step`], for a method's stage loops.
+type StepParts<'a> = (f64, f64, &'a [f64], &'a [f64], &'a mut [f64], &'a mut [f64]);
+
+impl<'a> Step<'a> {
+    /// `(t, h, y, f0, ynew, fnew)`.
+    #[inline(always)]
+    pub(super) fn into_parts(self) -> StepParts<'a> {
+        (self.t, self.h, self.y, self.f0, self.ynew, self.fnew)
+    }
+}
+
 /// Outcome of one step attempt that did not raise an [`RhsError`].
 pub(super) enum Attempt {
     /// Finished; scaled error norm (0 for methods without estimate).
@@ -209,6 +220,22 @@ impl<'m, M: Model + ?Sized> Work<'m, M> {
             return Vec::new();
         }
         non_finite_entries(a, b)
+    }
+
+    /// Run a method's `stages` with the stage vectors `k` and the scratch
+    /// vector `ytmp` lent out of the work state; they come back whether
+    /// the stages succeed or not.
+    #[inline(always)]
+    pub(super) fn with_stages(
+        &mut self,
+        stages: impl FnOnce(&mut Self, &mut Vec<Vec<f64>>, &mut Vec<f64>) -> Result<(), RhsError>,
+    ) -> Result<(), RhsError> {
+        let mut k = std::mem::take(&mut self.k);
+        let mut yt = std::mem::take(&mut self.ytmp);
+        let r = stages(self, &mut k, &mut yt);
+        self.k = k;
+        self.ytmp = yt;
+        r
     }
 
     /// The outcome of a step into `ynew`, `fnew` whose error estimate is
