@@ -963,9 +963,9 @@ impl ::bg_runtime::Model for Model {
         let v506: f64 = c16 * v505;
         let v555: f64 = if c19 <= v205 { c51 } else { 0.0 };
         let v557: f64 = if p13 <= v205.max(c19) { 0.0 } else { v555 };
-        let v559: f64 = bg_le(c23, v232);
+        let v559: f64 = ::bg_runtime::math::le(c23, v232);
         let v560: f64 = if v559 != 0.0 { c21 } else { 0.0 };
-        let v561: f64 = bg_le(p21, v232.max(c23));
+        let v561: f64 = ::bg_runtime::math::le(p21, v232.max(c23));
         let v562: f64 = if v561 != 0.0 { 0.0 } else { v560 };
         let v568: f64 = if v559 != 0.0 { c52 } else { 0.0 };
         let v569: f64 = if v561 != 0.0 { 0.0 } else { v568 };
@@ -1200,26 +1200,4 @@ impl ::bg_runtime::Model for Model {
                 - v51 * (-(s2 * c11) - p40 * v119),
         })
     }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_le(a: f64, b: f64) -> f64 {
-    if a <= b { 1.0 } else { 0.0 }
 }

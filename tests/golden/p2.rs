@@ -741,8 +741,8 @@ impl ::bg_runtime::Model for Model {
         let v72: f64 = v63 - p3;
         let v76: f64 = (c2 + v72 * v72).sqrt();
         let v77: f64 = v76.sqrt();
-        let v86: f64 = bg_lt(p29, s3);
-        let v87: f64 = bg_lt(s3, c5);
+        let v86: f64 = ::bg_runtime::math::lt(p29, s3);
+        let v87: f64 = ::bg_runtime::math::lt(s3, c5);
         let v90: f64 = if v87 != 0.0 { s3 + p29 } else { 0.0 };
         let v91: f64 = if v86 != 0.0 { s3 - p29 } else { v90 };
         let v109: f64 = s3.sin();
@@ -940,26 +940,4 @@ impl ::bg_runtime::Model for Model {
                 + v56 * (v56 * p15 + p16 * (v56 * c10).tanh()) + v55 * (s2 * c6),
         })
     }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_lt(a: f64, b: f64) -> f64 {
-    if a < b { 1.0 } else { 0.0 }
 }

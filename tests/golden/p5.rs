@@ -760,11 +760,11 @@ impl ::bg_runtime::Model for Model {
         let v72: f64 = v63 - p3;
         let v76: f64 = (c2 + v72 * v72).sqrt();
         let v77: f64 = v76.sqrt();
-        let v88: f64 = bg_lt(p29, s3);
-        let v89: f64 = bg_lt(s3, c5);
+        let v88: f64 = ::bg_runtime::math::lt(p29, s3);
+        let v89: f64 = ::bg_runtime::math::lt(s3, c5);
         let v92: f64 = if v89 != 0.0 { s3 + p29 } else { 0.0 };
         let v93: f64 = if v88 != 0.0 { s3 - p29 } else { v92 };
-        let v101: f64 = bg_lt(p29, s3.abs());
+        let v101: f64 = ::bg_runtime::math::lt(p29, s3.abs());
         let v105: f64 = if v101 != 0.0 { s2 * c7 } else { 0.0 };
         let v119: f64 = s3.sin();
         let v150: f64 = (v56 * c11).tanh();
@@ -967,26 +967,4 @@ impl ::bg_runtime::Model for Model {
                 + v55 * v105,
         })
     }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_lt(a: f64, b: f64) -> f64 {
-    if a < b { 1.0 } else { 0.0 }
 }

@@ -321,27 +321,27 @@ impl ::bg_runtime::Model for Model {
         let p1 = self.params.valve_T__C_d;
         let v11: f64 = p1 + s0.abs();
         let v28: f64 = p1 + s1.abs();
-        let v51: f64 = bg_lt(s0, p0);
+        let v51: f64 = ::bg_runtime::math::lt(s0, p0);
         let v52: f64 = s0 * s1;
         let v54: f64 = if v51 != 0.0 { v52 } else { v52.exp() };
-        let v55: f64 = bg_and(s1, t);
+        let v55: f64 = ::bg_runtime::math::and(s1, t);
         let v57: f64 = if v55 != 0.0 { s0 * t } else { 2.0 };
         let v58: f64 = if v51 != 0.0 { 1.0 } else { 2.0 };
-        let v88: f64 = bg_lt(s0, s1)
+        let v88: f64 = ::bg_runtime::math::lt(s0, s1)
             + (s0.atan2(s1)
                 + (s0.max(s1)
                     + (s0.min(s1)
                         + ((s0 * 0.1).tan()
                             + (v28.ln()
                                 + (v28.sqrt()
-                                    + (bg_not(s0)
+                                    + (::bg_runtime::math::not(s0)
                                         + (s0.atan()
                                             + (s0.cos()
                                                 + (s0.sin()
                                                     + (s0.exp()
                                                         + (s0.tanh()
-                                                            + (bg_sign(s0)
-                                                                + (bg_pow(v28, s1)
+                                                            + (::bg_runtime::math::sign(s0)
+                                                                + (::bg_runtime::math::pow(v28, s1)
                                                                     + (v11.powf(70.0)
                                                                         + (v11.powf(1.7)
                                                                             + (v11.powi(-3)
@@ -397,10 +397,11 @@ impl ::bg_runtime::Model for Model {
                             + (v55
                                 + (v57
                                     + (v54
-                                        + (bg_or(s0, s1)
-                                            + (bg_and(s0, s1)
-                                                + (bg_ne(s0, s1)
-                                                    + (bg_eq(s0, s1) + (bg_le(s0, s1) + v88))))))))))) - v52)
+                                        + (::bg_runtime::math::or(s0, s1)
+                                            + (::bg_runtime::math::and(s0, s1)
+                                                + (::bg_runtime::math::ne(s0, s1)
+                                                    + (::bg_runtime::math::eq(s0, s1)
+                                                        + (::bg_runtime::math::le(s0, s1) + v88))))))))))) - v52)
             - s0;
         dy[1] = 1.0 + (1.0 + v213 * 1.38) * 1.3900000000000001 - s1;
         Ok(())
@@ -439,20 +440,20 @@ impl ::bg_runtime::Model for Model {
         let p1 = self.params.valve_T__C_d;
         let v11: f64 = p1 + s0.abs();
         let v28: f64 = p1 + s1.abs();
-        let v30: f64 = bg_sign(s0);
+        let v30: f64 = ::bg_runtime::math::sign(s0);
         let v31: f64 = s0.tanh();
         let v41: f64 = (s0 * 0.1).tan();
-        let v46: f64 = bg_le(s0, s1);
-        let v51: f64 = bg_lt(s0, p0);
+        let v46: f64 = ::bg_runtime::math::le(s0, s1);
+        let v51: f64 = ::bg_runtime::math::lt(s0, p0);
         let v53: f64 = (s0 * s1).exp();
         let v264: f64 = s0 * s0;
         let v272: f64 = if v46 != 0.0 { 1.0 } else { 0.0 };
-        let v274: f64 = bg_le(s1, s0);
+        let v274: f64 = ::bg_runtime::math::le(s1, s0);
         let v275: f64 = if v274 != 0.0 { 1.0 } else { 0.0 };
         let v278: f64 = v264 + s1 * s1;
         let v282: f64 = if v51 != 0.0 { s1 } else { s1 * v53 };
-        let v284: f64 = if bg_and(s1, t) != 0.0 { t } else { 0.0 };
-        let v289: f64 = bg_sign(s1);
+        let v284: f64 = if ::bg_runtime::math::and(s1, t) != 0.0 { t } else { 0.0 };
+        let v289: f64 = ::bg_runtime::math::sign(s1);
         let v301: f64 = if v46 != 0.0 { 0.0 } else { 1.0 };
         let v303: f64 = if v274 != 0.0 { 0.0 } else { 1.0 };
         let v310: f64 = if v51 != 0.0 { s0 } else { s0 * v53 };
@@ -467,7 +468,7 @@ impl ::bg_runtime::Model for Model {
                 + 1.0 / (1.0 + v264) + 0.1 * (1.0 + v41 * v41) + v272 + v275 + s1 / v278
                 + v282 + v284 - s1) - 1.0;
         vals[1] = 0.1
-            * (bg_pow(v28, s1) * (v28.ln() + v289 * (s1 / v28))
+            * (::bg_runtime::math::pow(v28, s1) * (v28.ln() + v289 * (s1 / v28))
                 + v289 * (1.0 / (2.0 * v28.sqrt())) + v289 * (1.0 / v28) + v301 + v303
                 - s0 / v278 + v310 - s0);
         vals[2] = 1029.3346333289091;
@@ -531,220 +532,6 @@ impl ::bg_runtime::Model for Model {
     fn energy(&self, _t: f64, _y: &[f64]) -> Option<::bg_runtime::Energy> {
         None
     }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_and(a: f64, b: f64) -> f64 {
-    if a != 0.0 && b != 0.0 { 1.0 } else { 0.0 }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_eq(a: f64, b: f64) -> f64 {
-    if a == b { 1.0 } else { 0.0 }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_le(a: f64, b: f64) -> f64 {
-    if a <= b { 1.0 } else { 0.0 }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_lt(a: f64, b: f64) -> f64 {
-    if a < b { 1.0 } else { 0.0 }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_ne(a: f64, b: f64) -> f64 {
-    if a != b { 1.0 } else { 0.0 }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_not(a: f64) -> f64 {
-    if a == 0.0 { 1.0 } else { 0.0 }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_or(a: f64, b: f64) -> f64 {
-    if a != 0.0 || b != 0.0 { 1.0 } else { 0.0 }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_pow(a: f64, b: f64) -> f64 {
-    if b == 2.0 {
-        a * a
-    } else if b == 3.0 {
-        a * a * a
-    } else if b == 0.5 {
-        a.sqrt()
-    } else if b == 0.25 {
-        a.sqrt().sqrt()
-    } else if b == -1.0 {
-        1.0 / a
-    } else if b.fract() == 0.0 && b.abs() <= 64.0 {
-        #[allow(clippy::cast_possible_truncation)]
-        let k = b as i32;
-        a.powi(k)
-    } else {
-        a.powf(b)
-    }
-}
-#[allow(
-    clippy::approx_constant,
-    clippy::excessive_precision,
-    clippy::unreadable_literal,
-    clippy::float_cmp,
-    clippy::eq_op,
-    clippy::neg_multiply,
-    clippy::too_many_lines,
-    clippy::many_single_char_names,
-    clippy::similar_names,
-    clippy::manual_clamp,
-    clippy::unnecessary_min_or_max,
-    clippy::suboptimal_flops,
-    clippy::derivable_impls,
-    clippy::useless_conversion,
-    non_snake_case,
-    dead_code
-)]
-#[inline(always)]
-fn bg_sign(a: f64) -> f64 {
-    if a > 0.0 { 1.0 } else if a < 0.0 { -1.0 } else { 0.0 }
 }
 #[allow(
     clippy::approx_constant,
