@@ -73,7 +73,7 @@ impl Core for f64 {
     fn fract_is_zero(self) -> bool {
         // |b| <= 64 is checked next, so a cast round trip is exact here;
         // larger (or non-finite) values fail that check anyway.
-        if !(self.abs() <= 64.0) {
+        if self.is_nan() || self.abs() > 64.0 {
             return false;
         }
         #[allow(clippy::cast_possible_truncation)]

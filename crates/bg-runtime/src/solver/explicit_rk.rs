@@ -108,15 +108,15 @@ impl<M: Model + ?Sized> Work<'_, M> {
             for i in 0..n {
                 yt[i] = y[i] + 0.5 * h * f0[i];
             }
-            w.eval(t + 0.5 * h, &yt, &mut k[1])?;
+            w.eval(t + 0.5 * h, yt, &mut k[1])?;
             for i in 0..n {
                 yt[i] = y[i] + 0.5 * h * k[1][i];
             }
-            w.eval(t + 0.5 * h, &yt, &mut k[2])?;
+            w.eval(t + 0.5 * h, yt, &mut k[2])?;
             for i in 0..n {
                 yt[i] = y[i] + h * k[2][i];
             }
-            w.eval(t + h, &yt, &mut k[3])?;
+            w.eval(t + h, yt, &mut k[3])?;
             for i in 0..n {
                 ynew[i] = y[i] + h / 6.0 * (f0[i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
             }
@@ -135,7 +135,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
             for i in 0..n {
                 yt[i] = y[i] + h * DP_A21 * f0[i];
             }
-            w.eval(t + DP_C2 * h, &yt, &mut k[1])?;
+            w.eval(t + DP_C2 * h, yt, &mut k[1])?;
             // the other stages as Tsit5's: `y + h·Σ_j a_j k_j`, left to right
             let [_, k1, k2, k3, k4, k5] = &mut k[..] else {
                 unreachable!("dopri5 has six stage vectors")
