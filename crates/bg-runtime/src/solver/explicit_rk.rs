@@ -190,18 +190,18 @@ impl<M: Model + ?Sized> Work<'_, M> {
             };
             let a = &TS_A;
             let y = Some(&y[..n]);
-            lin_comb::<N, _>(n, &mut yt, y, h, [a[1][0]], [f0]);
+            lin_comb::<N, _>(n, yt, y, h, [a[1][0]], [f0]);
             w.eval(t + TS_C[1] * h, &yt[..n], &mut k1[..n])?;
-            lin_comb::<N, _>(n, &mut yt, y, h, [a[2][0], a[2][1]], [f0, k1]);
+            lin_comb::<N, _>(n, yt, y, h, [a[2][0], a[2][1]], [f0, k1]);
             w.eval(t + TS_C[2] * h, &yt[..n], &mut k2[..n])?;
             let r3 = [a[3][0], a[3][1], a[3][2]];
-            lin_comb::<N, _>(n, &mut yt, y, h, r3, [f0, k1, k2]);
+            lin_comb::<N, _>(n, yt, y, h, r3, [f0, k1, k2]);
             w.eval(t + TS_C[3] * h, &yt[..n], &mut k3[..n])?;
             let r4 = [a[4][0], a[4][1], a[4][2], a[4][3]];
-            lin_comb::<N, _>(n, &mut yt, y, h, r4, [f0, k1, k2, k3]);
+            lin_comb::<N, _>(n, yt, y, h, r4, [f0, k1, k2, k3]);
             w.eval(t + TS_C[4] * h, &yt[..n], &mut k4[..n])?;
             let r5 = [a[5][0], a[5][1], a[5][2], a[5][3], a[5][4]];
-            lin_comb::<N, _>(n, &mut yt, y, h, r5, [f0, k1, k2, k3, k4]);
+            lin_comb::<N, _>(n, yt, y, h, r5, [f0, k1, k2, k3, k4]);
             w.eval(t + TS_C[5] * h, &yt[..n], &mut k5[..n])?;
             let b = &a[6];
             let r6 = [b[0], b[1], b[2], b[3], b[4], b[5]];
@@ -210,7 +210,7 @@ impl<M: Model + ?Sized> Work<'_, M> {
             w.test_stiffness(n, h, fnew, k5, ynew, yt);
             let e = &TS_E;
             let re = [e[0], e[6], e[1], e[2], e[3], e[4], e[5]];
-            lin_comb::<N, _>(n, &mut yt, None, h, re, [f0, fnew, k1, k2, k3, k4, k5]);
+            lin_comb::<N, _>(n, yt, None, h, re, [f0, fnew, k1, k2, k3, k4, k5]);
             Ok(())
         })?;
         Ok(self.judge_step(n, Some(&self.ytmp), y, ynew, fnew))
