@@ -40,6 +40,7 @@ pub mod output;
 pub mod plot;
 pub mod rows;
 pub mod solver;
+pub mod write;
 
 pub use model::*;
 pub use output::{read_csv, write_csv, write_json, RunInfo};
@@ -48,5 +49,6 @@ pub use plot::{plot, plot_runs, PlotError, PlotFormat, PlotLayout, PlotSpec, Ser
 pub use rows::Rows;
 pub use solver::{
     simulate, simulate_from, simulate_with, CancelFlag, LinearSolver, Method, OutputTimes,
-    Progress, SimError, SimErrorKind, SimResult, SolverOptions, Stats, Trajectory, STIFF_H_RHO,
+    Progress, SimError, SimErrorKind, SimResult, SolverOptions, Stats, Trajectory,
+    DEFAULT_MAX_ROWS, STIFF_H_RHO,
 };

@@ -4,14 +4,14 @@
 //! states or outputs; an empty selection means every state and output). The
 //! time column `t` always comes first. Files are written to a temporary file
 //! in the destination folder, flushed and fsync'ed, then renamed over the
-//! destination, so a reader never sees a half-written file.
+//! destination, so a reader never sees a half-written file ([`write_atomic`];
+//! symlinks, hard links and special files: [`crate::write`]).
 
 use crate::solver::{SimError, SimResult, SolverOptions, Stats, Trajectory};
 use serde::Serialize;
-use std::fs::{self, File};
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::fs;
+use std::io;
+use std::path::Path;
 
 /// Run metadata recorded in the JSON file besides the data.
 #[derive(Clone, Copy, Debug)]
@@ -54,60 +54,7 @@ fn select(traj: &Trajectory, columns: &[String]) -> io::Result<Vec<(String, Vec<
         .collect()
 }
 
-/// Write `bytes` to `path` atomically: temporary file in the same folder,
-/// fsync, rename (then a best-effort fsync of the folder).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let tmp = temp_path(path, "")?;
-    let res = (|| {
-        let mut f = File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        fs::rename(&tmp, path)
-    })();
-    if res.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    res?;
-    sync_dir(path);
-    Ok(())
-}
-
-/// A fresh temporary path next to `path`; `ext` (without dot, may be empty)
-/// is appended so that format detection by extension still works.
-pub(crate) fn temp_path(path: &Path, ext: &str) -> io::Result<PathBuf> {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let name = path.file_name().ok_or_else(|| {
-        io::Error::new(
-            io::ErrorKind::InvalidInput,
-            format!("`{}` has no file name", path.display()),
-        )
-    })?;
-    let mut tmp_name = format!(
-        ".{}.tmp-{}-{}",
-        name.to_string_lossy(),
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    );
-    if !ext.is_empty() {
-        tmp_name.push('.');
-        tmp_name.push_str(ext);
-    }
-    Ok(path.with_file_name(tmp_name))
-}
-
-pub(crate) fn sync_dir(path: &Path) {
-    if let Some(dir) = path.parent() {
-        let dir = if dir.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            dir
-        };
-        if let Ok(d) = File::open(dir) {
-            let _ = d.sync_all();
-        }
-    }
-}
+pub use crate::write::write_atomic;
 
 /// CSV text: header `t,<name>,...`, one row per output time, numbers in
 /// shortest round-trip form.

@@ -4,8 +4,8 @@
 //! embedded DejaVu Sans font (`assets/DejaVuSans.ttf`, registered through
 //! `ab_glyph`), so no system font or graphics library is needed.
 
-use crate::output::{sync_dir, temp_path};
 use crate::solver::Trajectory;
+use crate::write::Staged;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -200,7 +200,8 @@ pub fn plot_runs(
         PlotFormat::Png => "png",
         PlotFormat::Svg => "svg",
     };
-    let tmp = temp_path(path, ext).map_err(plot_error)?;
+    let staged = Staged::new(path, ext).map_err(plot_error)?;
+    let tmp = staged.path().to_path_buf();
     let res = match format {
         PlotFormat::Png => {
             let mut rgb = vec![0u8; w as usize * h as usize * 3];
@@ -215,18 +216,9 @@ pub fn plot_runs(
             draw(root, runs, spec, &data, stacked)
         }
     };
-    let res = res.and_then(|()| {
-        std::fs::File::open(&tmp)
-            .and_then(|f| f.sync_all())
-            .map_err(plot_error)?;
-        std::fs::rename(&tmp, path).map_err(plot_error)
-    });
-    if res.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
+    // dropped on an error, the staged file removes the temporary file
     res?;
-    sync_dir(path);
-    Ok(())
+    staged.commit().map_err(plot_error)
 }
 
 /// Encode an RGB buffer as PNG into `path`.

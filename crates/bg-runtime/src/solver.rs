@@ -140,6 +140,6 @@ pub use crate::rows::Rows;
 pub use driver::{simulate, simulate_from, simulate_with};
 pub use error::{SimError, SimErrorKind};
 pub use linear::{LinearSolver, BANDED_MIN_STATES, RODAS_MAX_STATES, SPARSE_MAX_UPDATES};
-pub use options::{CancelFlag, Method, OutputTimes, Progress, SolverOptions};
+pub use options::{CancelFlag, Method, OutputTimes, Progress, SolverOptions, DEFAULT_MAX_ROWS};
 pub use results::{SimResult, Stats, Trajectory};
 pub use stiffness::{STIFF_H_RHO, STIFF_TEST_EVERY};

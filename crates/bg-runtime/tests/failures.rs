@@ -258,3 +258,26 @@ fn a_model_without_states_runs_with_every_method() {
         assert_eq!(r.traj.times, vec![0.0, 0.25, 0.5, 0.75, 1.0], "{method:?}");
     }
 }
+
+/// An output grid too fine for memory is refused before anything is
+/// allocated: an error a library caller can read, not an aborted process.
+#[test]
+fn an_output_grid_over_the_row_limit_is_an_error() {
+    let o = SolverOptions::new(Method::Dopri5, 0.0, 1e12).output(OutputTimes::Every(1e-6));
+    // 1e12 / 1e-6 + 1 rows
+    assert_eq!(o.output_rows(), Some(1e18 + 1.0));
+    let r = simulate(&decay_nan_after_half(), &o);
+    let e = r.error.as_ref().expect("must be refused");
+    assert!(matches!(e.kind, SimErrorKind::InvalidOptions(_)), "{e:?}");
+    assert!(e.message.contains("max_rows"), "{}", e.message);
+    assert!(r.traj.times.len() <= 1);
+    // raised, a grid of 101 rows runs
+    let mut o = SolverOptions::new(Method::Dopri5, 0.0, 0.4).output(OutputTimes::Every(0.004));
+    assert_eq!(o.output_rows(), Some(101.0));
+    o.max_rows = 100;
+    assert!(simulate(&decay_nan_after_half(), &o).error.is_some());
+    o.max_rows = 101;
+    let r = simulate(&decay_nan_after_half(), &o);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    assert_eq!(r.traj.times.len(), 101);
+}

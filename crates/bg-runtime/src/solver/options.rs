@@ -142,6 +142,10 @@ pub struct SolverOptions {
     pub t_end: f64,
     /// Output times.
     pub output: OutputTimes,
+    /// Most rows of output the grid may have ([`DEFAULT_MAX_ROWS`]):
+    /// checked before anything is allocated ([`SolverOptions::output_rows`]).
+    #[serde(default = "default_max_rows")]
+    pub max_rows: u64,
     /// Testing aid: if set, `Dopri5`, `Tsit5`, `Rodas` and `Bdf` take
     /// constant steps of this size (last step of a segment shortened) and
     /// never reject on the error estimate (`Bdf` then stays at order 1).
@@ -170,6 +174,7 @@ impl SolverOptions {
             t_start,
             t_end,
             output: OutputTimes::Every((t_end - t_start) / 500.0),
+            max_rows: DEFAULT_MAX_ROWS,
             fixed_step: None,
             cancel: None,
             progress: None,
@@ -188,6 +193,32 @@ impl SolverOptions {
         self.output = output;
         self
     }
+
+    /// The number of rows the output grid has (start and end included), as
+    /// a float since it may exceed any integer type: `None` for
+    /// [`OutputTimes::Steps`] (bounded by `max_steps`).
+    pub fn output_rows(&self) -> Option<f64> {
+        let span = self.t_end - self.t_start;
+        match &self.output {
+            OutputTimes::Steps => None,
+            OutputTimes::Times(ts) => Some(ts.len() as f64 + 2.0),
+            OutputTimes::Every(dt) if *dt > 0.0 && dt.is_finite() && span > 0.0 => {
+                let r = span / dt;
+                let n = r.floor();
+                // the last multiple of dt on t_end is t_end's row
+                Some(if r - n < 1e-9 { n + 1.0 } else { n + 2.0 })
+            }
+            OutputTimes::Every(_) => Some(2.0),
+        }
+    }
+}
+
+/// The default of [`SolverOptions::max_rows`]: ten million rows (80 MB
+/// a column).
+pub const DEFAULT_MAX_ROWS: u64 = 10_000_000;
+
+fn default_max_rows() -> u64 {
+    DEFAULT_MAX_ROWS
 }
 
 pub(super) fn output_grid(opts: &SolverOptions) -> Option<Vec<f64>> {
@@ -257,6 +288,12 @@ pub(super) fn validate<M: Model + ?Sized>(
             _ => Ok(()),
         }
     };
+    if let Some(rows) = opts.output_rows().filter(|&r| r > opts.max_rows as f64) {
+        return Err(format!(
+            "the output grid has {rows:.0} rows, more than the limit of {} (max_rows)",
+            opts.max_rows
+        ));
+    }
     check_h("h0", opts.h0)?;
     check_h("max_step", opts.max_step)?;
     check_h("fixed_step", opts.fixed_step)?;
