@@ -139,6 +139,9 @@ pub struct SimArgs {
     /// No progress or summary on stderr.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Most rows of output a run may have ((t_end − t_start) / dt_out + 1), checked before it starts.
+    #[arg(long, value_name = "N", default_value_t = crate::limits::MAX_ROWS)]
+    pub max_rows: u64,
 }
 
 /// `bgc run`: a simulation, and what only a single run does with it (a
@@ -176,9 +179,12 @@ pub struct SweepArgs {
     /// Write each run's trajectory into this folder (run_0001.csv, ...).
     #[arg(long)]
     pub traj_dir: Option<PathBuf>,
-    /// Threads (default: all cores).
+    /// Threads (default: all cores; at most 1024).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Most runs a sweep may have (grid points or --samples), checked before any runs.
+    #[arg(long, value_name = "N", default_value_t = crate::limits::MAX_RUNS)]
+    pub max_runs: u64,
 }
 
 #[derive(Args)]

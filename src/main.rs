@@ -10,6 +10,7 @@
 mod args;
 mod columns;
 mod commands;
+mod limits;
 mod native;
 mod output;
 mod pipeline;

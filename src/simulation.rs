@@ -63,6 +63,15 @@ pub fn solver_options(args: &SimArgs, sys: &EquationSystem) -> Result<SolverOpti
         .tol(rtol, atol)
         .output(OutputTimes::Every(dt_out));
     opts.max_step = max_step;
+    opts.max_rows = args.max_rows;
+    if let Some(rows) = opts.output_rows().filter(|&r| r > args.max_rows as f64) {
+        return Err(crate::limits::over(
+            &format!("rows of output from t = {t_start} to {t_end} every {dt_out}"),
+            rows,
+            args.max_rows,
+            "--max-rows",
+        ));
+    }
     Ok(opts)
 }
 

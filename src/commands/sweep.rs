@@ -12,6 +12,7 @@ use bg_runtime::SolverOptions;
 
 use crate::args::SweepArgs;
 use crate::columns::columns;
+use crate::limits::{over, MAX_JOBS};
 use crate::output::write_out;
 use crate::pipeline::{Compilation, Stage};
 use crate::simulation::{interrupt_flag, solver_options};
@@ -31,8 +32,9 @@ pub struct Axis {
     pub range: Option<(f64, f64)>,
 }
 
-/// Parse `NAME=a..b:n` (n points from a to b), `NAME=v1,v2,...` or `NAME=v`.
-pub fn parse_axis(spec: &str) -> Result<Axis, String> {
+/// Parse `NAME=a..b:n` (n points from a to b), `NAME=v1,v2,...` or `NAME=v`;
+/// a grid of more than `max_runs` points is refused before it is made.
+pub fn parse_axis(spec: &str, max_runs: u64) -> Result<Axis, String> {
     let (name, rhs) = spec.split_once('=').ok_or_else(|| {
         format!("`--set {spec}` should be NAME=VALUES, e.g. k=1e5..2e5:11 or c=500,2000")
     })?;
@@ -53,6 +55,14 @@ pub fn parse_axis(spec: &str) -> Result<Axis, String> {
             .map_err(|_| format!("`--set {spec}`: `{}` is not a count of points", n.trim()))?;
         if n == 0 {
             return Err(format!("`--set {spec}`: a grid needs at least one point"));
+        }
+        if n as u64 > max_runs {
+            return Err(over(
+                &format!("`--set {spec}`: runs"),
+                n as f64,
+                max_runs,
+                "--max-runs",
+            ));
         }
         let values = (0..n)
             .map(|i| {
@@ -130,6 +140,34 @@ pub fn points(axes: &[Axis], samples: Option<usize>, seed: u64) -> Vec<Vec<f64>>
     }
 }
 
+/// The number of runs (the grid's product, or `--samples`) and of threads
+/// against their limits, before anything is allocated.
+fn check_sizes(args: &SweepArgs, axes: &[Axis]) -> Result<(), String> {
+    if let Some(j) = args.jobs.filter(|&j| j > MAX_JOBS) {
+        return Err(format!(
+            "`--jobs {j}`: at most {MAX_JOBS} threads (leave it out for one per core)"
+        ));
+    }
+    let runs = match args.samples {
+        Some(n) => n as f64,
+        None => axes.iter().map(|a| a.values.len() as f64).product(),
+    };
+    if runs > args.max_runs as f64 {
+        let what = match args.samples {
+            Some(_) => "runs (--samples)".to_string(),
+            None => format!(
+                "runs of the grid ({})",
+                axes.iter()
+                    .map(|a| a.values.len().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" × ")
+            ),
+        };
+        return Err(over(&what, runs, args.max_runs, "--max-runs"));
+    }
+    Ok(())
+}
+
 pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
     let usage = |m: String| {
         eprintln!("error: {m}");
@@ -139,7 +177,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         .run
         .set
         .iter()
-        .map(|s| parse_axis(s))
+        .map(|s| parse_axis(s, args.max_runs))
         .collect::<Result<Vec<_>, _>>()
         .map_err(usage)?;
     if axes.is_empty() {
@@ -155,6 +193,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
             )));
         }
     }
+    check_sizes(args, &axes).map_err(usage)?;
     let pts = points(&axes, args.samples, args.seed);
     // compile once with the first point to validate names and options
     let mut first = Compilation::load(&args.run.file)?;
@@ -335,20 +374,25 @@ mod tests {
 
     #[test]
     fn grid_axes() {
-        let a = parse_axis("k=1e5..2e5:3").unwrap();
+        let a = parse_axis("k=1e5..2e5:3", 10).unwrap();
         assert_eq!(a.values, vec![1e5, 1.5e5, 2e5]);
-        let b = parse_axis("c=500,2000").unwrap();
+        let b = parse_axis("c=500,2000", 10).unwrap();
         assert_eq!(b.values, vec![500.0, 2000.0]);
         let pts = points(&[a, b], None, 1);
         assert_eq!(pts.len(), 6);
         assert_eq!(pts[1], vec![1e5, 2000.0]);
-        assert!(parse_axis("k").is_err());
-        assert!(parse_axis("k=1..2:x").is_err());
+        assert!(parse_axis("k", 10).is_err());
+        assert!(parse_axis("k=1..2:x", 10).is_err());
+        let e = parse_axis("k=1..2:11", 10).unwrap_err();
+        assert!(
+            e.contains("11") && e.contains("10") && e.contains("--max-runs"),
+            "{e}"
+        );
     }
 
     #[test]
     fn samples_stay_in_range_and_repeat() {
-        let a = parse_axis("k=1..2").unwrap();
+        let a = parse_axis("k=1..2", 10).unwrap();
         let p1 = points(std::slice::from_ref(&a), Some(50), 7);
         let p2 = points(&[a], Some(50), 7);
         assert_eq!(p1, p2);
