@@ -495,6 +495,9 @@ pub struct FlatModel {
     pub outputs: Vec<Output>,
     pub sim: SimSettings,
     pub sources: SourceMap,
+    /// The files read besides the sources: table files (a command must not
+    /// write over them).
+    pub data_files: Vec<std::path::PathBuf>,
 }
 
 impl FlatModel {

@@ -12,7 +12,8 @@
 //! Limits (each reported as a diagnostic): expression nesting
 //! [`parser::MAX_NESTING`] (256), component instance nesting
 //! [`elab::MAX_INSTANCE_DEPTH`] (32), user function call nesting
-//! [`elab::MAX_CALL_DEPTH`] (64), import chains [`load::MAX_IMPORT_DEPTH`] (64).
+//! [`elab::MAX_CALL_DEPTH`] (64), import chains [`load::MAX_IMPORT_DEPTH`] (64),
+//! file sizes [`load::MAX_MODEL_BYTES`] (256 MiB) and [`load::MAX_TABLE_BYTES`] (64 MiB).
 
 extern crate self as bg_lang;
 

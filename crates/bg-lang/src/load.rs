@@ -36,6 +36,129 @@ impl Loaded {
 /// Maximum import chain length.
 pub const MAX_IMPORT_DEPTH: usize = 64;
 
+/// The largest model file (or import) read: 256 MiB.
+pub const MAX_MODEL_BYTES: u64 = 256 << 20;
+
+/// The largest table file read: 64 MiB.
+pub const MAX_TABLE_BYTES: u64 = 64 << 20;
+
+/// Why a file was not read as text.
+#[derive(Debug)]
+pub enum ReadError {
+    /// No such file (or a symlink to one that is missing).
+    NotFound,
+    /// A folder.
+    Folder,
+    /// A device, FIFO or socket: what it is.
+    NotRegular(&'static str),
+    /// A symlink that leads back to itself.
+    LinkLoop,
+    /// Larger than the limit (bytes): its size, when known.
+    TooLarge(Option<u64>, u64),
+    /// Not UTF-8 text, or with NUL bytes.
+    NotText,
+    /// Any other error of the system.
+    Io(std::io::Error),
+}
+
+impl std::fmt::Display for ReadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mib = |b: u64| b as f64 / f64::from(1u32 << 20);
+        match self {
+            ReadError::NotFound => write!(f, "no such file"),
+            ReadError::Folder => write!(f, "it is a folder, not a file"),
+            ReadError::NotRegular(what) => write!(f, "not a regular file ({what})"),
+            ReadError::LinkLoop => write!(f, "a symbolic link that leads back to itself"),
+            ReadError::TooLarge(Some(n), max) => write!(
+                f,
+                "{:.1} MiB, more than the limit of {:.0} MiB",
+                mib(*n),
+                mib(*max)
+            ),
+            ReadError::TooLarge(None, max) => {
+                write!(f, "more than the limit of {:.0} MiB", mib(*max))
+            }
+            ReadError::NotText => write!(f, "not a text file (not UTF-8, or with NUL bytes)"),
+            ReadError::Io(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// What a file that is not regular is.
+#[cfg(unix)]
+fn special_kind(ft: std::fs::FileType) -> Option<&'static str> {
+    use std::os::unix::fs::FileTypeExt;
+    Some(if ft.is_fifo() {
+        "a FIFO"
+    } else if ft.is_char_device() {
+        "a character device"
+    } else if ft.is_block_device() {
+        "a block device"
+    } else if ft.is_socket() {
+        "a socket"
+    } else {
+        return None;
+    })
+}
+
+#[cfg(not(unix))]
+fn special_kind(_: std::fs::FileType) -> Option<&'static str> {
+    None
+}
+
+/// [`read_raw`] without a leading byte-order mark: the one reader of model
+/// files, imports and tables.
+pub fn read_text(path: &Path, limit: u64, fifo: bool) -> Result<String, ReadError> {
+    let mut text = read_raw(path, limit, fifo)?;
+    if text.starts_with('\u{feff}') {
+        text.drain(..'\u{feff}'.len_utf8());
+    }
+    Ok(text)
+}
+
+/// Read a text file of at most `limit` bytes: a regular file, or (with
+/// `fifo`, the model file given on the command line: `bgc run <(...)`) a
+/// FIFO, read once. Anything else (a folder, a device, a symlink loop) is
+/// refused before it is opened, and content that is not text is not kept.
+pub fn read_raw(path: &Path, limit: u64, fifo: bool) -> Result<String, ReadError> {
+    use std::io::Read;
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) => {
+            let link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+            return Err(match e.kind() {
+                std::io::ErrorKind::NotFound => ReadError::NotFound,
+                _ if link => ReadError::LinkLoop,
+                _ => ReadError::Io(e),
+            });
+        }
+    };
+    let ft = meta.file_type();
+    if ft.is_dir() {
+        return Err(ReadError::Folder);
+    }
+    if !ft.is_file() {
+        let what = special_kind(ft).unwrap_or("not a file");
+        if !(fifo && what == "a FIFO") {
+            return Err(ReadError::NotRegular(what));
+        }
+    } else if meta.len() > limit {
+        return Err(ReadError::TooLarge(Some(meta.len()), limit));
+    }
+    let file = std::fs::File::open(path).map_err(ReadError::Io)?;
+    let mut bytes = Vec::new();
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(ReadError::Io)?;
+    if bytes.len() as u64 > limit {
+        return Err(ReadError::TooLarge(None, limit));
+    }
+    if bytes.contains(&0) {
+        return Err(ReadError::NotText);
+    }
+    String::from_utf8(bytes).map_err(|_| ReadError::NotText)
+}
+
 /// Lexically normalise `a/b/../c` to `a/c` (keeps leading `..`).
 pub(crate) fn normalize(p: &Path) -> PathBuf {
     let mut out: Vec<Component> = Vec::new();
@@ -70,11 +193,15 @@ pub(crate) fn load(path: &Path, text: Option<String>, base_dir: Option<&Path>) -
     };
     let text = match text {
         Some(t) => t,
-        None => match std::fs::read_to_string(path) {
+        None => match read_text(path, MAX_MODEL_BYTES, true) {
             Ok(t) => t,
             Err(e) => {
+                let code = match e {
+                    ReadError::NotFound | ReadError::Io(_) => codes::UNREADABLE_FILE,
+                    _ => codes::NOT_A_MODEL_FILE,
+                };
                 l.diags.push(Diagnostic::global(
-                    codes::UNREADABLE_FILE,
+                    code,
                     format!("cannot read `{}`: {e}", path.display()),
                 ));
                 return l;
@@ -150,9 +277,21 @@ fn load_rec(
             );
             continue;
         }
-        let text = match std::fs::read_to_string(&target) {
+        if target.extension().is_none_or(|e| e != "bg") {
+            l.diags.push(
+                Diagnostic::error(
+                    codes::IMPORT_NOT_BG,
+                    format!("`import \"{path}\"`: imports name `.bg` model files"),
+                    *path_span,
+                )
+                .with_label("not a .bg file")
+                .with_help("a table file is read with `table NAME = \"FILE.csv\"`"),
+            );
+            continue;
+        }
+        let text = match read_text(&target, MAX_MODEL_BYTES, false) {
             Ok(t) => t,
-            Err(_) => {
+            Err(ReadError::NotFound) => {
                 let mut d = Diagnostic::error(
                     codes::IMPORT_NOT_FOUND,
                     format!("cannot find imported file `{path}`"),
@@ -162,6 +301,18 @@ fn load_rec(
                 .with_note(format!("looked for `{}`", target.display()));
                 d = d.with_help("import paths are relative to the importing file");
                 l.diags.push(d);
+                continue;
+            }
+            Err(e) => {
+                l.diags.push(
+                    Diagnostic::error(
+                        codes::NOT_A_MODEL_FILE,
+                        format!("cannot read imported file `{path}`: {e}"),
+                        *path_span,
+                    )
+                    .with_label("imported here")
+                    .with_note(format!("read `{}`", target.display())),
+                );
                 continue;
             }
         };

@@ -52,6 +52,8 @@ codes! {
     IMPORTS_TOO_DEEP = "E0103", "imports nested too deeply", "import chains are at most 64 files";
     IMPORTED_FILE_NOT_LIBRARY = "E0104", "an imported file declares more than components and functions", "move the statement into a component, or into the model file that imports this one";
     NO_MODEL = "E0105", "the file is a library, there is no model to run", "add elements, junctions and bonds at the top level, or check it with `bgc check`";
+    NOT_A_MODEL_FILE = "E0106", "a file not read as a model or table (a folder, device, FIFO, symlink loop, too large, not text)", "name a regular text file (model files at most 256 MiB, table files 64 MiB)";
+    IMPORT_NOT_BG = "E0107", "an import that does not name a `.bg` file", "import `.bg` model files; tables are read with `table NAME = \"FILE.csv\"`";
     DUPLICATE_COMPONENT_OR_FUNCTION = "E0201", "component or function declared twice", "rename one of the declarations";
     DUPLICATE_NAME = "E0202", "name (or argument, output) declared twice", "names in one component (or at the top level) must be unique";
     RESERVED_NAME = "E0203", "reserved name (`t`, `pi`)", "choose another name";

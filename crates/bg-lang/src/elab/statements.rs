@@ -182,8 +182,8 @@ impl<'a> Elab<'a> {
                     .map(|f| f.dir.clone())
                     .unwrap_or_default();
                 let full = normalize(&dir.join(path));
-                match std::fs::read_to_string(&full) {
-                    Err(_) => {
+                match crate::load::read_text(&full, crate::load::MAX_TABLE_BYTES, false) {
+                    Err(crate::load::ReadError::NotFound) => {
                         let d = Diagnostic::error(
                             codes::TABLE_FILE_NOT_FOUND,
                             format!("cannot read table file `{path}`"),
@@ -194,7 +194,18 @@ impl<'a> Elab<'a> {
                         .with_help("table paths are relative to the .bg file");
                         self.err(d);
                     }
+                    Err(e) => {
+                        let d = Diagnostic::error(
+                            codes::NOT_A_MODEL_FILE,
+                            format!("cannot read table file `{path}`: {e}"),
+                            *span,
+                        )
+                        .with_label("table file")
+                        .with_note(format!("read `{}`", full.display()));
+                        self.err(d);
+                    }
                     Ok(text) => {
+                        self.model.data_files.push(full.clone());
                         for (ln, line) in text.lines().enumerate() {
                             let line = line.trim();
                             if line.is_empty() || line.starts_with('#') {
