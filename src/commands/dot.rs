@@ -2,7 +2,7 @@
 //! `--no-causality`.
 
 use crate::args::DotArgs;
-use crate::output::write_out;
+use crate::output::{inputs_of, refuse_overwriting, write_out};
 use crate::pipeline::{compile, Stage};
 use crate::{Failed, EXIT_OK};
 
@@ -13,6 +13,9 @@ pub fn run(args: &DotArgs) -> Result<u8, Failed> {
         Stage::Causality
     };
     let c = compile(&args.file, &[], until)?;
+    if let Some(o) = &args.output {
+        refuse_overwriting(&inputs_of(&c.model), &[("-o", o)])?;
+    }
     let dot = bg_causality::to_dot(&c.model, c.causal.as_ref());
     write_out(args.output.as_deref(), &dot)?;
     Ok(EXIT_OK)

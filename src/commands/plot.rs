@@ -7,7 +7,7 @@ use bg_runtime::{PlotLayout, PlotSpec, Series, Trajectory};
 
 use crate::args::PlotArgs;
 use crate::columns::column_unit;
-use crate::output::create_parent_dir;
+use crate::output::{create_parent_dir, inputs_of, refuse_overwriting};
 use crate::pipeline::{compile, Stage};
 use crate::{Failed, EXIT_IO, EXIT_OK, EXIT_USAGE};
 
@@ -64,6 +64,9 @@ pub fn run(args: &PlotArgs) -> Result<u8, Failed> {
         Some(m) => Some(compile(m, &[], Stage::Elaborated)?.model),
         None => None,
     };
+    let mut inputs = args.files.clone();
+    inputs.extend(model.as_ref().map(inputs_of).unwrap_or_default());
+    refuse_overwriting(&inputs, &[("-o", &args.output)])?;
     let unit = |c: &str| model.as_ref().map_or(String::new(), |m| column_unit(m, c));
     let series = vars
         .iter()

@@ -10,7 +10,7 @@ use bg_runtime::{Model, SimResult, SolverOptions, Trajectory};
 
 use crate::args::RunArgs;
 use crate::columns::{column_unit, columns};
-use crate::output::create_parent_dir;
+use crate::output::{create_parent_dir, inputs_of, refuse_overwriting};
 use crate::pipeline::{compile, Stage};
 use crate::progress::ProgressBar;
 use crate::simulation::{interrupt_flag, solver_options};
@@ -24,6 +24,11 @@ pub fn run(args: &RunArgs) -> Result<u8, Failed> {
     }
     let c = compile(&args.sim.file, &args.sim.set, Stage::Equations)?;
     let (model, sys) = (&c.model, c.system());
+    let outputs: Vec<(&str, &Path)> = [("-o", &args.sim.output), ("--plot", &args.plot)]
+        .into_iter()
+        .filter_map(|(f, p)| Some((f, p.as_deref()?)))
+        .collect();
+    refuse_overwriting(&inputs_of(model), &outputs)?;
     let mut opts = solver_options(&args.sim, sys).map_err(|m| {
         eprintln!("error: {m}");
         Failed(EXIT_USAGE)

@@ -2,6 +2,7 @@
 //! in parallel, and write one table with a row per run.
 
 use std::fmt::Write as _;
+use std::path::PathBuf;
 
 use rayon::prelude::*;
 
@@ -13,7 +14,7 @@ use bg_runtime::SolverOptions;
 use crate::args::SweepArgs;
 use crate::columns::columns;
 use crate::limits::{over, MAX_JOBS};
-use crate::output::write_out;
+use crate::output::{inputs_of, refuse_overwriting, write_out};
 use crate::pipeline::{Compilation, Stage};
 use crate::simulation::{interrupt_flag, solver_options};
 use crate::{Failed, EXIT_INTERRUPTED, EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
@@ -140,6 +141,32 @@ pub fn points(axes: &[Axis], samples: Option<usize>, seed: u64) -> Vec<Vec<f64>>
     }
 }
 
+/// The files a sweep of `runs` runs writes that exist already: `-o` and
+/// the trajectories `--traj-dir/run_NNNN.csv`.
+fn sweep_outputs(args: &SweepArgs, runs: usize) -> Vec<(&'static str, PathBuf)> {
+    let mut out: Vec<(&str, PathBuf)> = args.run.output.iter().map(|o| ("-o", o.clone())).collect();
+    let Some(entries) = args
+        .traj_dir
+        .as_ref()
+        .and_then(|d| std::fs::read_dir(d).ok())
+    else {
+        return out;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let k = name.to_str().and_then(|n| {
+            n.strip_prefix("run_")?
+                .strip_suffix(".csv")?
+                .parse::<usize>()
+                .ok()
+        });
+        if k.is_some_and(|k| (1..=runs).contains(&k)) {
+            out.push(("--traj-dir", e.path()));
+        }
+    }
+    out
+}
+
 /// The number of runs (the grid's product, or `--samples`) and of threads
 /// against their limits, before anything is allocated.
 fn check_sizes(args: &SweepArgs, axes: &[Axis]) -> Result<(), String> {
@@ -203,6 +230,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         }
     }
     let c = first.until(Stage::Equations)?;
+    refuse_overwriting(&inputs_of(&c.model), &sweep_outputs(args, pts.len()))?;
     let sys = c.system();
     let mut opts = solver_options(&args.run, sys).map_err(usage)?;
     // Ctrl-C stops the runs in progress at their next step, skips the rest,
