@@ -19,7 +19,8 @@ use clap::{Args, Parser, Subcommand};
                   3    simulation failure (results up to the failure are still written;\n       \
                   for a sweep: some runs failed, the others are in the table)\n  \
                   4    output file error (nothing half-written: files are replaced atomically)\n  \
-                  130  interrupted by Ctrl-C (`bgc run` writes the results computed so far)"
+                  130  interrupted by Ctrl-C (`bgc run` writes the results computed so far);\n       \
+                  143 for SIGTERM, 129 for SIGHUP, 128 + N for another signal N"
 )]
 pub struct Cli {
     #[command(subcommand)]

@@ -15,6 +15,7 @@ mod native;
 mod output;
 mod pipeline;
 mod progress;
+mod signals;
 mod simulation;
 
 use std::process::ExitCode;
@@ -33,7 +34,8 @@ pub const EXIT_USAGE: u8 = 2;
 pub const EXIT_SIM: u8 = 3;
 /// Exit status: a file could not be written.
 pub const EXIT_IO: u8 = 4;
-/// Exit status: interrupted by Ctrl-C (`bgc run` writes the results so far).
+/// Exit status: interrupted by Ctrl-C (`bgc run` writes the results so far);
+/// SIGTERM is 143 and SIGHUP 129 (128 + the signal, `signals.rs`).
 pub const EXIT_INTERRUPTED: u8 = 130;
 
 /// A command stopped early: what went wrong is already printed; this
@@ -41,6 +43,7 @@ pub const EXIT_INTERRUPTED: u8 = 130;
 pub struct Failed(pub u8);
 
 fn main() -> ExitCode {
+    signals::install();
     quiet_on_closed_stdout();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -86,5 +89,11 @@ fn dispatch(cmd: Cmd) -> u8 {
         Cmd::Sweep(args) => commands::sweep::run(args),
         Cmd::Plot(args) => commands::plot::run(args),
     };
-    outcome.unwrap_or_else(|Failed(code)| code)
+    let status = outcome.unwrap_or_else(|Failed(code)| code);
+    // a signal that came once the simulation was done: what was computed
+    // is written, and the status says it was interrupted
+    match signals::received() {
+        Some((interrupted, _)) if status == EXIT_OK => interrupted,
+        _ => status,
+    }
 }

@@ -1,12 +1,10 @@
 //! The solver options of a simulation, from the command line and the
-//! model's `sim` block, and the Ctrl-C flag: shared by `bgc run` and
-//! `bgc sweep`.
+//! model's `sim` block: shared by `bgc run` and `bgc sweep`.
 
 use bg_codegen::EquationSystem;
 use bg_runtime::{Method, OutputTimes, SolverOptions};
 
 use crate::args::SimArgs;
-use crate::EXIT_INTERRUPTED;
 
 /// The method a solver name stands for (one of [`bg_lang::ir::SOLVER_NAMES`],
 /// which elaboration checks `sim { solver = … }` against); `rk4_h` is RK4's
@@ -73,22 +71,6 @@ pub fn solver_options(args: &SimArgs, sys: &EquationSystem) -> Result<SolverOpti
         ));
     }
     Ok(opts)
-}
-
-/// A flag set by Ctrl-C (SIGINT): the first stops the simulation at its next
-/// step, so the results so far are written; a second one exits at once
-/// with status 130.
-pub fn interrupt_flag() -> bg_runtime::CancelFlag {
-    let flag = bg_runtime::CancelFlag::new();
-    let f = flag.clone();
-    // fails only if a handler is already installed: then run without one
-    let _ = ctrlc::set_handler(move || {
-        if f.is_cancelled() {
-            std::process::exit(i32::from(EXIT_INTERRUPTED));
-        }
-        f.cancel();
-    });
-    flag
 }
 
 #[cfg(test)]

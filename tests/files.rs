@@ -400,7 +400,7 @@ fn sigterm_writes_the_results_so_far_and_exits_143() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(500));
+    std::thread::sleep(Duration::from_millis(300));
     signal(&child, "-TERM");
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
@@ -421,7 +421,7 @@ fn a_second_signal_exits_at_once_and_leaves_no_temporary_file() {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        std::thread::sleep(Duration::from_millis(400));
+        std::thread::sleep(Duration::from_millis(200));
         signal(&child, sig);
         signal(&child, sig);
         let o = child.wait_with_output().unwrap();
@@ -440,7 +440,7 @@ fn other_catchable_signals_leave_no_temporary_file() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(400));
+    std::thread::sleep(Duration::from_millis(200));
     signal(&child, "-USR1");
     let o = child.wait_with_output().unwrap();
     // 128 + SIGUSR1 (10 on Linux)

@@ -13,7 +13,8 @@ use crate::columns::{column_unit, columns};
 use crate::output::{create_parent_dir, inputs_of, refuse_overwriting};
 use crate::pipeline::{compile, Stage};
 use crate::progress::ProgressBar;
-use crate::simulation::{interrupt_flag, solver_options};
+use crate::signals;
+use crate::simulation::solver_options;
 use crate::{Failed, EXIT_INTERRUPTED, EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
 
 pub fn run(args: &RunArgs) -> Result<u8, Failed> {
@@ -33,8 +34,9 @@ pub fn run(args: &RunArgs) -> Result<u8, Failed> {
         eprintln!("error: {m}");
         Failed(EXIT_USAGE)
     })?;
-    // Ctrl-C stops the simulation at its next step; the results so far are written
-    opts.cancel = Some(interrupt_flag());
+    // Ctrl-C (SIGTERM, SIGHUP) stops the simulation at its next step; the
+    // results so far are written
+    opts.cancel = Some(signals::cancel_flag());
     // the energy program only when the balance is asked for (it is as long
     // as the right-hand side's)
     let compiled = bg_codegen::eval::compile_with(
@@ -245,7 +247,8 @@ fn print_stats(opts: &SolverOptions, s: &bg_runtime::Stats, elapsed: std::time::
 fn report_failure(args: &RunArgs, err: &bg_runtime::SimError) -> u8 {
     let cancelled = err.kind == bg_runtime::SimErrorKind::Cancelled;
     if cancelled {
-        eprintln!("{} by Ctrl-C", err.message);
+        let by = signals::received().map_or("Ctrl-C", |(_, name)| name);
+        eprintln!("{} by {by}", err.message);
     } else {
         eprintln!("error: simulation failed: {}", err.message);
     }
@@ -256,7 +259,7 @@ fn report_failure(args: &RunArgs, err: &bg_runtime::SimError) -> u8 {
         );
     }
     if cancelled {
-        EXIT_INTERRUPTED
+        signals::received().map_or(EXIT_INTERRUPTED, |(status, _)| status)
     } else {
         EXIT_SIM
     }

@@ -16,7 +16,8 @@ use crate::columns::columns;
 use crate::limits::{over, MAX_JOBS};
 use crate::output::{inputs_of, refuse_overwriting, write_out};
 use crate::pipeline::{Compilation, Stage};
-use crate::simulation::{interrupt_flag, solver_options};
+use crate::signals;
+use crate::simulation::solver_options;
 use crate::{Failed, EXIT_INTERRUPTED, EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
 
 /// A sweep prints no energy balance: its points are compiled without it.
@@ -235,7 +236,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
     let mut opts = solver_options(&args.run, sys).map_err(usage)?;
     // Ctrl-C stops the runs in progress at their next step, skips the rest,
     // and the table is still written (exit 130)
-    let interrupted = interrupt_flag();
+    let interrupted = signals::cancel_flag();
     opts.cancel = Some(interrupted.clone());
     // `--set` on a derived parameter drops its definition, so in the first
     // point's derivation every axis is a base parameter: each point sets its
@@ -282,7 +283,8 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         .unwrap_or_default();
     if interrupted.is_cancelled() {
         eprintln!(
-            "interrupted by Ctrl-C: {} of {} runs finished, the others stopped or not run{wrote}",
+            "interrupted by {}: {} of {} runs finished, the others stopped or not run{wrote}",
+            signals::received().map_or("Ctrl-C", |(_, name)| name),
             rows.len() - failed,
             rows.len(),
         );
@@ -290,7 +292,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         eprintln!("{} runs, {} failed{wrote}", rows.len(), failed);
     }
     Ok(if interrupted.is_cancelled() {
-        EXIT_INTERRUPTED
+        signals::received().map_or(EXIT_INTERRUPTED, |(status, _)| status)
     } else if failed > 0 {
         EXIT_SIM
     } else {
