@@ -585,7 +585,9 @@ fn imports_name_bg_files_and_binary_files_are_not_quoted() {
     // binary content (a PNG's first bytes) is described, not quoted
     let png: &[u8] = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\x01\0SECRETBYTES";
     std::fs::write(dir.join("pic.bg"), png).unwrap();
-    for file in ["pic.bg"] {
+    // Latin-1, no NUL: not UTF-8
+    std::fs::write(dir.join("latin.bg"), b"param SECRETBYTES\xe9 = 1\n").unwrap();
+    for file in ["pic.bg", "latin.bg"] {
         let o = run_in(&dir, &["check", file]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "{err}");
