@@ -5,6 +5,7 @@ use bg_codegen::EquationSystem;
 use bg_runtime::{Method, OutputTimes, SolverOptions};
 
 use crate::args::SimArgs;
+use crate::limits::time;
 
 /// The method a solver name stands for (one of [`bg_lang::ir::SOLVER_NAMES`],
 /// which elaboration checks `sim { solver = … }` against); `rk4_h` is RK4's
@@ -64,7 +65,12 @@ pub fn solver_options(args: &SimArgs, sys: &EquationSystem) -> Result<SolverOpti
     opts.max_rows = args.max_rows;
     if let Some(rows) = opts.output_rows().filter(|&r| r > args.max_rows as f64) {
         return Err(crate::limits::over(
-            &format!("rows of output from t = {t_start} to {t_end} every {dt_out}"),
+            &format!(
+                "rows of output from t = {} to {} every {}",
+                time(t_start),
+                time(t_end),
+                time(dt_out)
+            ),
             rows,
             args.max_rows,
             "--max-rows",

@@ -506,6 +506,19 @@ fn special_files_are_not_read_as_models() {
         assert_eq!(o.status.code(), Some(1), "{file}: {err}");
         assert!(err.contains(file) && err.contains(says), "{file}: {err}");
     }
+    // `bgc plot` of /dev/zero
+    let mut cmd = Command::new("sh");
+    cmd.current_dir(&dir).arg("-c").arg(format!(
+        "ulimit -v 4000000; exec '{}' plot zero.bg -o z.svg",
+        env!("CARGO_BIN_EXE_bgc")
+    ));
+    let o = run_within(cmd, 5.0).expect("bgc plot /dev/zero hangs");
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(4), "{err}");
+    assert!(
+        err.contains("zero.bg") && err.contains("not a regular file"),
+        "{err}"
+    );
     // a table that is /dev/zero
     std::os::unix::fs::symlink("/dev/zero", dir.join("zero.csv")).unwrap();
     std::fs::write(dir.join("tab.bg"), MODEL.replace("force.csv", "zero.csv")).unwrap();

@@ -82,8 +82,41 @@ pub fn csv_string(traj: &Trajectory, columns: &[String]) -> io::Result<String> {
 /// becomes a state column of the returned [`Trajectory`]. Errors name the
 /// file, the line and the column.
 pub fn read_csv(path: &Path) -> Result<Trajectory, String> {
-    let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = read_bounded(path, MAX_CSV_BYTES).map_err(|e| format!("{}: {e}", path.display()))?;
     csv_from_str(&text).map_err(|m| format!("{}:{m}", path.display()))
+}
+
+/// The largest results file [`read_csv`] reads: 1 GiB.
+pub const MAX_CSV_BYTES: u64 = 1 << 30;
+
+/// A text file of at most `limit` bytes: a regular file or a FIFO (read
+/// once), not a folder or a device such as `/dev/zero`.
+fn read_bounded(path: &Path, limit: u64) -> io::Result<String> {
+    use std::io::Read;
+    let meta = fs::metadata(path)?;
+    let other = |m: String| io::Error::new(io::ErrorKind::InvalidInput, m);
+    if meta.is_dir() {
+        return Err(other("it is a folder, not a file".into()));
+    }
+    #[cfg(unix)]
+    let fifo = std::os::unix::fs::FileTypeExt::is_fifo(&meta.file_type());
+    #[cfg(not(unix))]
+    let fifo = false;
+    if !meta.is_file() && !fifo {
+        return Err(other("not a regular file (a device?)".into()));
+    }
+    let too_big = || other(format!("more than the limit of {} MiB", limit >> 20));
+    if meta.len() > limit {
+        return Err(too_big());
+    }
+    let mut text = String::new();
+    fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > limit {
+        return Err(too_big());
+    }
+    Ok(text)
 }
 
 /// [`read_csv`] of text in memory; errors start with `LINE: `.

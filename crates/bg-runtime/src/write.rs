@@ -75,35 +75,47 @@ enum How {
 /// Follow `path` through symlinks to what is to be written: the final
 /// target (which may not exist) and how to write it.
 fn resolve(path: &Path) -> io::Result<(PathBuf, How)> {
+    match fs::metadata(path) {
+        Ok(m) if m.is_dir() => Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("`{}` is a folder", path.display()),
+        )),
+        // opened by its own path: the kernel follows links such as
+        // /dev/stdout → /proc/self/fd/1 → a pipe
+        Ok(m) if !m.is_file() => Ok((path.to_path_buf(), How::Direct)),
+        Ok(m) => {
+            let real = fs::canonicalize(path)?;
+            Ok(if links(&m) > 1 {
+                (real, How::InPlace)
+            } else {
+                (real, How::Replace(Some(m)))
+            })
+        }
+        Err(e) if e.kind() == io::ErrorKind::NotFound => dangling(path),
+        Err(e) => match fs::symlink_metadata(path) {
+            Ok(l) if l.file_type().is_symlink() => dangling(path),
+            _ => Err(e),
+        },
+    }
+}
+
+/// The file a chain of symlinks ends at that does not exist yet (or the
+/// path itself): it is created there.
+fn dangling(path: &Path) -> io::Result<(PathBuf, How)> {
     let mut p = path.to_path_buf();
     for _ in 0..=MAX_LINKS {
-        let meta = match fs::symlink_metadata(&p) {
-            Ok(m) => m,
+        match fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = fs::read_link(&p)?;
+                p = match p.parent() {
+                    Some(dir) if target.is_relative() => dir.join(target),
+                    _ => target,
+                };
+            }
+            Ok(_) => return resolve(&p),
             Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok((p, How::Replace(None))),
             Err(e) => return Err(e),
-        };
-        let ft = meta.file_type();
-        if ft.is_symlink() {
-            let target = fs::read_link(&p)?;
-            p = match p.parent() {
-                Some(dir) if target.is_relative() => dir.join(target),
-                _ => target,
-            };
-            continue;
         }
-        if ft.is_dir() {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                format!("`{}` is a folder", p.display()),
-            ));
-        }
-        if !ft.is_file() {
-            return Ok((p, How::Direct));
-        }
-        if links(&meta) > 1 {
-            return Ok((p, How::InPlace));
-        }
-        return Ok((p, How::Replace(Some(meta))));
     }
     Err(io::Error::new(
         io::ErrorKind::InvalidInput,
