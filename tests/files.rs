@@ -214,6 +214,10 @@ fn special_outputs_are_written_not_replaced() {
         .unwrap()
         .file_type()
         .is_char_device());
+    // /dev/stdout, a link the kernel resolves to the pipe
+    let o = run_in(&dir, &["compile", "m.bg", "-o", "/dev/stdout"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("@generated"));
     // a FIFO: its reader gets the text
     let fifo = dir.join("pipe.dot");
     assert!(Command::new("mkfifo")
