@@ -10,10 +10,11 @@ use bg_runtime::{Model, SimResult, SolverOptions, Trajectory};
 
 use crate::args::RunArgs;
 use crate::columns::{column_unit, columns};
-use crate::output::create_parent_dir;
+use crate::output::{create_parent_dir, inputs_of, refuse_overwriting};
 use crate::pipeline::{compile, Stage};
 use crate::progress::ProgressBar;
-use crate::simulation::{interrupt_flag, solver_options};
+use crate::signals;
+use crate::simulation::solver_options;
 use crate::{Failed, EXIT_INTERRUPTED, EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
 
 pub fn run(args: &RunArgs) -> Result<u8, Failed> {
@@ -24,12 +25,18 @@ pub fn run(args: &RunArgs) -> Result<u8, Failed> {
     }
     let c = compile(&args.sim.file, &args.sim.set, Stage::Equations)?;
     let (model, sys) = (&c.model, c.system());
+    let outputs: Vec<(&str, &Path)> = [("-o", &args.sim.output), ("--plot", &args.plot)]
+        .into_iter()
+        .filter_map(|(f, p)| Some((f, p.as_deref()?)))
+        .collect();
+    refuse_overwriting(&inputs_of(model), &outputs)?;
     let mut opts = solver_options(&args.sim, sys).map_err(|m| {
         eprintln!("error: {m}");
         Failed(EXIT_USAGE)
     })?;
-    // Ctrl-C stops the simulation at its next step; the results so far are written
-    opts.cancel = Some(interrupt_flag());
+    // Ctrl-C (SIGTERM, SIGHUP) stops the simulation at its next step; the
+    // results so far are written
+    opts.cancel = Some(signals::cancel_flag());
     // the energy program only when the balance is asked for (it is as long
     // as the right-hand side's)
     let compiled = bg_codegen::eval::compile_with(
@@ -240,7 +247,8 @@ fn print_stats(opts: &SolverOptions, s: &bg_runtime::Stats, elapsed: std::time::
 fn report_failure(args: &RunArgs, err: &bg_runtime::SimError) -> u8 {
     let cancelled = err.kind == bg_runtime::SimErrorKind::Cancelled;
     if cancelled {
-        eprintln!("{} by Ctrl-C", err.message);
+        let by = signals::received().map_or("Ctrl-C", |(_, name)| name);
+        eprintln!("{} by {by}", err.message);
     } else {
         eprintln!("error: simulation failed: {}", err.message);
     }
@@ -251,7 +259,7 @@ fn report_failure(args: &RunArgs, err: &bg_runtime::SimError) -> u8 {
         );
     }
     if cancelled {
-        EXIT_INTERRUPTED
+        signals::received().map_or(EXIT_INTERRUPTED, |(status, _)| status)
     } else {
         EXIT_SIM
     }

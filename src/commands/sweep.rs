@@ -2,6 +2,7 @@
 //! in parallel, and write one table with a row per run.
 
 use std::fmt::Write as _;
+use std::path::PathBuf;
 
 use rayon::prelude::*;
 
@@ -12,9 +13,11 @@ use bg_runtime::SolverOptions;
 
 use crate::args::SweepArgs;
 use crate::columns::columns;
-use crate::output::write_out;
+use crate::limits::{over, MAX_JOBS};
+use crate::output::{inputs_of, refuse_overwriting, write_out};
 use crate::pipeline::{Compilation, Stage};
-use crate::simulation::{interrupt_flag, solver_options};
+use crate::signals;
+use crate::simulation::solver_options;
 use crate::{Failed, EXIT_INTERRUPTED, EXIT_IO, EXIT_OK, EXIT_SIM, EXIT_USAGE};
 
 /// A sweep prints no energy balance: its points are compiled without it.
@@ -31,8 +34,9 @@ pub struct Axis {
     pub range: Option<(f64, f64)>,
 }
 
-/// Parse `NAME=a..b:n` (n points from a to b), `NAME=v1,v2,...` or `NAME=v`.
-pub fn parse_axis(spec: &str) -> Result<Axis, String> {
+/// Parse `NAME=a..b:n` (n points from a to b), `NAME=v1,v2,...` or `NAME=v`;
+/// a grid of more than `max_runs` points is refused before it is made.
+pub fn parse_axis(spec: &str, max_runs: u64) -> Result<Axis, String> {
     let (name, rhs) = spec.split_once('=').ok_or_else(|| {
         format!("`--set {spec}` should be NAME=VALUES, e.g. k=1e5..2e5:11 or c=500,2000")
     })?;
@@ -53,6 +57,14 @@ pub fn parse_axis(spec: &str) -> Result<Axis, String> {
             .map_err(|_| format!("`--set {spec}`: `{}` is not a count of points", n.trim()))?;
         if n == 0 {
             return Err(format!("`--set {spec}`: a grid needs at least one point"));
+        }
+        if n as u64 > max_runs {
+            return Err(over(
+                &format!("`--set {spec}`: runs"),
+                n as f64,
+                max_runs,
+                "--max-runs",
+            ));
         }
         let values = (0..n)
             .map(|i| {
@@ -130,6 +142,60 @@ pub fn points(axes: &[Axis], samples: Option<usize>, seed: u64) -> Vec<Vec<f64>>
     }
 }
 
+/// The files a sweep of `runs` runs writes that exist already: `-o` and
+/// the trajectories `--traj-dir/run_NNNN.csv`.
+fn sweep_outputs(args: &SweepArgs, runs: usize) -> Vec<(&'static str, PathBuf)> {
+    let mut out: Vec<(&str, PathBuf)> = args.run.output.iter().map(|o| ("-o", o.clone())).collect();
+    let Some(entries) = args
+        .traj_dir
+        .as_ref()
+        .and_then(|d| std::fs::read_dir(d).ok())
+    else {
+        return out;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let k = name.to_str().and_then(|n| {
+            n.strip_prefix("run_")?
+                .strip_suffix(".csv")?
+                .parse::<usize>()
+                .ok()
+        });
+        if k.is_some_and(|k| (1..=runs).contains(&k)) {
+            out.push(("--traj-dir", e.path()));
+        }
+    }
+    out
+}
+
+/// The number of runs (the grid's product, or `--samples`) and of threads
+/// against their limits, before anything is allocated.
+fn check_sizes(args: &SweepArgs, axes: &[Axis]) -> Result<(), String> {
+    if let Some(j) = args.jobs.filter(|&j| j > MAX_JOBS) {
+        return Err(format!(
+            "`--jobs {j}`: at most {MAX_JOBS} threads (leave it out for one per core)"
+        ));
+    }
+    let runs = match args.samples {
+        Some(n) => n as f64,
+        None => axes.iter().map(|a| a.values.len() as f64).product(),
+    };
+    if runs > args.max_runs as f64 {
+        let what = match args.samples {
+            Some(_) => "runs (--samples)".to_string(),
+            None => format!(
+                "runs of the grid ({})",
+                axes.iter()
+                    .map(|a| a.values.len().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" × ")
+            ),
+        };
+        return Err(over(&what, runs, args.max_runs, "--max-runs"));
+    }
+    Ok(())
+}
+
 pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
     let usage = |m: String| {
         eprintln!("error: {m}");
@@ -139,7 +205,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         .run
         .set
         .iter()
-        .map(|s| parse_axis(s))
+        .map(|s| parse_axis(s, args.max_runs))
         .collect::<Result<Vec<_>, _>>()
         .map_err(usage)?;
     if axes.is_empty() {
@@ -155,6 +221,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
             )));
         }
     }
+    check_sizes(args, &axes).map_err(usage)?;
     let pts = points(&axes, args.samples, args.seed);
     // compile once with the first point to validate names and options
     let mut first = Compilation::load(&args.run.file)?;
@@ -164,11 +231,12 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         }
     }
     let c = first.until(Stage::Equations)?;
+    refuse_overwriting(&inputs_of(&c.model), &sweep_outputs(args, pts.len()))?;
     let sys = c.system();
     let mut opts = solver_options(&args.run, sys).map_err(usage)?;
     // Ctrl-C stops the runs in progress at their next step, skips the rest,
     // and the table is still written (exit 130)
-    let interrupted = interrupt_flag();
+    let interrupted = signals::cancel_flag();
     opts.cancel = Some(interrupted.clone());
     // `--set` on a derived parameter drops its definition, so in the first
     // point's derivation every axis is a base parameter: each point sets its
@@ -215,7 +283,8 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         .unwrap_or_default();
     if interrupted.is_cancelled() {
         eprintln!(
-            "interrupted by Ctrl-C: {} of {} runs finished, the others stopped or not run{wrote}",
+            "interrupted by {}: {} of {} runs finished, the others stopped or not run{wrote}",
+            signals::received().map_or("Ctrl-C", |(_, name)| name),
             rows.len() - failed,
             rows.len(),
         );
@@ -223,7 +292,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
         eprintln!("{} runs, {} failed{wrote}", rows.len(), failed);
     }
     Ok(if interrupted.is_cancelled() {
-        EXIT_INTERRUPTED
+        signals::received().map_or(EXIT_INTERRUPTED, |(status, _)| status)
     } else if failed > 0 {
         EXIT_SIM
     } else {
@@ -335,20 +404,25 @@ mod tests {
 
     #[test]
     fn grid_axes() {
-        let a = parse_axis("k=1e5..2e5:3").unwrap();
+        let a = parse_axis("k=1e5..2e5:3", 10).unwrap();
         assert_eq!(a.values, vec![1e5, 1.5e5, 2e5]);
-        let b = parse_axis("c=500,2000").unwrap();
+        let b = parse_axis("c=500,2000", 10).unwrap();
         assert_eq!(b.values, vec![500.0, 2000.0]);
         let pts = points(&[a, b], None, 1);
         assert_eq!(pts.len(), 6);
         assert_eq!(pts[1], vec![1e5, 2000.0]);
-        assert!(parse_axis("k").is_err());
-        assert!(parse_axis("k=1..2:x").is_err());
+        assert!(parse_axis("k", 10).is_err());
+        assert!(parse_axis("k=1..2:x", 10).is_err());
+        let e = parse_axis("k=1..2:11", 10).unwrap_err();
+        assert!(
+            e.contains("11") && e.contains("10") && e.contains("--max-runs"),
+            "{e}"
+        );
     }
 
     #[test]
     fn samples_stay_in_range_and_repeat() {
-        let a = parse_axis("k=1..2").unwrap();
+        let a = parse_axis("k=1..2", 10).unwrap();
         let p1 = points(std::slice::from_ref(&a), Some(50), 7);
         let p2 = points(&[a], Some(50), 7);
         assert_eq!(p1, p2);
