@@ -89,12 +89,27 @@ fn nonlinear_two_node_network_is_one_coupled_block() {
     assert!(text.contains("solve for z0, z1 together:"), "{text}");
 }
 
-/// A singular coupled block (the cubic laws have zero slope at the guess
-/// z = 0, so ∂R/∂z is singular there) fails with a recoverable error that
-/// names the loop and gives ‖R‖ and z.
+/// The cubic laws g(e) = e³ have zero slope at the guess z = 0, so ∂R/∂z
+/// is singular there: the iteration takes its first Jacobian a little off
+/// the guess and goes on. Node b: (a − b)³ = b³, so b = a / 2; node a:
+/// c1 (5 − a)³ = (a/2)³ + a³, so 5 − a = a (1.125 / c1)^⅓.
 #[test]
-fn a_singular_coupled_block_fails_recoverably() {
+fn a_singular_jacobian_at_the_guess_is_stepped_off() {
     let sys = system_str(&network("e^3", "0.4"));
+    assert_eq!(sys.coupled.len(), 1);
+    let a = 5.0 / (1.0 + (1.125f64 / 0.4).cbrt());
+    let out = outputs(&sys);
+    for (got, want) in out.iter().zip([a, a / 2.0, 0.4 * (5.0 - a).powi(3)]) {
+        assert!((got - want).abs() <= 1e-9 * want, "{out:?}");
+    }
+}
+
+/// A coupled block without a solution (every conductance passes at least
+/// c, g(e) = 1 + e², and c1 is too small for node a to balance) fails with
+/// a recoverable error that names the loop and gives ‖R‖ and z.
+#[test]
+fn a_coupled_block_without_a_solution_fails_recoverably() {
+    let sys = system_str(&network("(1 + e^2)", "0.01"));
     assert_eq!(sys.coupled.len(), 1);
     let m = bg_codegen::eval::compile(&sys);
     let mut out = vec![0.0; 3];
@@ -103,7 +118,7 @@ fn a_singular_coupled_block_fails_recoverably() {
     assert!(msg.contains("Recoverable"), "{msg}");
     assert!(msg.contains("coupled loop"), "{msg}");
     assert!(msg.contains("‖R‖ = "), "{msg}");
-    assert!(msg.contains("at z = [0e0, 0e0]"), "{msg}");
+    assert!(msg.contains("at z = ["), "{msg}");
 }
 
 // ------------------------------------------------- the valve under load
