@@ -10,7 +10,9 @@
 //!   is being built, that variable becomes an unknown `z` with the residual
 //!   `z − expr(z) = 0`. A law written in the direction causality does not
 //!   provide (`R { f = g(e) }` asked for `e`) gives an unknown the same way.
-//!   Residuals affine in their unknown are solved symbolically; the others
+//!   Residuals affine in their unknown, and odd power laws of it (an
+//!   orifice's `Q = c·sign(Δp)·√|Δp|` asked for `Δp`), are solved
+//!   symbolically; the others
 //!   are solved at each evaluation, in dependency order: an unknown whose
 //!   residual reads only earlier unknowns is a scalar [`NewtonBlock`];
 //!   unknowns that read each other (a strongly connected component of
@@ -45,6 +47,7 @@ mod finish;
 mod jacobian;
 mod laws;
 mod lower;
+mod power_law;
 mod residuals;
 mod states;
 

@@ -1,4 +1,5 @@
-//! Phase 1: residuals affine in their unknown are solved symbolically; the others are ordered into scalar and coupled Newton blocks.
+//! Phase 1: residuals affine in their unknown, or odd power laws of it (`power_law`), are solved
+//! symbolically; the others are ordered into scalar and coupled Newton blocks.
 
 use super::*;
 
@@ -46,13 +47,17 @@ impl Deriver<'_> {
                 );
                 continue;
             }
-            if affine {
+            let solution = if affine {
                 let zero = self.a.num(0.0);
                 let mut m0 = FxHashMap::default();
                 m0.insert(z, zero);
                 let r0 = self.a.subst(rr, &m0);
                 let nr0 = self.a.neg(r0);
-                let sol = self.a.div(nr0, dr);
+                Some(self.a.div(nr0, dr))
+            } else {
+                self.invert_power_law(rr, z)
+            };
+            if let Some(sol) = solution {
                 let mut one = FxHashMap::default();
                 one.insert(z, sol);
                 let mut keys: Vec<Sym> = solved.keys().copied().collect();
