@@ -2,6 +2,7 @@
 //! storage causality with the dependencies of derivative elements, and the
 //! algebraic loops (strongly connected components of the variable graph).
 
+use bg_lang::diag::{codes, Diagnostic};
 use bg_lang::ir::{BondId, FlatModel, NodeId, NodeKind, Stroke};
 
 use crate::engine::recv_effort;
@@ -303,6 +304,8 @@ pub(crate) fn finalize(
         Some(l) => l,
         None => loops(m, adj, &strokes, &vg),
     };
+    let mut warnings = g.warnings;
+    warnings.extend(ignored_initial_values(m, &storage));
     CausalModel {
         graph: g.graph,
         strokes,
@@ -310,6 +313,56 @@ pub(crate) fn finalize(
         direction,
         loops,
         trace,
-        warnings: g.warnings,
+        warnings,
     }
+}
+
+/// A warning for each `init` on a storage element in derivative causality:
+/// its energy variable follows from the states it depends on, so the value
+/// given is not used.
+fn ignored_initial_values(m: &FlatModel, storage: &[Option<StorageCausality>]) -> Vec<Diagnostic> {
+    let mut warnings = Vec::new();
+    for (i, s) in storage.iter().enumerate() {
+        let Some(StorageCausality::Derivative { depends_on, .. }) = s else {
+            continue;
+        };
+        let node = &m.nodes[i];
+        let Some(init) = &node.init else { continue };
+        let name = m.name(node.name);
+        let variable = init.0.letter();
+        let states: Vec<String> = depends_on
+            .iter()
+            .map(|&d| format!("`{}`", m.name(m.node(d).name)))
+            .collect();
+        let quantity = if node.kind == NodeKind::C {
+            "displacement q"
+        } else {
+            "momentum p"
+        };
+        let (note, help) = if states.is_empty() {
+            (
+                format!("its {quantity} follows from the sources around it"),
+                "remove this `init`".to_string(),
+            )
+        } else {
+            let states = states.join(", ");
+            (
+                format!("its {quantity} follows from the state of {states}"),
+                format!("set the initial value on {states} instead, or remove this `init`"),
+            )
+        };
+        warnings.push(
+            Diagnostic::warning(
+                codes::INIT_IN_DERIVATIVE_CAUSALITY,
+                format!(
+                    "`init {variable}` of `{name}` is not used: `{name}` has derivative causality"
+                ),
+                node.span,
+            )
+            .with_label("derivative causality")
+            .with_note(note)
+            .with_help(help),
+        );
+    }
+    warnings
 }

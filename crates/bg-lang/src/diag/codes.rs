@@ -147,4 +147,5 @@ codes! {
     NON_FINITE_PARAMETER = "W0003", "parameter is not a finite number", "check the parameter's definition and values";
     SINGLE_BOND_JUNCTION = "W0601", "junction with a single bond", "a junction with one bond does nothing: connect more, or remove it";
     NO_STORAGE_NO_SOURCE = "W0602", "part of the graph with no storage element and no source", "this part of the graph has no dynamics: connect it, or remove it";
+    INIT_IN_DERIVATIVE_CAUSALITY = "W0603", "`init` of a storage element in derivative causality (not used)", "set the initial value on the states it follows from, or remove the `init`";
 }
