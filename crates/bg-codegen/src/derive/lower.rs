@@ -36,11 +36,17 @@ impl Deriver<'_> {
         }
         if self.signal_busy.contains_key(&s) {
             let name = self.m.signal(s).name.clone();
-            return self.err(
-                codes::SELF_DEPENDENT_SIGNAL,
-                format!("signal `{name}` depends on itself (an algebraic loop through signals)"),
-                span,
+            // a cycle through laws and sensors, which elaboration cannot see
+            self.errors.push(
+                Diagnostic::error(
+                    codes::SELF_DEPENDENT_SIGNAL,
+                    format!("signal `{name}` depends on itself through the bond graph"),
+                    span,
+                )
+                .with_label("this reads the signal, and the signal reads this")
+                .with_help("break the loop with a `state` (e.g. a first-order lag on the signal)"),
             );
+            return self.a.num(0.0);
         }
         self.signal_busy.insert(s, ());
         let m = self.m;
