@@ -24,7 +24,7 @@
 pub struct Params {
     /// `rate` (unit: rad/s), default 0.2: sweep rate of the joint angle
     pub rate: f64,
-    /// `phi_max` (unit: deg), default 0.10471975511965978: sweep from 0 up to +phi_max, then down to -phi_max
+    /// `phi_max` (in SI units; the model gives 6 deg), default 0.10471975511965978: sweep from 0 up to +phi_max, then down to -phi_max
     pub phi_max: f64,
     /// `ideal.k` (unit: N*m/rad), default 115000.0: flexible-joint stiffness
     pub ideal__k: f64,
@@ -34,7 +34,7 @@ pub struct Params {
     pub dead__k: f64,
     /// `dead.c` (unit: N*m*s/rad), default 2000.0
     pub dead__c: f64,
-    /// `dead.delta` (unit: deg), default 0.008726646259971648
+    /// `dead.delta` (in SI units; the model gives 0.5 deg), default 0.008726646259971648
     pub dead__delta: f64,
     /// `sat.k` (unit: N*m/rad), default 115000.0
     pub sat__k: f64,
@@ -46,7 +46,7 @@ pub struct Params {
     pub stop__k: f64,
     /// `stop.c` (unit: N*m*s/rad), default 2000.0
     pub stop__c: f64,
-    /// `stop.phi_s` (unit: deg), default 0.04363323129985824: stop angle
+    /// `stop.phi_s` (in SI units; the model gives 2.5 deg), default 0.04363323129985824: stop angle
     pub stop__phi_s: f64,
     /// `stop.k_s` (unit: N*m/rad), default 2000000.0: stop stiffness
     pub stop__k_s: f64,

@@ -22,7 +22,7 @@
 )]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Params {
-    /// `phi_step` (unit: deg), default 0.05235987755982989
+    /// `phi_step` (in SI units; the model gives 3 deg), default 0.05235987755982989
     pub phi_step: f64,
     /// `rig.K_phi` (unit: m/rad), default 0.06: P regulator gain
     pub rig__K_phi: f64,

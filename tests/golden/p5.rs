@@ -22,7 +22,7 @@
 )]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Params {
-    /// `phi_step` (unit: deg), default 0.05235987755982989
+    /// `phi_step` (in SI units; the model gives 3 deg), default 0.05235987755982989
     pub phi_step: f64,
     /// `rig.K_phi` (unit: m/rad), default 0.06: P regulator gain
     pub rig__K_phi: f64,
@@ -80,7 +80,7 @@ pub struct Params {
     pub joint__k: f64,
     /// `joint.c` (unit: N*m*s/rad), default 2000.0
     pub joint__c: f64,
-    /// `joint.phi_s` (unit: deg), default 0.04363323129985824: stop angle
+    /// `joint.phi_s` (in SI units; the model gives 2.5 deg), default 0.04363323129985824: stop angle
     pub joint__phi_s: f64,
     /// `joint.k_s` (unit: N*m/rad), default 2000000.0: stop stiffness
     pub joint__k_s: f64,

@@ -22,7 +22,7 @@
 )]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Params {
-    /// `phi_amp` (unit: deg), default 0.026179938779914945
+    /// `phi_amp` (in SI units; the model gives 1.5 deg), default 0.026179938779914945
     pub phi_amp: f64,
     /// `rig.K_phi` (unit: m/rad), default 0.06: P regulator gain
     pub rig__K_phi: f64,

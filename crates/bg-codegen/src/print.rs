@@ -13,7 +13,7 @@
 use std::fmt::Write;
 
 use crate::expr::{ExprId, Node, Sym, F1, F2};
-use crate::system::{BlockRef, EquationSystem, StateKind};
+use crate::system::{BlockRef, EquationSystem, ParamInfo, StateKind};
 
 /// The equations as plain text.
 pub fn equations_text(sys: &EquationSystem) -> String {
@@ -51,6 +51,16 @@ fn num(v: f64) -> String {
         format!("{v}")
     } else {
         format!("{v:e}")
+    }
+}
+
+/// A parameter's value in the unit written beside it (`phi_step = 3 deg`,
+/// its SI value 0.0523… rad being what the equations use), or the SI value
+/// alone when it has no unit.
+fn shown_value(p: &ParamInfo) -> String {
+    match bg_lang::units::in_written_unit(p.value, &p.unit) {
+        Some(v) if !p.unit.is_empty() => format!("{} {}", num(v), p.unit),
+        _ => num(p.value),
     }
 }
 
@@ -532,10 +542,7 @@ impl<'a> Printer<'a> {
         if !sys.params.is_empty() {
             let _ = writeln!(s, "\nPARAMETERS");
             for p in &sys.params {
-                let _ = write!(s, "  {} = {}", p.name, num(p.value));
-                if !p.unit.is_empty() {
-                    let _ = write!(s, " {}", p.unit);
-                }
+                let _ = write!(s, "  {} = {}", p.name, shown_value(p));
                 if p.derived {
                     s.push_str("  (derived)");
                 }
@@ -713,10 +720,7 @@ impl<'a> Printer<'a> {
         let mut s = String::new();
         let _ = writeln!(s, "% equations of model {}", sys.name);
         for p in &sys.params {
-            let _ = write!(s, "% parameter {} = {}", p.name, num(p.value));
-            if !p.unit.is_empty() {
-                let _ = write!(s, " {}", p.unit);
-            }
+            let _ = write!(s, "% parameter {} = {}", p.name, shown_value(p));
             if p.derived {
                 s.push_str(" (derived)");
             }

@@ -198,6 +198,19 @@ pub struct UnitError {
     pub end: usize,
 }
 
+/// The SI value `si` in the unit `unit` as written in the model (`3` for
+/// 0.0523… rad written `[deg]`), rounded to 15 significant digits so that
+/// the conversion's last-bit error does not show (`3`, not
+/// `3.0000000000000004`). `None` when `unit` does not parse.
+pub fn in_written_unit(si: f64, unit: &str) -> Option<f64> {
+    let (factor, _) = parse_unit(unit).ok()?;
+    let v = si / factor;
+    if !v.is_finite() || factor == 1.0 {
+        return Some(v);
+    }
+    format!("{v:.14e}").parse().ok()
+}
+
 /// Parse a unit expression like `N*s/m`, `kg/m^3`, `m^3/s`, `1/s`.
 /// Returns the SI factor and dimension.
 pub fn parse_unit(text: &str) -> Result<(f64, Dim), UnitError> {

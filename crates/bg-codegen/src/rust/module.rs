@@ -155,8 +155,15 @@ impl Emitter<'_> {
         for (i, p) in sys.params.iter().enumerate() {
             let Some(f) = &self.fields[i] else { continue };
             let mut doc = format!("`{}`", p.name);
-            if !p.unit.is_empty() {
-                let _ = write!(doc, " (unit: {})", p.unit);
+            // the field is SI: say so where the model writes another unit
+            match bg_lang::units::in_written_unit(p.value, &p.unit) {
+                Some(v) if !p.unit.is_empty() && v != p.value => {
+                    let _ = write!(doc, " (in SI units; the model gives {v} {})", p.unit);
+                }
+                _ if !p.unit.is_empty() => {
+                    let _ = write!(doc, " (unit: {})", p.unit);
+                }
+                _ => {}
             }
             let _ = write!(doc, ", default {}", f64_lit(p.value));
             if let Some(d) = &p.doc {
