@@ -146,3 +146,26 @@ fn series_orifices_fill_a_volume_at_the_closed_form_flow() {
     let want = series_flow(C1, C2) * 0.01;
     assert!((last - want).abs() <= 1e-9 * want, "{last:e} vs {want:e}");
 }
+
+/// A flow source through an orifice: the orifice is asked for its pressure
+/// drop, which its law gives in closed form, Δp = (q/c)² p_ref with the
+/// sign of q: no Newton block is left.
+#[test]
+fn an_orifice_asked_for_its_pressure_drop_is_inverted_symbolically() {
+    let text = "
+param q0 = -2e-3 [m^3/s]
+param p_ref = 1 [Pa]
+param c = 1e-6 [m^3/s]
+Sf pump = q0
+R o { f = c * sign(e) * sqrt(abs(e) / p_ref) }
+pump -> o
+output dp = e(o)
+";
+    let sys = bg_testkit::system_str("inverted.bg", text);
+    assert!(sys.newton.is_empty() && sys.coupled.is_empty(), "a Newton block is left");
+    let model = bg_codegen::eval::compile(&sys);
+    let mut out = [0.0];
+    model.outputs(0.0, &[], &mut out).expect("outputs");
+    let want = -(2e-3f64 / 1e-6).powi(2);
+    assert!((out[0] - want).abs() <= 1e-12 * want.abs(), "{:e} vs {want:e}", out[0]);
+}
