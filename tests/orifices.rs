@@ -162,10 +162,17 @@ pump -> o
 output dp = e(o)
 ";
     let sys = bg_testkit::system_str("inverted.bg", text);
-    assert!(sys.newton.is_empty() && sys.coupled.is_empty(), "a Newton block is left");
+    assert!(
+        sys.newton.is_empty() && sys.coupled.is_empty(),
+        "a Newton block is left"
+    );
     let model = bg_codegen::eval::compile(&sys);
     let mut out = [0.0];
     model.outputs(0.0, &[], &mut out).expect("outputs");
     let want = -(2e-3f64 / 1e-6).powi(2);
-    assert!((out[0] - want).abs() <= 1e-12 * want.abs(), "{:e} vs {want:e}", out[0]);
+    assert!(
+        (out[0] - want).abs() <= 1e-12 * want.abs(),
+        "{:e} vs {want:e}",
+        out[0]
+    );
 }
