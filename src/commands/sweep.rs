@@ -381,10 +381,10 @@ fn table(axes: &[Axis], rows: &[(Vec<f64>, RunOutcome)]) -> (String, usize) {
     let mut failed = 0;
     for (k, (p, r)) in rows.iter().enumerate() {
         let mut cells: Vec<String> = vec![(k + 1).to_string()];
-        cells.extend(p.iter().map(|v| format!("{v}")));
+        cells.extend(p.iter().map(|&v| bg_runtime::output::number(v)));
         match r {
             Ok(m) => {
-                cells.extend(m.iter().map(|(_, v)| format!("{v}")));
+                cells.extend(m.iter().map(|&(_, v)| bg_runtime::output::number(v)));
                 cells.push("ok".into());
             }
             Err(e) => {

@@ -56,8 +56,22 @@ fn select(traj: &Trajectory, columns: &[String]) -> io::Result<Vec<(String, Vec<
 
 pub use crate::write::write_atomic;
 
+/// `v` in the shortest text that reads back to the same `f64`, with an
+/// exponent where that is shorter: `2.27e-270`, `1e22`, `0.026`, `-1.5`.
+/// (`f64`'s `Display` never uses one, and wrote 2.27e-270 with some 270
+/// zeros.)
+pub fn number(v: f64) -> String {
+    let plain = v.to_string();
+    let exponent = format!("{v:e}");
+    if exponent.len() < plain.len() {
+        exponent
+    } else {
+        plain
+    }
+}
+
 /// CSV text: header `t,<name>,...`, one row per output time, numbers in
-/// shortest round-trip form.
+/// shortest round-trip form ([`number`]).
 pub fn csv_string(traj: &Trajectory, columns: &[String]) -> io::Result<String> {
     let cols = select(traj, columns)?;
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -67,8 +81,8 @@ pub fn csv_string(traj: &Trajectory, columns: &[String]) -> io::Result<String> {
     let mut row = Vec::with_capacity(cols.len() + 1);
     for (k, t) in traj.times.iter().enumerate() {
         row.clear();
-        row.push(t.to_string());
-        row.extend(cols.iter().map(|(_, v)| v[k].to_string()));
+        row.push(number(*t));
+        row.extend(cols.iter().map(|(_, v)| number(v[k])));
         w.write_record(&row)?;
     }
     let bytes = w
@@ -252,5 +266,29 @@ mod read_tests {
         let e = csv_from_str("t,x\n0,1\n0.1,oops\n").unwrap_err();
         assert_eq!(e, "3: column `x`: `oops` is not a number");
         assert!(csv_from_str("t,x\n0,1,2\n").unwrap_err().starts_with("2: "));
+    }
+}
+
+#[cfg(test)]
+mod number_tests {
+    use super::number;
+
+    #[test]
+    fn numbers_are_shortest_and_read_back() {
+        for (v, text) in [
+            (2.27e-270, "2.27e-270"),
+            (1e22, "1e22"),
+            (0.026, "0.026"),
+            (-1.5, "-1.5"),
+            (0.0, "0"),
+            (123456.0, "123456"),
+            (1e-7, "1e-7"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ] {
+            assert_eq!(number(v), text);
+            let back: f64 = text.parse().unwrap();
+            assert!(back == v || (v.is_nan() && back.is_nan()), "{text}");
+        }
     }
 }
