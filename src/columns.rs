@@ -1,29 +1,46 @@
 //! The columns of a results file: which to write (`--vars`, else the
 //! declared outputs, else the states) and their units (for plot axes).
 
-use bg_runtime::Trajectory;
-
 /// The columns to write: `--vars`, else declared outputs, else states.
-pub fn columns(args_vars: &[String], traj: &Trajectory) -> Result<Vec<String>, String> {
-    let all = traj.column_names();
+pub fn columns(
+    args_vars: &[String],
+    state_names: &[String],
+    output_names: &[String],
+) -> Result<Vec<String>, String> {
     if args_vars.is_empty() {
-        if traj.output_names.is_empty() {
-            return Ok(traj.state_names.clone());
+        if output_names.is_empty() {
+            return Ok(state_names.to_vec());
         }
-        return Ok(traj.output_names.clone());
+        return Ok(output_names.to_vec());
     }
     for v in args_vars {
-        if !all.iter().any(|c| c == v) {
-            let hint = bg_lang::names::did_you_mean(v, all.iter().map(String::as_str))
-                .map(|c| format!(" (did you mean `{c}`?)"))
-                .unwrap_or_default();
-            return Err(format!(
-                "`--vars {v}`: no such column{hint}; columns are: {}",
-                all.join(", ")
-            ));
-        }
+        check_column("--vars", v, state_names, output_names)?;
     }
     Ok(args_vars.to_vec())
+}
+
+/// `name` is a results column (`t`, a state or an output), or the message
+/// for `flag`, with a did-you-mean and the columns there are.
+pub fn check_column(
+    flag: &str,
+    name: &str,
+    state_names: &[String],
+    output_names: &[String],
+) -> Result<(), String> {
+    let all: Vec<&str> = std::iter::once("t")
+        .chain(state_names.iter().map(String::as_str))
+        .chain(output_names.iter().map(String::as_str))
+        .collect();
+    if all.contains(&name) {
+        return Ok(());
+    }
+    let hint = bg_lang::names::did_you_mean(name, all.iter().copied())
+        .map(|c| format!(" (did you mean `{c}`?)"))
+        .unwrap_or_default();
+    Err(format!(
+        "`{flag} {name}`: no such column{hint}; columns are: {}",
+        all.join(", ")
+    ))
 }
 
 /// The unit of a results column, for plot axes: from the output's expression

@@ -719,3 +719,70 @@ fn sweep_rows_are_the_runs_of_run_set() {
         }
     }
 }
+
+/// Run `bgc` with `args`, killed after `limit`: the exit code, or `None`
+/// when it was still running (a check made after the run, not before).
+fn run_within(args: &[&str], limit: std::time::Duration) -> (Option<i32>, String) {
+    let mut child = bgc()
+        .args(args)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    let code = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status.code();
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            return (None, String::new());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let mut stderr = String::new();
+    use std::io::Read;
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    (code, stderr)
+}
+
+#[test]
+fn column_flags_are_checked_before_the_run() {
+    // a run of 1e9 RK4 steps: a check made after it would never come
+    let model = write("long.bg", &OSC.replace("t_end = 5", "t_end = 1e4"));
+    let out = tmp("long.csv");
+    let png = tmp("long.png");
+    let (m, o, p) = (
+        model.to_str().unwrap(),
+        out.to_str().unwrap(),
+        png.to_str().unwrap(),
+    );
+    let limit = std::time::Duration::from_secs(20);
+    let slow = ["--solver", "rk4", "--max-step", "1e-5"];
+    let cases: [(&[&str], &str); 3] = [
+        (
+            &["run", m, "-o", o, "--vars", "xx"],
+            "`--vars xx`: no such column (did you mean `x`?)",
+        ),
+        (
+            &["run", m, "--plot", p, "--x", "nope"],
+            "`--x nope`: no such column",
+        ),
+        (
+            &["run", m, "-o", o, "--x", "x"],
+            "`--x` chooses the horizontal axis of `--plot`",
+        ),
+    ];
+    for (args, message) in cases {
+        let args: Vec<&str> = args.iter().chain(&slow).copied().collect();
+        let (code, stderr) = run_within(&args, limit);
+        assert_eq!(code, Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(message), "{args:?}: {stderr}");
+    }
+    assert!(!out.exists() && !png.exists());
+}

@@ -9,7 +9,7 @@ use bg_lang::ir::FlatModel;
 use bg_runtime::{Model, SimResult, SolverOptions, Trajectory};
 
 use crate::args::RunArgs;
-use crate::columns::{column_unit, columns};
+use crate::columns::{check_column, column_unit, columns};
 use crate::output::{create_parent_dir, inputs_of, refuse_overwriting};
 use crate::pipeline::{compile, Stage};
 use crate::progress::ProgressBar;
@@ -46,6 +46,18 @@ pub fn run(args: &RunArgs) -> Result<u8, Failed> {
             energy: args.energy,
         },
     );
+    // --vars and --x name columns there are, before the run
+    let (states, outputs) = (compiled.state_names(), compiled.output_names());
+    let cols = columns(&args.sim.vars, &states, &outputs).map_err(|m| {
+        eprintln!("error: {m}");
+        Failed(EXIT_USAGE)
+    })?;
+    if let Some(x) = &args.x {
+        check_column("--x", x, &states, &outputs).map_err(|m| {
+            eprintln!("error: {m}");
+            Failed(EXIT_USAGE)
+        })?;
+    }
     let started = std::time::Instant::now();
     let result = if args.native {
         match crate::native::run(sys, &args.sim.file, &opts, args.sim.quiet) {
@@ -62,10 +74,6 @@ pub fn run(args: &RunArgs) -> Result<u8, Failed> {
         r
     };
     let elapsed = started.elapsed();
-    let cols = columns(&args.sim.vars, &result.traj).map_err(|m| {
-        eprintln!("error: {m}");
-        Failed(EXIT_USAGE)
-    })?;
     let params: Vec<(String, f64)> = sys
         .params
         .iter()
@@ -116,6 +124,10 @@ fn check_output_kinds(args: &RunArgs) -> Result<(), Failed> {
             );
             return Err(Failed(EXIT_USAGE));
         }
+    }
+    if args.x.is_some() && args.plot.is_none() {
+        eprintln!("error: `--x` chooses the horizontal axis of `--plot`: give `--plot FILE` too");
+        return Err(Failed(EXIT_USAGE));
     }
     if let Some(p) = &args.plot {
         if bg_runtime::PlotFormat::from_path(p).is_none() {

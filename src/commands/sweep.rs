@@ -316,7 +316,8 @@ impl Sweep<'_> {
     fn point(&self, k: usize, p: &[f64]) -> RunOutcome {
         let compiled = self.program(p)?;
         let result = bg_runtime::simulate(&compiled, self.opts);
-        let cols = columns(&self.args.run.vars, &result.traj)?;
+        let traj = &result.traj;
+        let cols = columns(&self.args.run.vars, &traj.state_names, &traj.output_names)?;
         if let Some(dir) = &self.args.traj_dir {
             let path = dir.join(format!("run_{:04}.csv", k + 1));
             bg_runtime::write_csv(&path, &result.traj, &cols)
