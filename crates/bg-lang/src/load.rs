@@ -242,6 +242,20 @@ fn load_rec(
             continue;
         };
         if path.is_empty() {
+            // a written `""` (two bytes); an unterminated string is already
+            // a syntax error and recovers as an empty path
+            if path_span.end - path_span.start != 2 {
+                continue;
+            }
+            l.diags.push(
+                Diagnostic::error(
+                    codes::IMPORT_NOT_BG,
+                    "`import \"\"` names no file",
+                    *path_span,
+                )
+                .with_label("an empty path")
+                .with_help("name the `.bg` file to import, e.g. `import \"lib/valves.bg\"`"),
+            );
             continue;
         }
         let target = normalize(&dir.join(path));
