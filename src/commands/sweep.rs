@@ -97,6 +97,22 @@ pub fn parse_axis(spec: &str, max_runs: u64) -> Result<Axis, String> {
     })
 }
 
+/// A parameter swept twice would have its second values silently override
+/// the first: refused, naming both.
+fn refuse_repeated_axes(axes: &[Axis]) -> Result<(), String> {
+    for (i, a) in axes.iter().enumerate() {
+        if let Some(j) = axes[..i].iter().position(|b| b.name == a.name) {
+            return Err(format!(
+                "`--set {}` is given twice (as set {} and set {}): give each parameter once, with all its values",
+                a.name,
+                j + 1,
+                i + 1
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The parameter sets of the sweep: the full grid, or `samples` random draws.
 pub fn points(axes: &[Axis], samples: Option<usize>, seed: u64) -> Vec<Vec<f64>> {
     match samples {
@@ -213,6 +229,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failed> {
             "a sweep needs at least one `--set NAME=VALUES`, e.g. `--set k=1e5..2e5:11`".into(),
         ));
     }
+    refuse_repeated_axes(&axes).map_err(usage)?;
     if let Some(o) = &args.run.output {
         if o.extension().is_none_or(|e| e != "csv") {
             return Err(usage(format!(
@@ -402,6 +419,21 @@ fn table(axes: &[Axis], rows: &[(Vec<f64>, RunOutcome)]) -> (String, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_parameter_swept_twice_is_refused() {
+        let axes = [
+            parse_axis("k=1,2", 10).unwrap(),
+            parse_axis("c=3", 10).unwrap(),
+            parse_axis("k=5", 10).unwrap(),
+        ];
+        let e = refuse_repeated_axes(&axes).unwrap_err();
+        assert!(
+            e.contains("`--set k` is given twice (as set 1 and set 3)"),
+            "{e}"
+        );
+        assert!(refuse_repeated_axes(&axes[..2]).is_ok());
+    }
 
     #[test]
     fn grid_axes() {
