@@ -5,7 +5,7 @@ use std::process::Command;
 
 mod common;
 
-use common::{bgc, read_csv, tmp, write};
+use common::{bgc, read_csv, run_within, tmp, write};
 
 /// A damped oscillator with a closed-form solution:
 /// m x'' + b x' + k x = 0, x(0) = x0: with m = 1, k = 4, b = 0.4,
@@ -720,37 +720,6 @@ fn sweep_rows_are_the_runs_of_run_set() {
     }
 }
 
-/// Run `bgc` with `args`, killed after `limit`: the exit code, or `None`
-/// when it was still running (a check made after the run, not before).
-fn run_within(args: &[&str], limit: std::time::Duration) -> (Option<i32>, String) {
-    let mut child = bgc()
-        .args(args)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = std::time::Instant::now();
-    let code = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status.code();
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            return (None, String::new());
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    };
-    let mut stderr = String::new();
-    use std::io::Read;
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut stderr)
-        .unwrap();
-    (code, stderr)
-}
-
 #[test]
 fn column_flags_are_checked_before_the_run() {
     // a run of 1e9 RK4 steps: a check made after it would never come
@@ -762,7 +731,6 @@ fn column_flags_are_checked_before_the_run() {
         out.to_str().unwrap(),
         png.to_str().unwrap(),
     );
-    let limit = std::time::Duration::from_secs(20);
     let slow = ["--solver", "rk4", "--max-step", "1e-5"];
     let cases: [(&[&str], &str); 3] = [
         (
@@ -780,8 +748,11 @@ fn column_flags_are_checked_before_the_run() {
     ];
     for (args, message) in cases {
         let args: Vec<&str> = args.iter().chain(&slow).copied().collect();
-        let (code, stderr) = run_within(&args, limit);
-        assert_eq!(code, Some(2), "{args:?}: {stderr}");
+        let mut cmd = bgc();
+        cmd.args(&args);
+        let o = run_within(cmd, 20.0).expect("a check made after the run");
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(message), "{args:?}: {stderr}");
     }
     assert!(!out.exists() && !png.exists());

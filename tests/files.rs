@@ -6,11 +6,11 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod common;
 
-use common::{bgc, tmp};
+use common::{bgc, run_within, tmp, wait_within};
 
 /// A mass on a spring (m = 1, k = 4, x(0) = 0.1), with a table read from
 /// `force.csv` and a function from the imported `lib.bg`.
@@ -52,30 +52,6 @@ fn run_in(dir: &Path, args: &[&str]) -> Output {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Run with a deadline: `None` if it had to be killed.
-fn run_within(mut cmd: Command, secs: f64) -> Option<Output> {
-    let child = cmd
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    wait_within(child, secs)
-}
-
-/// Wait for a child with a deadline: `None` if it had to be killed.
-fn wait_within(mut child: std::process::Child, secs: f64) -> Option<Output> {
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs_f64(secs) {
-        if child.try_wait().unwrap().is_some() {
-            return Some(child.wait_with_output().unwrap());
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
-    None
 }
 
 /// Temporary files a writer left in `dir`.
@@ -683,70 +659,45 @@ fn output_rows_are_bounded_before_the_run() {
 #[test]
 fn sweep_runs_and_jobs_are_bounded_before_any_run() {
     let dir = case("runs");
-    let o = run_in(&dir, &["sweep", "m.bg", "-q", "--set", "k=1..2:1000000000"]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("1000000000") && err.contains("--max-runs"),
-        "{err}"
-    );
-    // a product of grids: 2000 · 2000 · 2000
-    let o = run_in(
-        &dir,
-        &[
-            "sweep",
-            "m.bg",
-            "-q",
-            "--set",
-            "k=1..2:2000",
-            "--set",
-            "a=1..2:2000",
-            "--set",
-            "b=1..2:2000",
-        ],
-    );
-    let err = stderr(&o);
-    assert!(
-        o.status.code() == Some(2) && err.contains("8000000000"),
-        "{err}"
-    );
-    let o = run_in(
-        &dir,
-        &[
-            "sweep",
-            "m.bg",
-            "-q",
-            "--set",
-            "k=1..2",
-            "--samples",
-            "100000000000",
-        ],
-    );
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("100000000000") && err.contains("--max-runs"),
-        "{err}"
-    );
-    let o = run_in(
-        &dir,
-        &[
-            "sweep",
-            "m.bg",
-            "-q",
-            "--set",
-            "k=1..2:30",
-            "--max-runs",
-            "20",
-        ],
-    );
-    let err = stderr(&o);
-    assert!(o.status.code() == Some(2) && err.contains("30"), "{err}");
-    let o = run_in(
-        &dir,
-        &["sweep", "m.bg", "-q", "--set", "k=1,2", "--jobs", "1000000"],
-    );
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("1000000") && err.contains("--jobs"), "{err}");
+    // each: the arguments after `sweep m.bg -q`, and what the message names
+    let cases: [(&[&str], &[&str]); 5] = [
+        (
+            &["--set", "k=1..2:1000000000"],
+            &["1000000000", "--max-runs"],
+        ),
+        // a product of grids: 2000 · 2000 · 2000
+        (
+            &[
+                "--set",
+                "k=1..2:2000",
+                "--set",
+                "a=1..2:2000",
+                "--set",
+                "b=1..2:2000",
+            ],
+            &["8000000000", "--max-runs"],
+        ),
+        (
+            &["--set", "k=1..2", "--samples", "100000000000"],
+            &["100000000000", "--max-runs"],
+        ),
+        (&["--set", "k=1..2:30", "--max-runs", "20"], &["30", "20"]),
+        (
+            &["--set", "k=1,2", "--jobs", "1000000"],
+            &["1000000", "--jobs"],
+        ),
+    ];
+    for (extra, named) in cases {
+        let args: Vec<&str> = ["sweep", "m.bg", "-q"]
+            .iter()
+            .chain(extra)
+            .copied()
+            .collect();
+        let o = run_in(&dir, &args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        for n in named {
+            assert!(err.contains(n), "{args:?}: {err}");
+        }
+    }
 }

@@ -4,7 +4,8 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 /// `bgc`, run from the repository's root (where `models/` is).
 pub fn bgc() -> Command {
@@ -40,4 +41,29 @@ pub fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
         .collect();
     (header, rows)
+}
+
+/// Run `cmd` with a deadline of `secs`: its output, or `None` if it had to
+/// be killed (a hang, or a check made only after a long run).
+pub fn run_within(mut cmd: Command, secs: f64) -> Option<Output> {
+    let child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_within(child, secs)
+}
+
+/// Wait for a child with a deadline: `None` if it had to be killed.
+pub fn wait_within(mut child: Child, secs: f64) -> Option<Output> {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs_f64(secs) {
+        if child.try_wait().unwrap().is_some() {
+            return Some(child.wait_with_output().unwrap());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
 }

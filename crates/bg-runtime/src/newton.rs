@@ -351,6 +351,13 @@ mod tests {
     const C1: f64 = 1e-6;
     const C2: f64 = 2e-6;
 
+    /// Two orifices in series, the unknown the pressure drop over the second.
+    fn series(z: f64) -> (f64, f64) {
+        let (q1, d1) = orifice(C1, PS - z);
+        let (q2, d2) = orifice(C2, z);
+        (q2 - q1, d2 + d1)
+    }
+
     #[test]
     fn scalar_loops_of_orifices_against_closed_forms() {
         let cases = [
@@ -359,21 +366,13 @@ mod tests {
             Case {
                 name: "series, from zero",
                 guess: 0.0,
-                residual: |z| {
-                    let (q1, d1) = orifice(C1, PS - z);
-                    let (q2, d2) = orifice(C2, z);
-                    (q2 - q1, d2 + d1)
-                },
+                residual: series,
                 root: PS * C1 * C1 / (C1 * C1 + C2 * C2),
             },
             Case {
                 name: "series, from the supply pressure",
                 guess: PS,
-                residual: |z| {
-                    let (q1, d1) = orifice(C1, PS - z);
-                    let (q2, d2) = orifice(C2, z);
-                    (q2 - q1, d2 + d1)
-                },
+                residual: series,
                 root: PS * C1 * C1 / (C1 * C1 + C2 * C2),
             },
             // an orifice in series with a linear resistance R: the flow
