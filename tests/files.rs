@@ -370,19 +370,28 @@ fn signal(child: &std::process::Child, sig: &str) {
     assert!(st.success());
 }
 
+/// `bgc run slow.bg -o out.csv` in `dir`, sent `signals` once it has run
+/// for `after_ms`: its output when it ends.
 #[cfg(unix)]
-#[test]
-fn sigterm_writes_the_results_so_far_and_exits_143() {
-    let dir = slow_case("sigterm");
+fn run_signalled(dir: &Path, after_ms: u64, signals: &[&str]) -> Output {
     let child = bgc()
-        .current_dir(&dir)
+        .current_dir(dir)
         .args(["run", "slow.bg", "-q", "-o", "out.csv"])
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    signal(&child, "-TERM");
-    let o = child.wait_with_output().unwrap();
+    std::thread::sleep(Duration::from_millis(after_ms));
+    for sig in signals {
+        signal(&child, sig);
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_writes_the_results_so_far_and_exits_143() {
+    let dir = slow_case("sigterm");
+    let o = run_signalled(&dir, 300, &["-TERM"]);
     assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
     let text = std::fs::read_to_string(dir.join("out.csv")).unwrap();
     assert!(text.starts_with("t,"), "{text}");
@@ -395,16 +404,7 @@ fn sigterm_writes_the_results_so_far_and_exits_143() {
 fn a_second_signal_exits_at_once_and_leaves_no_temporary_file() {
     for (k, sig) in ["-INT", "-TERM", "-HUP"].into_iter().enumerate() {
         let dir = slow_case(&format!("second_signal_{k}"));
-        let child = bgc()
-            .current_dir(&dir)
-            .args(["run", "slow.bg", "-q", "-o", "out.csv"])
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(200));
-        signal(&child, sig);
-        signal(&child, sig);
-        let o = child.wait_with_output().unwrap();
+        let o = run_signalled(&dir, 200, &[sig, sig]);
         assert!(o.status.code().is_some(), "killed by the signal: {sig}");
         assert!(temp_files(&dir).is_empty(), "{sig}: {:?}", temp_files(&dir));
     }
@@ -414,15 +414,7 @@ fn a_second_signal_exits_at_once_and_leaves_no_temporary_file() {
 #[test]
 fn other_catchable_signals_leave_no_temporary_file() {
     let dir = slow_case("quit_signal");
-    let child = bgc()
-        .current_dir(&dir)
-        .args(["run", "slow.bg", "-q", "-o", "out.csv"])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(200));
-    signal(&child, "-USR1");
-    let o = child.wait_with_output().unwrap();
+    let o = run_signalled(&dir, 200, &["-USR1"]);
     // 128 + SIGUSR1 (10 on Linux)
     assert!(o.status.code().is_some_and(|c| c > 128), "{:?}", o.status);
     assert!(temp_files(&dir).is_empty());
