@@ -242,11 +242,6 @@ fn load_rec(
             continue;
         };
         if path.is_empty() {
-            // a written `""` (two bytes); an unterminated string is already
-            // a syntax error and recovers as an empty path
-            if path_span.end - path_span.start != 2 {
-                continue;
-            }
             l.diags.push(
                 Diagnostic::error(
                     codes::IMPORT_NOT_BG,

@@ -33,7 +33,11 @@ impl Builder<'_> {
             span: self.sp(&t),
         }))
     }
-    pub(super) fn str_lit(&mut self, p: Pair<Rule>) -> (String, Span) {
+
+    /// A quoted string and its span; `None` (an error reported) when it is
+    /// not closed, so that the statement holding it is dropped rather than
+    /// read as naming the empty path.
+    pub(super) fn str_lit(&mut self, p: Pair<Rule>) -> Option<(String, Span)> {
         let span = self.sp(&p);
         match p.into_inner().next() {
             Some(s) if s.as_rule() == Rule::string => {
@@ -42,7 +46,7 @@ impl Builder<'_> {
                     .strip_prefix('"')
                     .and_then(|x| x.strip_suffix('"'))
                     .unwrap_or(inner);
-                (t.to_string(), span)
+                Some((t.to_string(), span))
             }
             _ => {
                 self.diags.push(
@@ -50,7 +54,7 @@ impl Builder<'_> {
                         .with_label("this string has no closing `\"`")
                         .with_help("close the string with `\"` on the same line"),
                 );
-                (String::new(), span)
+                None
             }
         }
     }
@@ -84,7 +88,7 @@ impl Builder<'_> {
         });
         let kind = match rule {
             Rule::import_stmt => {
-                let (path, path_span) = self.str_lit(it.next()?);
+                let (path, path_span) = self.str_lit(it.next()?)?;
                 StmtKind::Import { path, path_span }
             }
             Rule::param_stmt | Rule::signal_stmt | Rule::state_stmt | Rule::output_stmt => {
@@ -156,7 +160,7 @@ impl Builder<'_> {
                     }
                     TableSrc::Points(pts)
                 } else {
-                    let (path, span) = self.str_lit(src);
+                    let (path, span) = self.str_lit(src)?;
                     TableSrc::File { path, span }
                 };
                 StmtKind::Table { name, src }
